@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Installs the Debian packages icgvins-rs builds and tests against. Idempotent: packages already present
+# are not fetched again, and apt-get update runs only when something is missing.
+#   scripts/install-deps.sh            the estimator core (Ceres, Eigen, glog)
+#   scripts/install-deps.sh all        also OpenCV and the ROS 1 tools (vision front end, ROS node)
+set -euo pipefail
+group=${1:-core}
+core=(pkg-config g++ libceres-dev libeigen3-dev libgoogle-glog-dev libgflags-dev)
+vision=(clang libclang-dev libopencv-dev)
+ros=(ros-std-msgs ros-sensor-msgs ros-geometry-msgs ros-nav-msgs python3-rosmaster python3-roslaunch
+     python3-rosbag python3-rostopic python3-rospy rosbash)
+case "$group" in
+  core) want=("${core[@]}") ;;
+  all) want=("${core[@]}" "${vision[@]}" "${ros[@]}") ;;
+  *) echo "install-deps.sh: unknown group '$group' (use core or all)" >&2; exit 2 ;;
+esac
+missing=()
+for p in "${want[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]} == 0)); then echo "install-deps: all ${#want[@]} packages present"; exit 0; fi
+SUDO=""; [[ $(id -u) -eq 0 ]] || SUDO=sudo
+echo "install-deps: installing ${missing[*]}"
+$SUDO apt-get update -qq
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+echo "install-deps: done"

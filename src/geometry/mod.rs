@@ -1,0 +1,3 @@
+//! Rotation and small-matrix helpers shared by every module.
+pub mod rotation;
+pub use rotation::*;

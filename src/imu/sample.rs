@@ -1,0 +1,48 @@
+//! One IMU sample as the estimator sees it: angle and velocity increments over `(t - dt, t]`, already
+//! rotated into the body frame. Adapters convert rates (`sensor_msgs/Imu`, EuRoC) or increments
+//! (i2Nav) into this.
+use crate::geometry::{Mat3, Vec3};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImuSample {
+    /// End of the interval, seconds on the sensor clock.
+    pub t: f64,
+    /// Interval length, s.
+    pub dt: f64,
+    /// Angle increment, rad (body frame).
+    pub dtheta: Vec3,
+    /// Velocity increment, m/s (body frame).
+    pub dvel: Vec3,
+}
+
+impl ImuSample {
+    /// The part of this sample over `(t - dt, t_split]`, assuming constant rates within the interval.
+    pub fn head(&self, t_split: f64) -> ImuSample {
+        let frac = ((t_split - (self.t - self.dt)) / self.dt).clamp(0.0, 1.0);
+        ImuSample { t: t_split, dt: self.dt * frac, dtheta: self.dtheta * frac, dvel: self.dvel * frac }
+    }
+
+    /// The part of this sample over `(t_split, t]`.
+    pub fn tail(&self, t_split: f64) -> ImuSample {
+        let frac = ((self.t - t_split) / self.dt).clamp(0.0, 1.0);
+        ImuSample { t: self.t, dt: self.dt * frac, dtheta: self.dtheta * frac, dvel: self.dvel * frac }
+    }
+
+    pub fn gyro_rate(&self) -> Vec3 {
+        self.dtheta / self.dt
+    }
+
+    pub fn specific_force(&self) -> Vec3 {
+        self.dvel / self.dt
+    }
+}
+
+/// Sensor axes to body axes (`R_bs`, any convention the user's IMU has) applied to a raw reading.
+#[derive(Clone, Copy, Debug)]
+pub struct SensorToBody(pub Mat3);
+
+impl SensorToBody {
+    pub fn apply(&self, v: &Vec3) -> Vec3 {
+        self.0 * v
+    }
+}

@@ -1,0 +1,137 @@
+//! Turns raw IMU readings (rates or increments, in sensor axes) into clean body-frame `ImuSample`s.
+//! Non-finite or out-of-range readings, duplicates and time going backwards are skipped; gaps are
+//! bridged at the nominal rate with the rates held (what IC-GVINS does by duplicating samples), so the
+//! INS never takes one giant step. Each case is counted in `Anomalies`.
+use super::sample::{ImuSample, SensorToBody};
+use crate::anomaly::Anomalies;
+use crate::geometry::Vec3;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RawImu {
+    /// Angular rate (rad/s) and specific force (m/s^2) sampled at `t`.
+    Rate { t: f64, gyro: Vec3, accel: Vec3 },
+    /// Angle (rad) and velocity (m/s) increments over the interval ending at `t`.
+    Increment { t: f64, dtheta: Vec3, dvel: Vec3 },
+}
+
+impl RawImu {
+    pub fn t(&self) -> f64 {
+        match self {
+            RawImu::Rate { t, .. } | RawImu::Increment { t, .. } => *t,
+        }
+    }
+}
+
+/// Beyond these a MEMS reading is a glitch, not motion (2000 deg/s, 50 g).
+const MAX_RATE: f64 = 35.0;
+const MAX_ACCEL: f64 = 490.0;
+/// An interval longer than this many nominal periods is a gap (IC-GVINS: 1.5).
+const GAP_FACTOR: f64 = 1.5;
+
+pub struct ImuSanitizer {
+    r_bs: SensorToBody,
+    nominal_dt: f64,
+    last_t: Option<f64>,
+    last_rates: Option<(Vec3, Vec3)>,
+}
+
+impl ImuSanitizer {
+    pub fn new(r_bs: SensorToBody, rate_hz: f64) -> Self {
+        Self { r_bs, nominal_dt: 1.0 / rate_hz, last_t: None, last_rates: None }
+    }
+
+    pub fn nominal_dt(&self) -> f64 {
+        self.nominal_dt
+    }
+
+    /// Feeds one reading; returns the samples it completes (none, one, or several across a gap).
+    pub fn push(&mut self, raw: &RawImu, anomalies: &mut Anomalies) -> Vec<ImuSample> {
+        let t = raw.t();
+        let (a, b, is_rate) = match *raw {
+            RawImu::Rate { gyro, accel, .. } => (gyro, accel, true),
+            RawImu::Increment { dtheta, dvel, .. } => (dtheta, dvel, false),
+        };
+        if !t.is_finite() || !a.iter().chain(b.iter()).all(|x| x.is_finite()) {
+            anomalies.record("imu_non_finite", || format!("IMU reading at t={t} has NaN/Inf; skipped"));
+            return Vec::new();
+        }
+        // Rates of this reading, in body axes.
+        let (w, f) = if is_rate {
+            (self.r_bs.apply(&a), self.r_bs.apply(&b))
+        } else {
+            let dt = self.last_t.map(|l| t - l).filter(|d| *d > 0.0 && *d <= GAP_FACTOR * self.nominal_dt).unwrap_or(self.nominal_dt);
+            (self.r_bs.apply(&a) / dt, self.r_bs.apply(&b) / dt)
+        };
+        if w.amax() > MAX_RATE || f.amax() > MAX_ACCEL {
+            anomalies.record("imu_out_of_range", || format!("IMU reading at t={t} out of range (|w|={:.1} rad/s, |f|={:.1} m/s^2); skipped", w.amax(), f.amax()));
+            return Vec::new();
+        }
+        let Some(last_t) = self.last_t else {
+            self.last_t = Some(t);
+            self.last_rates = Some((w, f));
+            if is_rate {
+                return Vec::new();
+            }
+            let dt = self.nominal_dt;
+            return vec![ImuSample { t, dt, dtheta: w * dt, dvel: f * dt }];
+        };
+        if t == last_t {
+            anomalies.record("imu_duplicate", || format!("IMU reading repeats t={t}; skipped"));
+            return Vec::new();
+        }
+        if t < last_t {
+            anomalies.record("imu_time_backwards", || format!("IMU time goes back from {last_t} to {t}; skipped"));
+            return Vec::new();
+        }
+        let dt = t - last_t;
+        let (w0, f0) = self.last_rates.unwrap_or((w, f));
+        self.last_t = Some(t);
+        self.last_rates = Some((w, f));
+        if dt <= GAP_FACTOR * self.nominal_dt {
+            // Trapezoid between the two rate samples; increments are taken as they are.
+            let (dth, dv) = if is_rate { (0.5 * (w0 + w) * dt, 0.5 * (f0 + f) * dt) } else { (w * dt, f * dt) };
+            return vec![ImuSample { t, dt, dtheta: dth, dvel: dv }];
+        }
+        anomalies.record("imu_gap", || format!("IMU gap of {dt:.3} s before t={t}; bridged with the rates held"));
+        let n = (dt / self.nominal_dt).round().max(1.0) as usize;
+        let step = dt / n as f64;
+        (1..=n)
+            .map(|k| {
+                let tk = if k == n { t } else { last_t + step * k as f64 };
+                ImuSample { t: tk, dt: step, dtheta: w * step, dvel: f * step }
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Mat3;
+
+    fn rate(t: f64) -> RawImu {
+        RawImu::Rate { t, gyro: Vec3::new(0.01, 0.0, 0.0), accel: Vec3::new(0.0, 0.0, -9.8) }
+    }
+
+    #[test]
+    fn bad_readings_are_counted_not_fatal() {
+        let mut s = ImuSanitizer::new(SensorToBody(Mat3::identity()), 100.0);
+        let mut an = Anomalies::quiet();
+        let mut out = Vec::new();
+        out.extend(s.push(&rate(0.00), &mut an));
+        out.extend(s.push(&rate(0.01), &mut an));
+        out.extend(s.push(&RawImu::Rate { t: 0.02, gyro: Vec3::new(f64::NAN, 0.0, 0.0), accel: Vec3::zeros() }, &mut an));
+        out.extend(s.push(&rate(0.005), &mut an));
+        out.extend(s.push(&rate(0.01), &mut an));
+        out.extend(s.push(&rate(2.01), &mut an));
+        assert_eq!(an.count("imu_non_finite"), 1);
+        assert_eq!(an.count("imu_time_backwards"), 1);
+        assert_eq!(an.count("imu_duplicate"), 1);
+        assert_eq!(an.count("imu_gap"), 1);
+        // One real interval, then 200 bridged steps of 10 ms across the 2 s gap.
+        assert_eq!(out.len(), 201);
+        assert!((out.last().unwrap().t - 2.01).abs() < 1e-12);
+        let total: f64 = out.iter().map(|x| x.dt).sum();
+        assert!((total - 2.01).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,9 @@
+//! icgvins: an INS-centric GNSS-visual-inertial navigation system (IC-GVINS, Niu et al. 2023) in Rust.
+//!
+//! The estimator core (`geo`, `imu`, `estimator`, `solver`) sees only plain types; file formats live in
+//! `io`, threads and replay in `pipeline`.
+pub mod anomaly;
+pub mod geo;
+pub mod geometry;
+pub mod imu;
+pub mod solver;
