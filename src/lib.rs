@@ -3,6 +3,7 @@
 //! The estimator core (`geo`, `imu`, `estimator`, `solver`) sees only plain types; file formats live in
 //! `io`, threads and replay in `pipeline`.
 pub mod anomaly;
+pub mod estimator;
 pub mod geo;
 pub mod geometry;
 pub mod imu;

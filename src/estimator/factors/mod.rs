@@ -1,0 +1,32 @@
+//! The factors of the sliding window (eq. 3): IMU preintegration (eq. 4), GNSS-RTK (eq. 6) and the
+//! linear prior left by marginalization. Each is tested against central differences through the
+//! manifold plus (`solver::factor::max_relative_jacobian_error`).
+pub mod gnss;
+pub mod imu;
+pub mod prior;
+
+pub use gnss::GnssFactor;
+pub use imu::ImuFactor;
+pub use prior::LinearPrior;
+
+#[cfg(test)]
+pub(crate) mod test_states {
+    //! Random but plausible states for Jacobian tests.
+    use crate::geometry::{exp_so3, quat_to_xyzw, Quat, Vec3};
+    use rand::{rngs::StdRng, Rng};
+
+    pub fn rvec(rng: &mut StdRng, s: f64) -> Vec3 {
+        Vec3::new(rng.gen_range(-s..s), rng.gen_range(-s..s), rng.gen_range(-s..s))
+    }
+
+    pub fn quat(rng: &mut StdRng) -> Quat {
+        exp_so3(&rvec(rng, 2.0))
+    }
+
+    pub fn pose(p: &Vec3, q: &Quat) -> [f64; 7] {
+        let mut x = [0.0; 7];
+        x[..3].copy_from_slice(p.as_slice());
+        quat_to_xyzw(q, &mut x[3..]);
+        x
+    }
+}
