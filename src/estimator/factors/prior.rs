@@ -106,7 +106,7 @@ mod tests {
             let r0 = DVector::from_fn(12, |_, _| rng.gen_range(-1.0..1.0));
             let f = LinearPrior::new(kinds, vec![x0p.to_vec(), x0s.clone()], r0, j);
             // Evaluate away from the linearisation point, where Jr^-1 matters.
-            let q = quat_from_xyzw(&x0p[3..]) * crate::geometry::exp_so3(&rvec(&mut rng, 0.3));
+            let q = crate::geometry::quat_from_xyzw(&x0p[3..]) * crate::geometry::exp_so3(&rvec(&mut rng, 0.3));
             let xp = pose(&(crate::geometry::vec3(&x0p) + rvec(&mut rng, 1.0)), &q);
             let xs: Vec<f64> = x0s.iter().map(|v| v + rng.gen_range(-0.5..0.5)).collect();
             let e = max_relative_jacobian_error(&f, &[&xp, &xs], 1e-6);
