@@ -3,8 +3,12 @@
 //! The estimator core (`geo`, `imu`, `estimator`, `solver`) sees only plain types; file formats live in
 //! `io`, threads and replay in `pipeline`.
 pub mod anomaly;
+pub mod config;
 pub mod estimator;
+pub mod eval;
 pub mod geo;
 pub mod geometry;
 pub mod imu;
+pub mod io;
+pub mod pipeline;
 pub mod solver;

@@ -1,1 +1,117 @@
-fn main() {}
+//! `icgvins`: the command line. Thin: every command calls into the library.
+use clap::{Parser, Subcommand, ValueEnum};
+use icgvins::config::Config;
+use icgvins::eval::{self, Alignment};
+use icgvins::pipeline::replay::{self, Mode};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "icgvins", version, about = "INS-centric GNSS-visual-inertial navigation (IC-GVINS) in Rust")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ModeArg {
+    Gvins,
+    Vins,
+    Gins,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum AlignArg {
+    Se3,
+    None,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run the estimator on recorded data and write trajectory.tum, keyframes.tum, gvins.nav, summary.json.
+    Run {
+        #[arg(long)]
+        config: PathBuf,
+        /// IMU file: EuRoC ASL data.csv (rates) or i2Nav text (increments).
+        #[arg(long)]
+        imu: PathBuf,
+        /// GNSS file: t lat lon h std_n std_e std_d.
+        #[arg(long)]
+        gnss: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, value_enum, default_value = "gins")]
+        mode: ModeArg,
+    },
+    /// ATE (m) and ARE (deg) of an estimate against ground truth (TUM or EuRoC ASL files).
+    Eval {
+        #[arg(long)]
+        gt: PathBuf,
+        #[arg(long)]
+        est: PathBuf,
+        #[arg(long, value_enum, default_value = "se3")]
+        align: AlignArg,
+        #[arg(long)]
+        json: Option<PathBuf>,
+        #[arg(long)]
+        plot: Option<PathBuf>,
+    },
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    match cli.cmd {
+        Cmd::Run { config, imu, gnss, out, mode } => {
+            let cfg = Config::load(&config)?;
+            let mode = match mode {
+                ModeArg::Gvins => Mode::Gvins,
+                ModeArg::Vins => Mode::Vins,
+                ModeArg::Gins => Mode::Gins,
+            };
+            let s = replay::run_files(&cfg, &imu, &gnss, &out, mode)?;
+            println!(
+                "{} IMU samples, {} GNSS fixes ({} used), {} keyframes; initialized after {} s; {:.1} s of data in {:.2} s ({:.0}x real time); FGO median {:.2} ms",
+                s.imu_samples,
+                s.gnss_fixes,
+                s.gnss_used,
+                s.keyframes,
+                s.init_time_s.map(|t| format!("{t:.2}")).unwrap_or_else(|| "never".into()),
+                s.data_s,
+                s.wall_s,
+                s.data_s / s.wall_s.max(1e-9),
+                s.fgo_ms.median.unwrap_or(f64::NAN)
+            );
+            if !s.anomalies.is_empty() {
+                println!("anomalies: {:?}", s.anomalies);
+            }
+            Ok(())
+        }
+        Cmd::Eval { gt, est, align, json, plot } => {
+            let reference = eval::read_trajectory(&gt)?;
+            let estimate = eval::read_trajectory(&est)?;
+            let alignment = match align {
+                AlignArg::Se3 => Alignment::Se3,
+                AlignArg::None => Alignment::None,
+            };
+            let m = eval::evaluate(&reference, &estimate, alignment)?;
+            println!("ATE {:.4} m  ARE {:.4} deg  ({} pairs, alignment {}, max {:.4} m)", m.ate_m, m.are_deg, m.pairs, m.alignment, m.ate_max_m);
+            if let Some(j) = json {
+                std::fs::write(&j, serde_json::to_string_pretty(&m).map_err(|e| e.to_string())?).map_err(|e| format!("cannot write {}: {e}", j.display()))?;
+            }
+            if let Some(p) = plot {
+                let svg = eval::plot_svg(&reference, &estimate, alignment)?;
+                std::fs::write(&p, svg).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+            }
+            Ok(())
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("icgvins: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,3 +1,9 @@
 //! The estimator core: factors, the sliding window with marginalization, GNSS outlier handling and the
 //! GNSS-aided initialization, driven by the INS-centric `Navigator`. No ROS, OpenCV or file types here.
 pub mod factors;
+pub mod gnss_outliers;
+pub mod initialization;
+pub mod marginalization;
+pub mod navigator;
+pub mod state;
+pub mod window;

@@ -95,11 +95,16 @@ impl Preintegration {
         let sk = skew(&inc.dv);
         a.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-0.5 * r * sk * dt));
         a.fixed_view_mut::<3, 3>(0, 6).copy_from(&(Mat3::identity() * dt));
-        a.fixed_view_mut::<3, 3>(0, 12).copy_from(&(-0.5 * r * dt * dt));
+        // Bias terms of the velocity increment, including the rotation term 1/2 dtheta x dvel.
+        let dinc_dbg = 0.5 * dt * skew(&dvel);
+        let dinc_dba = -dt * (Mat3::identity() + 0.5 * skew(&dth));
+        a.fixed_view_mut::<3, 3>(0, 9).copy_from(&(0.5 * r * dinc_dbg * dt));
+        a.fixed_view_mut::<3, 3>(0, 12).copy_from(&(0.5 * r * dinc_dba * dt));
         a.fixed_view_mut::<3, 3>(3, 3).copy_from(&dr.transpose());
         a.fixed_view_mut::<3, 3>(3, 9).copy_from(&(-jr * dt));
         a.fixed_view_mut::<3, 3>(6, 3).copy_from(&(-r * sk));
-        a.fixed_view_mut::<3, 3>(6, 12).copy_from(&(-r * dt));
+        a.fixed_view_mut::<3, 3>(6, 9).copy_from(&(r * dinc_dbg));
+        a.fixed_view_mut::<3, 3>(6, 12).copy_from(&(r * dinc_dba));
         let qa = self.noise.arw.powi(2) * dt;
         let qv = self.noise.vrw.powi(2) * dt;
         let mut q = Mat15::zeros();
@@ -157,5 +162,38 @@ impl Preintegration {
     }
     pub fn j_v_ba(&self) -> Mat3 {
         self.jac.fixed_view::<3, 3>(6, 12).into_owned()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::log_so3;
+
+    /// The first-order bias Jacobians predict what re-integration with a moved bias gives.
+    #[test]
+    fn bias_jacobians_match_reintegration() {
+        let noise = ImuErrorModel { arw: 1e-3, vrw: 1e-2, gb_rw: 1e-5, ab_rw: 1e-4, gb_std: 1e-3, ab_std: 1e-2 };
+        let mut pre = Preintegration::new(0.0, Vec3::zeros(), Vec3::zeros(), Vec3::new(0.0, 0.0, 9.8), Vec3::zeros(), noise, None);
+        let dt = 0.005;
+        for k in 1..=200 {
+            let t = k as f64 * dt;
+            let w = Vec3::new(0.3 * t.sin(), 0.2, -0.4 * t.cos());
+            let f = Vec3::new(1.0 + t, -0.5 * t, -9.8);
+            pre.add(&ImuSample { t, dt, dtheta: w * dt, dvel: f * dt });
+        }
+        let dbg = Vec3::new(1e-5, -2e-5, 1.5e-5);
+        let dba = Vec3::new(2e-4, 1e-4, -3e-4);
+        let mut moved = pre.clone();
+        moved.reintegrate(dbg, dba);
+        let dq_lin = pre.dq * crate::geometry::exp_so3(&(pre.j_q_bg() * dbg));
+        let dp_lin = pre.dp + pre.j_p_bg() * dbg + pre.j_p_ba() * dba;
+        let dv_lin = pre.dv + pre.j_v_bg() * dbg + pre.j_v_ba() * dba;
+        // Errors are second order in the bias change: far below the first-order effect.
+        let rot_err = log_so3(&(dq_lin.inverse() * moved.dq)).norm();
+        let rot_eff = log_so3(&(pre.dq.inverse() * moved.dq)).norm();
+        assert!(rot_err < 1e-3 * rot_eff, "{rot_err} vs {rot_eff}");
+        assert!((dp_lin - moved.dp).norm() < 1e-3 * (pre.dp - moved.dp).norm());
+        assert!((dv_lin - moved.dv).norm() < 1e-3 * (pre.dv - moved.dv).norm());
     }
 }

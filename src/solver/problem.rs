@@ -37,7 +37,7 @@ pub struct SolverOptions {
 
 impl Default for SolverOptions {
     fn default() -> Self {
-        Self { max_iterations: 10, max_time_s: 1e3, linear_solver: LinearSolver::DenseNormalCholesky, num_threads: 1 }
+        Self { max_iterations: 10, max_time_s: 1e3, linear_solver: LinearSolver::SparseNormalCholesky, num_threads: 1 }
     }
 }
 

@@ -1,0 +1,37 @@
+# EuRoC MAV (V1 sequences): the VI-Sensor's ADIS16448 IMU, set up from mav0/imu0/sensor.yaml.
+# Body frame = IMU frame (T_BS is identity; its x axis points up on the MAV).
+# GNSS: a position receiver with its antenna at the IMU (the simulated fixes of ../shared/data).
+
+imudatarate: 200
+iswithearth: true
+antlever: [0.0, 0.0, 0.0]
+imu_to_body: [1, 0, 0,  0, 1, 0,  0, 0, 1]
+
+# Noise densities (Kalibr, continuous time). sensor.yaml gives the ADIS16448's static noise,
+# gyro 1.6968e-4 rad/s/sqrt(Hz) and accel 2.0e-3 m/s^2/sqrt(Hz); with the rotors running the IMU of
+# V1_01 reads 0.01-0.08 rad/s and 0.2-1.1 m/s^2 std per 200 Hz sample even at rest (its first 5 s),
+# i.e. 7e-4..6e-3 rad/s/sqrt(Hz) and 0.014..0.08 m/s^2/sqrt(Hz). The white-noise densities below are
+# tuned within that measured range by GNSS/INS batch runs, as the paper tunes its IMU noise (IV.A);
+# the bias random walks are sensor.yaml's.
+imu_noise_kalibr:
+  gyroscope_noise_density: 1.0e-3         # rad/s/sqrt(Hz)
+  gyroscope_random_walk: 1.9393e-05       # rad/s^2/sqrt(Hz)
+  accelerometer_noise_density: 2.0e-2     # m/s^2/sqrt(Hz)
+  accelerometer_random_walk: 3.0e-3       # m/s^3/sqrt(Hz)
+  gyroscope_bias_std: 0.01                # rad/s, prior when nothing better is known
+  accelerometer_bias_std: 0.1             # m/s^2 (ADIS16448 turn-on bias is of this order)
+
+gnssthreshold: 5.0
+optimize_windows_size: 20
+optimize_num_iterations: 10
+
+init:
+  # A MAV moves sideways: align INS and GNSS positions instead of trusting a forward axis.
+  heading: alignment
+  # Spinning rotors shake a hovering MAV well above IC-GVINS's ground-vehicle thresholds.
+  zupt_gyro_std: 0.1
+  zupt_accel_std: 1.5
+  zupt_window: 1.0
+  # The window keeps refining the yaw; 4 deg is reached after ~5 s of this slow take-off.
+  yaw_std_deg: 4.0
+  min_distance: 0.5

@@ -1,0 +1,261 @@
+//! The estimator configuration: YAML with named fields, the paper's defaults, and the IC-GVINS field
+//! names (`gvins.yaml`) accepted as they are, so an existing IC-GVINS config works. Unknown fields are
+//! rejected with a one-line error that names them.
+use crate::imu::error_model::{IcGvinsImuModel, ImuErrorModel, KalibrImuModel};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    // ---- IC-GVINS fields ----
+    /// Output directory when `--out` is not given.
+    #[serde(default)]
+    pub outputpath: String,
+    /// Accepted for compatibility: `--out` names the directory itself.
+    #[serde(default)]
+    pub is_make_outputdir: bool,
+    /// Length of the GNSS/INS window of the initialization, s.
+    #[serde(default = "d_initlength")]
+    pub initlength: f64,
+    /// IMU sample rate, Hz.
+    #[serde(default = "d_imudatarate")]
+    pub imudatarate: f64,
+    /// Compensate the Earth rotation in the INS and the preintegration.
+    #[serde(default = "d_true")]
+    pub iswithearth: bool,
+    /// GNSS antenna lever arm in the body (IMU) frame, m.
+    #[serde(default)]
+    pub antlever: [f64; 3],
+    /// IMU noise in IC-GVINS units; or give `imu_noise_kalibr`.
+    #[serde(default)]
+    pub imumodel: Option<IcGvinsImuModel>,
+    /// Stop using GNSS after `gnssoutagetime` (seconds on the sensor clock).
+    #[serde(default)]
+    pub isusegnssoutage: bool,
+    #[serde(default)]
+    pub gnssoutagetime: f64,
+    /// Fixes whose largest std exceeds this (m) are not used.
+    #[serde(default = "d_gnssthreshold")]
+    pub gnssthreshold: f64,
+    #[serde(default)]
+    pub is_use_visualization: bool,
+    #[serde(default)]
+    pub track_check_histogram: bool,
+    #[serde(default = "d_min_parallax")]
+    pub track_min_parallax: f64,
+    #[serde(default = "d_max_interval")]
+    pub track_max_interval: f64,
+    #[serde(default = "d_max_features")]
+    pub track_max_features: usize,
+    #[serde(default = "d_reproj_std")]
+    pub reprojection_error_std: f64,
+    #[serde(default = "d_window")]
+    pub optimize_windows_size: usize,
+    #[serde(default = "d_iterations")]
+    pub optimize_num_iterations: usize,
+    #[serde(default = "d_true")]
+    pub optimize_estimate_extrinsic: bool,
+    #[serde(default = "d_true")]
+    pub optimize_estimate_td: bool,
+    #[serde(default)]
+    pub cam0: Option<CameraConfig>,
+
+    // ---- icgvins-rs fields ----
+    /// IMU noise as Kalibr densities (EuRoC `sensor.yaml`), instead of `imumodel`.
+    #[serde(default)]
+    pub imu_noise_kalibr: Option<KalibrImuModel>,
+    /// `R_bs`, row-major: rotates IMU sensor axes into the body frame (identity: body = sensor).
+    #[serde(default = "d_identity")]
+    pub imu_to_body: [f64; 9],
+    /// World origin `[lat deg, lon deg, h m]`; the first valid GNSS fix when absent.
+    #[serde(default)]
+    pub origin: Option<[f64; 3]>,
+    #[serde(default)]
+    pub init: InitConfig,
+    #[serde(default)]
+    pub gnss: GnssConfig,
+    /// A node is inserted after this long without one (s), so GNSS outages do not make one long
+    /// preintegration.
+    #[serde(default = "d_node_interval")]
+    pub node_max_interval: f64,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraConfig {
+    pub intrinsic: Vec<f64>,
+    pub distortion: Vec<f64>,
+    pub resolution: [u32; 2],
+    pub q_b_c: [f64; 4],
+    pub t_b_c: [f64; 3],
+    #[serde(default)]
+    pub td_b_c: f64,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum HeadingSource {
+    /// Land vehicles: INS velocity against GNSS velocity once faster than `min_speed` (IC-GVINS).
+    Velocity,
+    /// Platforms that move sideways (MAV, handheld): 4-DoF alignment of INS and GNSS positions, done
+    /// when the yaw std falls below `yaw_std_deg` (seed 002, IV.C).
+    Alignment,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitConfig {
+    pub heading: HeadingSource,
+    /// Zero-velocity detection over `zupt_window` s: gyro and accelerometer std below these.
+    pub zupt_gyro_std: f64,
+    pub zupt_accel_std: f64,
+    pub zupt_window: f64,
+    /// GNSS speed needed for the velocity heading, m/s.
+    pub min_speed: f64,
+    /// Yaw std (deg) at which the alignment is accepted.
+    pub yaw_std_deg: f64,
+    /// Minimum travelled distance for the alignment, m.
+    pub min_distance: f64,
+    /// Without a stationary period this long after the first fix (s), level on the mean specific
+    /// force instead (moving starts).
+    pub static_timeout: f64,
+}
+
+impl Default for InitConfig {
+    fn default() -> Self {
+        Self {
+            heading: HeadingSource::Velocity,
+            zupt_gyro_std: 0.002,
+            zupt_accel_std: 0.1,
+            zupt_window: 1.0,
+            min_speed: 0.5,
+            yaw_std_deg: 1.0,
+            min_distance: 1.0,
+            static_timeout: 10.0,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GnssConfig {
+    /// Chi-square threshold of the outlier test (3 dof, 95 %).
+    pub chi2: f64,
+    /// Huber threshold on the whitened GNSS residual.
+    pub huber: f64,
+    /// A fix this far (m) from the INS prediction with a std claiming far better is counted as a jump
+    /// (it still enters, reweighted by the chi-square test).
+    pub jump_threshold: f64,
+}
+
+impl Default for GnssConfig {
+    fn default() -> Self {
+        Self { chi2: 7.815, huber: 7.815f64.sqrt(), jump_threshold: 10.0 }
+    }
+}
+
+fn d_true() -> bool {
+    true
+}
+fn d_initlength() -> f64 {
+    5.0
+}
+fn d_imudatarate() -> f64 {
+    200.0
+}
+fn d_gnssthreshold() -> f64 {
+    20.0
+}
+fn d_min_parallax() -> f64 {
+    20.0
+}
+fn d_max_interval() -> f64 {
+    0.5
+}
+fn d_max_features() -> usize {
+    200
+}
+fn d_reproj_std() -> f64 {
+    1.5
+}
+fn d_window() -> usize {
+    10
+}
+fn d_iterations() -> usize {
+    20
+}
+fn d_identity() -> [f64; 9] {
+    [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+}
+fn d_node_interval() -> f64 {
+    1.0
+}
+
+impl Config {
+    pub fn from_yaml(text: &str) -> Result<Self, String> {
+        let cfg: Config = serde_yaml::from_str(text).map_err(|e| e.to_string().replace('\n', " "))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read config {}: {e}", path.display()))?;
+        Self::from_yaml(&text).map_err(|e| format!("config {}: {e}", path.display()))
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        let positive = |name: &str, v: f64| if v > 0.0 && v.is_finite() { Ok(()) } else { Err(format!("field `{name}` must be positive, got {v}")) };
+        positive("imudatarate", self.imudatarate)?;
+        positive("gnssthreshold", self.gnssthreshold)?;
+        positive("node_max_interval", self.node_max_interval)?;
+        positive("init.zupt_window", self.init.zupt_window)?;
+        positive("gnss.chi2", self.gnss.chi2)?;
+        if self.optimize_windows_size < 2 {
+            return Err(format!("field `optimize_windows_size` must be at least 2, got {}", self.optimize_windows_size));
+        }
+        match (&self.imumodel, &self.imu_noise_kalibr) {
+            (None, None) => return Err("one of the fields `imumodel` or `imu_noise_kalibr` is required".into()),
+            (Some(_), Some(_)) => return Err("give only one of the fields `imumodel` and `imu_noise_kalibr`".into()),
+            _ => {}
+        }
+        let r = nalgebra::Matrix3::from_row_slice(&self.imu_to_body);
+        if ((r.transpose() * r) - nalgebra::Matrix3::identity()).amax() > 1e-6 || (r.determinant() - 1.0).abs() > 1e-6 {
+            return Err("field `imu_to_body` must be a rotation matrix (row-major, orthonormal, det +1)".into());
+        }
+        Ok(())
+    }
+
+    pub fn imu_error_model(&self) -> ImuErrorModel {
+        match (&self.imumodel, &self.imu_noise_kalibr) {
+            (Some(m), _) => ImuErrorModel::from_ic_gvins(m),
+            (None, Some(k)) => ImuErrorModel::from_kalibr(k),
+            (None, None) => unreachable!("validated"),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const IC_GVINS: &str = "outputpath: \"\"\nis_make_outputdir: true\ninitlength: 1\nimudatarate: 200\niswithearth: true\nantlever: [-0.37, 0.008, 0.353]\nimumodel:\n    arw: 0.1\n    vrw: 0.1\n    gbstd: 50.0\n    abstd: 50.0\n    corrtime: 1.0\nisusegnssoutage: false\ngnssoutagetime: 0\ngnssthreshold: 20\nis_use_visualization: true\ntrack_check_histogram: false\ntrack_min_parallax: 20\ntrack_max_interval: 0.5\ntrack_max_features: 200\nreprojection_error_std: 1.5\noptimize_windows_size: 10\noptimize_num_iterations: 20\noptimize_estimate_extrinsic: true\noptimize_estimate_td: true\ncam0:\n    intrinsic: [787.16, 787.39, 664.40, 519.51]\n    distortion: [-0.0917, 0.0813, 0.00017, 0.00016]\n    resolution: [1278, 1022]\n    q_b_c: [0.497766, 0.502679, 0.501396, 0.498141]\n    t_b_c: [0.074, -0.030, 0.128]\n    td_b_c: 0.0\n";
+
+    #[test]
+    fn an_ic_gvins_config_loads() {
+        let c = Config::from_yaml(IC_GVINS).unwrap();
+        assert_eq!(c.optimize_windows_size, 10);
+        assert_eq!(c.antlever, [-0.37, 0.008, 0.353]);
+        assert!(c.cam0.is_some());
+    }
+
+    #[test]
+    fn a_wrong_field_is_named_on_one_line() {
+        let e = Config::from_yaml(&IC_GVINS.replace("gnssthreshold", "gnss_threshold")).unwrap_err();
+        assert!(e.contains("gnss_threshold") && !e.contains('\n'), "{e}");
+        let e = Config::from_yaml(&IC_GVINS.replace("arw: 0.1", "arw: fast")).unwrap_err();
+        assert!(e.contains("arw") || e.contains("imumodel"), "{e}");
+        let e = Config::from_yaml(&IC_GVINS.replace("imudatarate: 200", "imudatarate: -5")).unwrap_err();
+        assert!(e.contains("imudatarate"), "{e}");
+    }
+}

@@ -1,0 +1,41 @@
+//! GNSS outliers are reweighted, not removed (seed III.D.5): after the first optimization a fix whose
+//! whitened residual fails the chi-square test (3 dof, 95 %: 7.815) has its std inflated by
+//! sqrt(chi2 / 7.815), so a multipath jump loses its pull while a valid fix is never thrown away.
+
+#[derive(Clone, Copy, Debug)]
+pub struct GnssTest {
+    /// Chi-square threshold (3 dof).
+    pub chi2: f64,
+    /// Huber threshold on the whitened residual norm during the solve.
+    pub huber: f64,
+}
+
+impl Default for GnssTest {
+    fn default() -> Self {
+        Self { chi2: 7.815, huber: 7.815f64.sqrt() }
+    }
+}
+
+/// The std inflation factor for a fix whose chi-square against its own std is `chi2`.
+pub fn inflation_for(chi2: f64, test: &GnssTest) -> f64 {
+    if chi2 > test.chi2 {
+        (chi2 / test.chi2).sqrt()
+    } else {
+        1.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inflation_brings_chi2_to_threshold() {
+        let t = GnssTest::default();
+        assert_eq!(inflation_for(3.0, &t), 1.0);
+        let k = inflation_for(7.815 * 400.0, &t);
+        assert!((k - 20.0).abs() < 1e-12);
+        // After inflation the fix sits exactly at the threshold.
+        assert!((7.815 * 400.0 / (k * k) - 7.815).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,378 @@
+//! GNSS-aided initialization (seed III.B): zero-velocity detection gives roll, pitch and the gyro bias;
+//! the heading comes from GNSS once the platform moves, either from the GNSS velocity (land vehicles,
+//! as IC-GVINS) or from a 4-DoF alignment of INS-propagated and GNSS positions accepted on its yaw
+//! variance (platforms that move sideways; seed 002 IV.C, eqs. 10-11). Both compare the GNSS with an
+//! INS started at yaw zero from the end of the stationary period, so no body axis is assumed forward.
+//! Every wait says why it is waiting.
+use super::state::GnssFix;
+use crate::config::{HeadingSource, InitConfig};
+use crate::geo::normal_gravity;
+use crate::geometry::{rot_z, rotation_between, Mat3, Quat, Vec3};
+use crate::imu::ins::{EarthModel, Ins, NavState};
+use crate::imu::{ImuErrorModel, ImuSample};
+use nalgebra::{Matrix4, Vector4};
+use std::collections::VecDeque;
+
+/// What the initialization hands to the window: a GNSS/INS batch from the start of the motion to
+/// the fix that completed it (nodes at the start and at every fix since, in the aligned world frame,
+/// and the IMU samples between them), and the standard deviations of the first node's prior.
+#[derive(Clone, Debug)]
+pub struct InitResult {
+    /// The newest node's state (the time of the completing fix).
+    pub state: NavState,
+    pub nodes: Vec<(NavState, Option<GnssFix>)>,
+    pub samples: Vec<ImuSample>,
+    pub std_p: Vec3,
+    /// World-frame attitude std (roll/pitch about north/east, yaw about down), rad.
+    pub std_att_w: Vec3,
+    pub std_v: f64,
+    pub std_bg: f64,
+    pub std_ba: f64,
+    pub method: &'static str,
+    /// Headings around the circle the batch should try (1: trust this one).
+    pub hypotheses: usize,
+}
+
+/// Headings the batch tries after a 4-DoF alignment, 30 deg apart: its yaw can be far off when the
+/// INS drift over the alignment is comparable to the motion.
+const YAW_HYPOTHESES: usize = 12;
+/// The yaw std of the first node's prior after an alignment: loose, the batch's data decide.
+const ALIGNED_YAW_PRIOR: f64 = 0.5;
+
+/// Sliding zero-velocity detector over the IMU rates.
+struct StaticDetector {
+    window: f64,
+    samples: VecDeque<ImuSample>,
+}
+
+impl StaticDetector {
+    fn push(&mut self, s: &ImuSample) {
+        self.samples.push_back(*s);
+        while self.samples.front().map(|f| s.t - f.t > self.window).unwrap_or(false) {
+            self.samples.pop_front();
+        }
+    }
+
+    fn full(&self) -> bool {
+        match (self.samples.front(), self.samples.back()) {
+            (Some(a), Some(b)) => b.t - (a.t - a.dt) >= 0.95 * self.window,
+            _ => false,
+        }
+    }
+
+    fn stds(&self) -> (f64, f64) {
+        let n = self.samples.len().max(1) as f64;
+        let (mut mw, mut mf) = (Vec3::zeros(), Vec3::zeros());
+        for s in &self.samples {
+            mw += s.gyro_rate();
+            mf += s.specific_force();
+        }
+        mw /= n;
+        mf /= n;
+        let (mut vw, mut vf) = (Vec3::zeros(), Vec3::zeros());
+        for s in &self.samples {
+            vw += (s.gyro_rate() - mw).map(|x| x * x);
+            vf += (s.specific_force() - mf).map(|x| x * x);
+        }
+        ((vw / n).map(f64::sqrt).amax(), (vf / n).map(f64::sqrt).amax())
+    }
+}
+
+/// Sums over the stationary period.
+#[derive(Default, Clone)]
+struct StaticSums {
+    dtheta: Vec3,
+    dvel: Vec3,
+    time: f64,
+    t_end: f64,
+}
+
+struct Aligning {
+    ins: Ins,
+    /// Yaw-free attitude at the start, to measure how far the body turned since.
+    q_start: Quat,
+    t_start: f64,
+    gyro_mean: Option<Vec3>,
+    static_time: f64,
+    /// INS antenna positions (yaw-zero frame) and GNSS antenna positions at the same epochs, with time
+    /// since the start and the fix std.
+    pairs: Vec<(f64, Vec3, Vec3, f64)>,
+    /// Yaw-free INS states at the start and at each fix since, with the fix.
+    nodes: Vec<(NavState, Option<GnssFix>)>,
+    samples: Vec<ImuSample>,
+    /// Velocity std of the start node: at rest it is known to be zero.
+    std_v0: f64,
+}
+
+pub struct Initializer {
+    cfg: InitConfig,
+    noise: ImuErrorModel,
+    lever_b: Vec3,
+    detector: StaticDetector,
+    sums: StaticSums,
+    /// Samples of the current detection window that are not yet counted as stationary.
+    pending: Vec<ImuSample>,
+    static_fixes: Vec<GnssFix>,
+    aligning: Option<Aligning>,
+    first_fix_t: Option<f64>,
+    last_status: String,
+}
+
+impl Initializer {
+    pub fn new(cfg: InitConfig, noise: ImuErrorModel, lever_b: Vec3) -> Self {
+        let window = cfg.zupt_window;
+        Self {
+            cfg,
+            noise,
+            lever_b,
+            detector: StaticDetector { window, samples: VecDeque::new() },
+            sums: StaticSums::default(),
+            pending: Vec::new(),
+            static_fixes: Vec::new(),
+            aligning: None,
+            first_fix_t: None,
+            last_status: String::new(),
+        }
+    }
+
+    /// Why the initialization is still waiting (empty until something is known).
+    pub fn status(&self) -> &str {
+        &self.last_status
+    }
+
+    pub fn feed_imu(&mut self, s: &ImuSample, earth: Option<&EarthModel>) {
+        if let Some(a) = self.aligning.as_mut() {
+            a.ins.propagate(s);
+            a.samples.push(*s);
+            return;
+        }
+        self.detector.push(s);
+        self.pending.push(*s);
+        if !self.detector.full() {
+            return;
+        }
+        let (sw, sf) = self.detector.stds();
+        let stationary = sw < self.cfg.zupt_gyro_std && sf < self.cfg.zupt_accel_std;
+        if stationary {
+            for p in self.pending.drain(..) {
+                self.sums.dtheta += p.dtheta;
+                self.sums.dvel += p.dvel;
+                self.sums.time += p.dt;
+                self.sums.t_end = p.t;
+            }
+            self.last_status = format!("stationary for {:.1} s; waiting for motion", self.sums.time);
+            return;
+        }
+        let t_window_start = self.detector.samples.front().map(|f| f.t - f.dt).unwrap_or(s.t);
+        self.pending.retain(|p| p.t > t_window_start);
+        if self.sums.time >= self.cfg.zupt_window {
+            if let Some(e) = earth {
+                // Motion began inside the current window: start the yaw-free INS at the end of the
+                // stationary period and run it through the window's samples.
+                self.start_aligning(e, true);
+            } else {
+                self.last_status = "moving, but no GNSS fix yet to place the world origin".into();
+            }
+            return;
+        }
+        self.last_status = format!("not stationary (gyro std {sw:.4} rad/s, accel std {sf:.3} m/s^2 over {:.1} s; thresholds {} / {})", self.cfg.zupt_window, self.cfg.zupt_gyro_std, self.cfg.zupt_accel_std);
+        if let (Some(e), Some(t0)) = (earth, self.first_fix_t) {
+            if s.t - t0 > self.cfg.static_timeout {
+                eprintln!("initialization: no stationary period within {:.0} s; levelling on the mean specific force while moving", self.cfg.static_timeout);
+                self.start_aligning(e, false);
+            }
+        }
+    }
+
+    fn start_aligning(&mut self, earth: &EarthModel, from_static: bool) {
+        let (f_mean, gyro_mean, t_start, static_time) = if from_static {
+            (self.sums.dvel / self.sums.time, Some(self.sums.dtheta / self.sums.time), self.sums.t_end, self.sums.time)
+        } else {
+            let n: f64 = self.detector.samples.iter().map(|s| s.dt).sum();
+            let f: Vec3 = self.detector.samples.iter().map(|s| s.dvel).sum::<Vec3>() / n;
+            (f, None, self.detector.samples.back().map(|s| s.t).unwrap_or(0.0), 0.0)
+        };
+        let gamma = normal_gravity(earth.frame.origin.lat, earth.frame.origin.h);
+        let f_dir = f_mean.normalize();
+        // Only the accelerometer bias along gravity is observable at rest.
+        let ba = (f_mean.norm() - gamma) * f_dir;
+        // Level: the specific force at rest points up, -z in NED.
+        let q_level = rotation_between(&f_dir, &(-Vec3::z()));
+        // The vertical Earth rate is known without the heading; the horizontal part waits for it.
+        let w_ie = earth.earth_rate();
+        let bg = gyro_mean.map(|g| g - q_level.inverse() * Vec3::new(0.0, 0.0, w_ie.z)).unwrap_or_else(Vec3::zeros);
+        let state = NavState { t: t_start, p_wb: Vec3::zeros(), q_wb: q_level, v_wb: Vec3::zeros(), bg, ba };
+        let mut ins = Ins::new(earth.clone(), state);
+        let mut pairs: Vec<(f64, Vec3, Vec3, f64)> = Vec::new();
+        // Fixes taken at rest pair with the INS at rest.
+        for f in &self.static_fixes {
+            pairs.push((0.0, q_level * self.lever_b, f.p_w, f.std.amax()));
+        }
+        let nodes = vec![(state, None)];
+        let replay: Vec<ImuSample> = self.detector.samples.iter().filter(|p| p.t > t_start).copied().collect();
+        for p in &replay {
+            ins.propagate(p);
+        }
+        // Moving starts do not know their velocity: a loose prior lets the batch find it.
+        let std_v0 = if from_static { 0.05 } else { 5.0 };
+        self.aligning = Some(Aligning { ins, q_start: q_level, t_start, gyro_mean, static_time, pairs, nodes, samples: replay, std_v0 });
+        self.last_status = "moving; waiting for the GNSS to fix the heading".into();
+    }
+
+    /// Feeds a fix taken at the time of the last IMU sample. Returns the result once the heading is known.
+    pub fn feed_gnss(&mut self, fix: &GnssFix, earth: &EarthModel) -> Option<InitResult> {
+        self.first_fix_t.get_or_insert(fix.t);
+        let Some(a) = self.aligning.as_mut() else {
+            if self.sums.time > 0.0 && self.detector.full() {
+                self.static_fixes.push(*fix);
+                self.static_fixes.retain(|f| fix.t - f.t < 10.0);
+            }
+            return None;
+        };
+        let s = a.ins.state;
+        let tau = fix.t - a.t_start;
+        a.pairs.push((tau, s.p_wb + s.q_wb * self.lever_b, fix.p_w, fix.std.amax()));
+        a.nodes.push((s, Some(*fix)));
+        let (yaw, std_yaw, std_p, method) = match self.cfg.heading {
+            HeadingSource::Velocity => {
+                let (yaw, std_yaw) = velocity_heading(&a.pairs, self.cfg.min_speed, &mut self.last_status)?;
+                (yaw, std_yaw, Vec3::repeat(fix.std.amax()), "GNSS velocity heading")
+            }
+            HeadingSource::Alignment => {
+                let al = align_4dof(&a.pairs, &self.noise)?;
+                let dist = a.pairs.iter().map(|p| (p.2 - a.pairs[0].2).xy().norm()).fold(0.0, f64::max);
+                self.last_status = format!("4-DoF alignment: yaw std {:.2} deg after {:.1} m (accept below {} deg, from {} m)", al.std_yaw.to_degrees(), dist, self.cfg.yaw_std_deg, self.cfg.min_distance);
+                if al.std_yaw.to_degrees() > self.cfg.yaw_std_deg || dist < self.cfg.min_distance {
+                    return None;
+                }
+                // The batch decides the heading among hypotheses: the first node's yaw prior is loose.
+                (al.yaw, al.std_yaw.max(ALIGNED_YAW_PRIOR), al.std_t, "4-DoF GNSS/INS alignment")
+            }
+        };
+        let rz = rot_z(yaw);
+        // Antenna positions: GNSS = Rz (p0 + R0 l) + t; solve t from this fix.
+        let ant0 = s.p_wb + s.q_wb * self.lever_b;
+        let t = fix.p_w - rz * ant0;
+        let w_ie = earth.earth_rate();
+        let bg = match a.gyro_mean {
+            // With the heading known the full Earth rate comes off the stationary gyro mean.
+            Some(g) => g - (rz * a.q_start).inverse() * w_ie,
+            None => s.bg,
+        };
+        let aligned = |n: &NavState| NavState { t: n.t, p_wb: rz * n.p_wb + t, q_wb: rz * n.q_wb, v_wb: rz * n.v_wb, bg, ba: n.ba };
+        let nodes: Vec<(NavState, Option<GnssFix>)> = a.nodes.iter().map(|(n, f)| (aligned(n), *f)).collect();
+        let state = aligned(&s);
+        let g = normal_gravity(earth.frame.origin.lat, earth.frame.origin.h);
+        // Tilt after levelling is the horizontal accelerometer bias over g (not a fixed 0.5 deg).
+        let tilt = (self.noise.ab_std / g).max(1e-4);
+        let std_bg = match a.gyro_mean {
+            Some(_) => (self.noise.arw / a.static_time.max(1e-3).sqrt()).max(crate::geo::wgs84::OMEGA_E * 0.1),
+            None => self.noise.gb_std,
+        };
+        Some(InitResult {
+            state,
+            nodes,
+            samples: std::mem::take(&mut a.samples),
+            std_p: std_p.map(|x| x.max(fix.std.amax())),
+            std_att_w: Vec3::new(tilt, tilt, std_yaw.max(tilt)),
+            std_v: a.std_v0,
+            std_bg,
+            std_ba: self.noise.ab_std,
+            method,
+            hypotheses: if self.cfg.heading == HeadingSource::Alignment { YAW_HYPOTHESES } else { 1 },
+        })
+    }
+}
+
+/// Heading from the GNSS velocity against the yaw-free INS velocity over the last second.
+fn velocity_heading(pairs: &[(f64, Vec3, Vec3, f64)], min_speed: f64, status: &mut String) -> Option<(f64, f64)> {
+    let last = pairs.last()?;
+    let prev = pairs.iter().rev().find(|p| last.0 - p.0 >= 0.9)?;
+    let dt = last.0 - prev.0;
+    let vg = (last.2 - prev.2) / dt;
+    let vi = (last.1 - prev.1) / dt;
+    *status = format!("waiting for GNSS speed above {min_speed} m/s (now {:.2} m/s)", vg.xy().norm());
+    if vg.xy().norm() < min_speed || vi.xy().norm() < 0.5 * min_speed {
+        return None;
+    }
+    let yaw = vg.y.atan2(vg.x) - vi.y.atan2(vi.x);
+    let std_v = 2.0f64.sqrt() * last.3.max(prev.3) / dt;
+    Some((yaw, (std_v / vg.xy().norm()).atan()))
+}
+
+pub struct Alignment {
+    pub yaw: f64,
+    pub std_yaw: f64,
+    pub std_t: Vec3,
+}
+
+/// INS position uncertainty (m) `tau` s after the start of the yaw-free INS: velocity random walk and
+/// an acceleration error of the accelerometer bias std (the levelling tilt, the bias it absorbed, and
+/// what vibration adds on a real platform are all of that order).
+fn ins_position_std(noise: &ImuErrorModel, tau: f64) -> f64 {
+    let vrw = noise.vrw * noise.vrw * tau.powi(3) / 3.0;
+    let ab = 0.5 * noise.ab_std * tau * tau;
+    (vrw + ab * ab).sqrt()
+}
+
+/// Weighted yaw + translation between yaw-free INS antenna positions `a` and GNSS positions `g`
+/// (horizontal Procrustes, vertical mean), and its covariance from the Hessian of eq. (10).
+pub fn align_4dof(pairs: &[(f64, Vec3, Vec3, f64)], noise: &ImuErrorModel) -> Option<Alignment> {
+    if pairs.len() < 3 {
+        return None;
+    }
+    let w: Vec<f64> = pairs.iter().map(|p| 1.0 / (p.3 * p.3 + ins_position_std(noise, p.0).powi(2))).collect();
+    let ws: f64 = w.iter().sum();
+    let ca: Vec3 = pairs.iter().zip(&w).map(|(p, wi)| p.1 * *wi).sum::<Vec3>() / ws;
+    let cg: Vec3 = pairs.iter().zip(&w).map(|(p, wi)| p.2 * *wi).sum::<Vec3>() / ws;
+    let (mut sxx, mut sxy) = (0.0, 0.0);
+    for (p, wi) in pairs.iter().zip(&w) {
+        let a = p.1 - ca;
+        let g = p.2 - cg;
+        sxx += wi * (a.x * g.x + a.y * g.y);
+        sxy += wi * (a.x * g.y - a.y * g.x);
+    }
+    let yaw = sxy.atan2(sxx);
+    let rz = rot_z(yaw);
+    // Hessian over [t (3), yaw]: d e / d t = I, d e / d yaw = z x (Rz a).
+    let mut h = Matrix4::<f64>::zeros();
+    for (p, wi) in pairs.iter().zip(&w) {
+        let ra = rz * p.1;
+        let dyaw = Vec3::z().cross(&ra);
+        let mut e = nalgebra::Matrix3x4::<f64>::zeros();
+        e.fixed_view_mut::<3, 3>(0, 0).copy_from(&Mat3::identity());
+        e.fixed_view_mut::<3, 1>(0, 3).copy_from(&dyaw);
+        h += e.transpose() * e * *wi;
+    }
+    let p = h.try_inverse()?;
+    let d: Vector4<f64> = p.diagonal();
+    if d.iter().any(|x| !x.is_finite() || *x < 0.0) {
+        return None;
+    }
+    Some(Alignment { yaw, std_yaw: d[3].sqrt(), std_t: Vec3::new(d[0].sqrt(), d[1].sqrt(), d[2].sqrt()) })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn alignment_recovers_yaw_and_its_variance_shrinks_with_distance() {
+        let noise = ImuErrorModel { arw: 1e-4, vrw: 1e-3, gb_rw: 1e-5, ab_rw: 1e-4, gb_std: 1e-3, ab_std: 0.01 };
+        let yaw = 0.7;
+        let t = Vec3::new(3.0, -2.0, 0.5);
+        let make = |len: f64| -> Vec<(f64, Vec3, Vec3, f64)> {
+            (0..20)
+                .map(|k| {
+                    let s = k as f64 / 19.0;
+                    let a = Vec3::new(len * s, 0.3 * len * s * s, 0.1 * s);
+                    (s * 5.0, a, rot_z(yaw) * a + t, 0.02)
+                })
+                .collect()
+        };
+        let short = align_4dof(&make(1.0), &noise).unwrap();
+        let long = align_4dof(&make(10.0), &noise).unwrap();
+        assert!((long.yaw - yaw).abs() < 1e-9);
+        assert!(long.std_yaw < short.std_yaw / 5.0);
+    }
+}

@@ -1,0 +1,367 @@
+//! The INS-centric driver (seed section II): the INS consumes every IMU sample and gives the real-time
+//! output; GNSS fixes (queued, never overwritten) become window nodes at their own epochs by splitting
+//! the IMU interval they fall in; every node triggers the sliding-window optimization, whose newest
+//! state is fed back to the INS, re-propagated through the IMU samples buffered since that node.
+use super::factors::LinearPrior;
+use super::initialization::{InitResult, Initializer};
+use super::state::{GnssFix, Key, Node};
+use super::window::{SlidingWindow, WindowConfig};
+use super::gnss_outliers::GnssTest;
+use crate::anomaly::Anomalies;
+use crate::config::Config;
+use crate::geo::{Geodetic, LocalFrame};
+use crate::geometry::{rot_z, Vec3};
+use crate::imu::ins::{EarthModel, Ins, NavState};
+use crate::imu::{ImuErrorModel, ImuSample, Preintegration};
+use crate::solver::BlockKind;
+use nalgebra::{DMatrix, DVector};
+use std::collections::VecDeque;
+use std::time::Instant;
+
+/// Solver iterations for the initialization's batch (it starts further from the optimum).
+const BATCH_ITERATIONS: usize = 30;
+
+/// A GNSS-RTK fix as received: geodetic position and std along north, east, down (m).
+#[derive(Clone, Copy, Debug)]
+pub struct GeodeticFix {
+    pub t: f64,
+    pub pos: Geodetic,
+    pub std_ned: Vec3,
+}
+
+struct Running {
+    ins: Ins,
+    window: SlidingWindow,
+    pre: Preintegration,
+    since_node: Vec<ImuSample>,
+    /// The IMU sample that ended at the newest node (for the coning terms of the re-propagation).
+    prev_at_node: Option<ImuSample>,
+    last_node_t: f64,
+}
+
+pub struct Navigator {
+    noise: ImuErrorModel,
+    with_earth_rate: bool,
+    lever_b: Vec3,
+    window_cfg: WindowConfig,
+    node_max_interval: f64,
+    gnss_threshold: f64,
+    jump_threshold: f64,
+    gnss_until: Option<f64>,
+    earth: Option<EarthModel>,
+    pending: VecDeque<GnssFix>,
+    last_fix_t: Option<f64>,
+    last_imu: Option<ImuSample>,
+    init: Initializer,
+    run: Option<Running>,
+    /// Filled as the data goes; drained by the caller.
+    pub realtime: Vec<NavState>,
+    pub finished: Vec<Node>,
+    pub fgo_ms: Vec<f64>,
+    pub anomalies: Anomalies,
+    pub gnss_used: usize,
+    pub first_imu_t: Option<f64>,
+    pub init_done_t: Option<f64>,
+    pub init_method: Option<&'static str>,
+}
+
+impl Navigator {
+    pub fn new(cfg: &Config, anomalies: Anomalies) -> Self {
+        let noise = cfg.imu_error_model();
+        let lever_b = Vec3::from(cfg.antlever);
+        let window_cfg = WindowConfig {
+            size: cfg.optimize_windows_size,
+            lever_arm: lever_b,
+            iterations: cfg.optimize_num_iterations,
+            gnss_test: GnssTest { chi2: cfg.gnss.chi2, huber: cfg.gnss.huber },
+        };
+        let earth = cfg.origin.map(|o| EarthModel {
+            frame: LocalFrame::new(Geodetic::from_degrees(o[0], o[1], o[2])),
+            with_earth_rate: cfg.iswithearth,
+        });
+        Self {
+            noise,
+            with_earth_rate: cfg.iswithearth,
+            lever_b,
+            window_cfg,
+            node_max_interval: cfg.node_max_interval,
+            gnss_threshold: cfg.gnssthreshold,
+            jump_threshold: cfg.gnss.jump_threshold,
+            gnss_until: cfg.isusegnssoutage.then_some(cfg.gnssoutagetime),
+            earth,
+            pending: VecDeque::new(),
+            last_fix_t: None,
+            last_imu: None,
+            init: Initializer::new(cfg.init.clone(), noise, lever_b),
+            run: None,
+            realtime: Vec::new(),
+            finished: Vec::new(),
+            fgo_ms: Vec::new(),
+            anomalies,
+            gnss_used: 0,
+            first_imu_t: None,
+            init_done_t: None,
+            init_method: None,
+        }
+    }
+
+    pub fn frame(&self) -> Option<&LocalFrame> {
+        self.earth.as_ref().map(|e| &e.frame)
+    }
+
+    pub fn initialized(&self) -> bool {
+        self.run.is_some()
+    }
+
+    pub fn init_status(&self) -> &str {
+        self.init.status()
+    }
+
+    /// Queues a fix; it is used when the IMU reaches its time. Bad fixes are counted and skipped.
+    pub fn feed_gnss(&mut self, f: &GeodeticFix) {
+        let vals = [f.t, f.pos.lat, f.pos.lon, f.pos.h, f.std_ned.x, f.std_ned.y, f.std_ned.z];
+        if !vals.iter().all(|v| v.is_finite()) {
+            self.anomalies.record("gnss_non_finite", || format!("GNSS fix at t={} has NaN/Inf; skipped", f.t));
+            return;
+        }
+        if f.std_ned.min() <= 0.0 {
+            self.anomalies.record("gnss_zero_std", || format!("GNSS fix at t={} has a zero std; skipped", f.t));
+            return;
+        }
+        if f.std_ned.max() > self.gnss_threshold {
+            self.anomalies.record("gnss_std_above_threshold", || format!("GNSS fix at t={} has std {:.2} m > gnssthreshold {}; skipped", f.t, f.std_ned.max(), self.gnss_threshold));
+            return;
+        }
+        if let Some(last) = self.last_fix_t {
+            if f.t <= last {
+                self.anomalies.record("gnss_time_backwards", || format!("GNSS time {} is not after {}; skipped", f.t, last));
+                return;
+            }
+        }
+        if self.gnss_until.map(|u| f.t > u).unwrap_or(false) {
+            return;
+        }
+        self.last_fix_t = Some(f.t);
+        let earth = self.earth.get_or_insert_with(|| EarthModel { frame: LocalFrame::new(f.pos), with_earth_rate: self.with_earth_rate });
+        let p_w = earth.frame.to_world(&f.pos);
+        self.pending.push_back(GnssFix { t: f.t, p_w, std: f.std_ned });
+    }
+
+    /// Feeds one clean IMU sample; fixes that fall inside it split it.
+    pub fn feed_imu(&mut self, s: &ImuSample) {
+        self.first_imu_t.get_or_insert(s.t - s.dt);
+        let mut rest = *s;
+        while let Some(fix) = self.pending.front().copied() {
+            if fix.t > rest.t {
+                break;
+            }
+            self.pending.pop_front();
+            if fix.t <= rest.t - rest.dt {
+                // Older than this interval: the IMU went past it already (a late message).
+                let late = rest.t - rest.dt - fix.t;
+                if late > 1e-6 {
+                    self.anomalies.record("gnss_late", || format!("GNSS fix at t={} arrived {late:.3} s after the IMU passed it; skipped", fix.t));
+                    continue;
+                }
+            } else if fix.t < rest.t {
+                let head = rest.head(fix.t);
+                self.step_imu(&head);
+                rest = rest.tail(fix.t);
+            } else {
+                self.step_imu(&rest);
+                rest = ImuSample { dt: 0.0, dtheta: Vec3::zeros(), dvel: Vec3::zeros(), ..rest };
+            }
+            self.step_gnss(&fix);
+        }
+        if rest.dt > 0.0 {
+            self.step_imu(&rest);
+        }
+        if let Some(r) = &self.run {
+            self.realtime.push(r.ins.state);
+        }
+    }
+
+    fn step_imu(&mut self, s: &ImuSample) {
+        match self.run.as_mut() {
+            None => self.init.feed_imu(s, self.earth.as_ref()),
+            Some(r) => {
+                r.ins.propagate(s);
+                r.pre.add(s);
+                r.since_node.push(*s);
+            }
+        }
+        self.last_imu = Some(*s);
+        let due = self.run.as_ref().map(|r| s.t - r.last_node_t >= self.node_max_interval).unwrap_or(false);
+        if due {
+            self.add_node(None);
+        }
+    }
+
+    fn step_gnss(&mut self, fix: &GnssFix) {
+        let Some(earth) = self.earth.clone() else { return };
+        if self.run.is_none() {
+            if let Some(res) = self.init.feed_gnss(fix, &earth) {
+                self.start(res, earth);
+            }
+            return;
+        }
+        if let Some(r) = &self.run {
+            let s = r.ins.state;
+            let predicted = s.p_wb + s.q_wb * self.lever_b;
+            let d = (fix.p_w - predicted).norm();
+            if d > self.jump_threshold && d > 10.0 * fix.std.max() {
+                self.anomalies.record("gnss_jump", || format!("GNSS fix at t={} is {d:.1} m from the INS prediction (std {:.2} m); reweighted", fix.t, fix.std.max()));
+            }
+        }
+        self.add_node(Some(*fix));
+    }
+
+    fn new_preintegration(&self, earth: &EarthModel, node: &NavState) -> Preintegration {
+        Preintegration::new(node.t, node.bg, node.ba, earth.gravity(&node.p_wb), earth.earth_rate(), self.noise, self.last_imu)
+    }
+
+    /// The initialization's GNSS/INS batch as a window: nodes at the start of the motion and at every
+    /// fix since, joined by preintegrations of the samples between them (split at the fix times), with
+    /// the heading turned by `dyaw` about the fixes' centroid.
+    fn batch_window(&self, res: &InitResult, earth: &EarthModel, dyaw: f64) -> Option<SlidingWindow> {
+        let mut window = SlidingWindow::new(self.window_cfg.clone());
+        let fixes: Vec<Vec3> = res.nodes.iter().filter_map(|(_, f)| f.map(|f| f.p_w)).collect();
+        let centre = fixes.iter().sum::<Vec3>() / fixes.len().max(1) as f64;
+        let rz = rot_z(dyaw);
+        let turn = |n: &NavState| NavState { p_wb: rz * (n.p_wb - centre) + centre, q_wb: rz * n.q_wb, v_wb: rz * n.v_wb, ..*n };
+        let mut samples = res.samples.iter().peekable();
+        let mut before: Option<ImuSample> = None;
+        let mut prev_state: Option<NavState> = None;
+        for (state, fix) in &res.nodes {
+            let state = turn(state);
+            let pre = prev_state.map(|p| {
+                let mut pre = Preintegration::new(p.t, p.bg, p.ba, earth.gravity(&p.p_wb), earth.earth_rate(), self.noise, before);
+                while let Some(s) = samples.next_if(|s| s.t <= state.t + 1e-9) {
+                    if s.t > p.t + 1e-9 {
+                        pre.add(s);
+                        before = Some(*s);
+                    }
+                }
+                pre
+            });
+            if pre.as_ref().map(|p| p.dt <= 0.0).unwrap_or(false) {
+                continue;
+            }
+            window.push(&state, pre, *fix);
+            prev_state = Some(state);
+        }
+        let first = window.nodes().next().cloned()?;
+        let mut first_res = res.clone();
+        first_res.state = first.nav();
+        window.add_prior(initial_prior(&first_res, &first), vec![Key::Pose(first.id), Key::SpeedBias(first.id)]);
+        Some(window)
+    }
+
+    fn start(&mut self, res: InitResult, earth: EarthModel) {
+        // A 4-DoF alignment over a short, slow stretch can be far off; the batch decides among
+        // headings around the circle by its cost (the velocity heading of a land vehicle is trusted).
+        let hypotheses: Vec<f64> = if res.hypotheses > 1 { (0..res.hypotheses).map(|k| k as f64 * std::f64::consts::TAU / res.hypotheses as f64).collect() } else { vec![0.0] };
+        let mut best: Option<(f64, SlidingWindow)> = None;
+        for dyaw in hypotheses {
+            let Some(mut w) = self.batch_window(&res, &earth, dyaw) else { continue };
+            let rep = w.optimize_with(BATCH_ITERATIONS);
+            if rep.usable && best.as_ref().map(|b| rep.final_cost < b.0).unwrap_or(true) {
+                best = Some((rep.final_cost, w));
+            }
+        }
+        let Some((_, mut window)) = best else { return };
+        self.gnss_used += window.nodes().filter(|n| n.gnss.is_some()).count();
+        let done = window.trim();
+        self.finished.extend(done);
+        let newest = window.newest().map(|n| n.nav()).unwrap_or(res.state);
+        let pre = self.new_preintegration(&earth, &newest);
+        let mut ins = Ins::new(earth, newest);
+        ins.prev = self.last_imu;
+        self.run = Some(Running { ins, window, pre, since_node: Vec::new(), prev_at_node: self.last_imu, last_node_t: newest.t });
+        self.init_done_t = Some(res.state.t);
+        self.init_method = Some(res.method);
+        eprintln!("initialized at t={:.3} by {} over {} nodes", res.state.t, res.method, res.nodes.len());
+    }
+
+    fn add_node(&mut self, gnss: Option<GnssFix>) {
+        let Some(earth) = self.earth.clone() else { return };
+        let Some(r) = self.run.as_mut() else { return };
+        let state = r.ins.state;
+        let pre = std::mem::replace(&mut r.pre, Preintegration::new(state.t, state.bg, state.ba, Vec3::zeros(), Vec3::zeros(), self.noise, None));
+        if pre.dt <= 0.0 {
+            // A fix at the very time of the newest node: nothing to integrate, so no new node.
+            r.pre = pre;
+            return;
+        }
+        r.window.push(&state, Some(pre), gnss);
+        r.since_node.clear();
+        r.prev_at_node = self.last_imu;
+        r.last_node_t = state.t;
+        if gnss.is_some() {
+            self.gnss_used += 1;
+        }
+        self.optimize();
+        let Some(r) = self.run.as_ref() else { return };
+        let newest = r.window.newest().map(|n| n.nav()).unwrap_or(state);
+        let pre = self.new_preintegration(&earth, &newest);
+        if let Some(r) = self.run.as_mut() {
+            r.pre = pre;
+        }
+    }
+
+    /// Optimizes, marginalizes beyond the window size and feeds the newest state back to the INS.
+    fn optimize(&mut self) {
+        let Some(r) = self.run.as_mut() else { return };
+        let t0 = Instant::now();
+        let report = r.window.optimize();
+        let done = r.window.trim();
+        self.fgo_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        if !report.usable {
+            self.anomalies.record("fgo_unusable", || "the window optimization returned an unusable solution; INS continues".into());
+        }
+        self.finished.extend(done);
+        if let Some(newest) = r.window.newest() {
+            let state = newest.nav();
+            if state.p_wb.iter().chain(state.v_wb.iter()).all(|x| x.is_finite()) {
+                r.ins.state = state;
+                // Re-propagate through what arrived since the node (empty when optimizing in step).
+                let mut prev_s = r.prev_at_node;
+                for s in &r.since_node {
+                    r.ins.state = crate::imu::ins::mechanize(&r.ins.earth, &r.ins.state, prev_s.as_ref(), s);
+                    prev_s = Some(*s);
+                }
+            }
+        }
+    }
+
+    /// Ends the run: the nodes still in the window are final now.
+    pub fn finish(&mut self) {
+        if let Some(r) = self.run.as_mut() {
+            let nodes: Vec<Node> = r.window.nodes().cloned().collect();
+            self.finished.extend(nodes);
+            r.window = SlidingWindow::new(self.window_cfg.clone());
+        }
+    }
+}
+
+/// The first node's prior: position, world-frame attitude (tilt and yaw), velocity and biases.
+fn initial_prior(res: &InitResult, node: &Node) -> LinearPrior {
+    let r_wb = res.state.q_wb.to_rotation_matrix().into_inner();
+    // Attitude errors in the world frame: dtheta_w = R_wb dtheta_b.
+    let mut j = DMatrix::<f64>::zeros(15, 15);
+    for i in 0..3 {
+        j[(i, i)] = 1.0 / res.std_p[i];
+    }
+    let att = nalgebra::Matrix3::from_diagonal(&res.std_att_w.map(|s| 1.0 / s)) * r_wb;
+    j.view_mut((3, 3), (3, 3)).copy_from(&att);
+    for i in 6..9 {
+        j[(i, i)] = 1.0 / res.std_v;
+    }
+    for i in 9..12 {
+        j[(i, i)] = 1.0 / res.std_bg;
+    }
+    for i in 12..15 {
+        j[(i, i)] = 1.0 / res.std_ba;
+    }
+    LinearPrior::new(vec![BlockKind::Pose, BlockKind::Vector(9)], vec![node.pose.to_vec(), node.sb.to_vec()], DVector::zeros(15), j)
+}

@@ -1,0 +1,263 @@
+//! The sliding window (seed section III.D): nodes at GNSS epochs (and, later, keyframes), IMU
+//! preintegration between consecutive nodes, GNSS-RTK factors, the marginalization prior; a two-step
+//! optimization with the chi-square reweighting of GNSS outliers between the steps (III.D.5).
+use super::factors::{GnssFactor, ImuFactor, LinearPrior};
+use super::gnss_outliers::{inflation_for, GnssTest};
+use super::marginalization::{marginalize, LinearizedFactor};
+use super::state::{GnssFix, GnssObservation, Key, Node, NodeId};
+use crate::geometry::Vec3;
+use crate::imu::{NavState, Preintegration};
+use crate::solver::{linearize, BlockId, Factor, Loss, Problem, ResidualId, SolverOptions};
+use std::collections::{BTreeMap, VecDeque};
+use std::sync::Arc;
+
+#[derive(Clone, Debug)]
+pub struct WindowConfig {
+    /// Nodes kept (IC-GVINS `optimize_windows_size`).
+    pub size: usize,
+    /// GNSS antenna lever arm in the body frame, m (IC-GVINS `antlever`).
+    pub lever_arm: Vec3,
+    /// Solver iterations over both steps (IC-GVINS `optimize_num_iterations`).
+    pub iterations: usize,
+    pub gnss_test: GnssTest,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct OptimizeReport {
+    pub iterations: usize,
+    pub solver_s: f64,
+    pub reweighted: usize,
+    pub usable: bool,
+    /// Cost after the last step (half the sum of squared whitened residuals).
+    pub final_cost: f64,
+}
+
+pub struct SlidingWindow {
+    pub cfg: WindowConfig,
+    nodes: VecDeque<Node>,
+    /// `preints[i]` joins `nodes[i]` and `nodes[i + 1]`.
+    preints: VecDeque<Arc<Preintegration>>,
+    prior: Option<(LinearPrior, Vec<Key>)>,
+    next_id: NodeId,
+}
+
+struct Built {
+    problem: Problem,
+    blocks: BTreeMap<Key, BlockId>,
+    gnss: Vec<(usize, ResidualId)>,
+}
+
+impl SlidingWindow {
+    pub fn new(cfg: WindowConfig) -> Self {
+        Self { cfg, nodes: VecDeque::new(), preints: VecDeque::new(), prior: None, next_id: 0 }
+    }
+
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+    pub fn nodes(&self) -> impl Iterator<Item = &Node> {
+        self.nodes.iter()
+    }
+    pub fn newest(&self) -> Option<&Node> {
+        self.nodes.back()
+    }
+
+    /// Appends a node with the state predicted by the INS; `pre` joins it to the previous newest node
+    /// and must be given for every node but the first.
+    pub fn push(&mut self, state: &NavState, pre: Option<Preintegration>, gnss: Option<GnssFix>) -> NodeId {
+        let id = self.next_id;
+        self.next_id += 1;
+        let mut node = Node::from_nav(id, state);
+        node.gnss = gnss.map(|fix| GnssObservation { fix, inflation: 1.0 });
+        if let (Some(p), false) = (pre, self.nodes.is_empty()) {
+            self.preints.push_back(Arc::new(p));
+        }
+        self.nodes.push_back(node);
+        id
+    }
+
+    /// A prior on blocks of the window (the initialization's first-state prior).
+    pub fn add_prior(&mut self, prior: LinearPrior, keys: Vec<Key>) {
+        self.prior = Some((prior, keys));
+    }
+
+    fn index(&self, id: NodeId) -> Option<usize> {
+        let first = self.nodes.front()?.id;
+        let i = id.checked_sub(first)? as usize;
+        (i < self.nodes.len()).then_some(i)
+    }
+
+    fn value(&self, k: Key) -> Vec<f64> {
+        match (k, self.index(k.node())) {
+            (Key::Pose(_), Some(i)) => self.nodes[i].pose.to_vec(),
+            (Key::SpeedBias(_), Some(i)) => self.nodes[i].sb.to_vec(),
+            _ => Vec::new(),
+        }
+    }
+
+    fn gnss_factor(&self, obs: &GnssObservation) -> GnssFactor {
+        GnssFactor { p_w: obs.fix.p_w, std: obs.fix.std * obs.inflation, lever_b: self.cfg.lever_arm }
+    }
+
+    fn build(&self) -> Built {
+        let mut problem = Problem::new();
+        let mut blocks = BTreeMap::new();
+        for n in &self.nodes {
+            blocks.insert(Key::Pose(n.id), problem.add_block(Key::Pose(n.id).kind(), &n.pose));
+            blocks.insert(Key::SpeedBias(n.id), problem.add_block(Key::SpeedBias(n.id).kind(), &n.sb));
+        }
+        if let Some((prior, keys)) = &self.prior {
+            let ids: Vec<BlockId> = keys.iter().filter_map(|k| blocks.get(k).copied()).collect();
+            if ids.len() == keys.len() {
+                problem.add_residual(Box::new(prior.clone()), &ids, Loss::None);
+            }
+        }
+        for (i, pre) in self.preints.iter().enumerate() {
+            let (a, b) = (self.nodes[i].id, self.nodes[i + 1].id);
+            if let Some(f) = ImuFactor::new(pre.clone()) {
+                let ids = [blocks[&Key::Pose(a)], blocks[&Key::SpeedBias(a)], blocks[&Key::Pose(b)], blocks[&Key::SpeedBias(b)]];
+                problem.add_residual(Box::new(f), &ids, Loss::None);
+            }
+        }
+        let mut gnss = Vec::new();
+        for (i, n) in self.nodes.iter().enumerate() {
+            if let Some(obs) = &n.gnss {
+                let id = problem.add_residual(Box::new(self.gnss_factor(obs)), &[blocks[&Key::Pose(n.id)]], Loss::Huber(self.cfg.gnss_test.huber));
+                gnss.push((i, id));
+            }
+        }
+        Built { problem, blocks, gnss }
+    }
+
+    fn write_back(&mut self, b: &Built) {
+        for n in self.nodes.iter_mut() {
+            n.pose.copy_from_slice(b.problem.value(b.blocks[&Key::Pose(n.id)]));
+            n.sb.copy_from_slice(b.problem.value(b.blocks[&Key::SpeedBias(n.id)]));
+        }
+    }
+
+    /// The two-step optimization: solve, reweight GNSS outliers by the chi-square test, solve again if
+    /// any weight changed; then re-integrate the intervals whose bias estimate moved far.
+    pub fn optimize(&mut self) -> OptimizeReport {
+        self.optimize_with(self.cfg.iterations)
+    }
+
+    /// `optimize` with a given iteration budget (the initialization's batch takes more).
+    pub fn optimize_with(&mut self, iterations: usize) -> OptimizeReport {
+        let mut report = OptimizeReport::default();
+        if self.nodes.is_empty() {
+            return report;
+        }
+        let half = (iterations / 2).max(1);
+        let opts = SolverOptions { max_iterations: half, ..SolverOptions::default() };
+        let mut built = self.build();
+        let s = built.problem.solve(&opts);
+        report.iterations += s.iterations as usize;
+        report.solver_s += s.time_s;
+        report.usable = s.usable;
+        report.final_cost = s.final_cost;
+        if s.usable {
+            self.write_back(&built);
+        }
+        // Reweight from the residuals against each fix's own std, so that a fix inflated while the
+        // estimate was poor regains its weight once the estimate agrees with it.
+        let mut changed = false;
+        for (i, rid) in &built.gnss {
+            let Some(r) = built.problem.evaluate_residual(*rid, 3) else { continue };
+            let Some(obs) = self.nodes[*i].gnss.as_mut() else { continue };
+            let chi2_own = r.iter().map(|x| x * x).sum::<f64>() * obs.inflation * obs.inflation;
+            let inflation = inflation_for(chi2_own, &self.cfg.gnss_test);
+            if inflation > 1.0 {
+                report.reweighted += 1;
+            }
+            if (inflation - obs.inflation).abs() > 1e-3 * obs.inflation {
+                obs.inflation = inflation;
+                changed = true;
+            }
+        }
+        if changed {
+            built = self.build();
+            let s = built.problem.solve(&SolverOptions { max_iterations: iterations.saturating_sub(half).max(1), ..opts });
+            report.iterations += s.iterations as usize;
+            report.solver_s += s.time_s;
+            report.usable = s.usable;
+            report.final_cost = s.final_cost;
+            if s.usable {
+                self.write_back(&built);
+            }
+        }
+        for i in 0..self.preints.len() {
+            let (bg, ba) = (self.nodes[i].bg(), self.nodes[i].ba());
+            let pre = Arc::make_mut(&mut self.preints[i]);
+            pre.maybe_reintegrate(&bg, &ba);
+        }
+        report
+    }
+
+    /// Marginalizes the oldest node into the prior and returns it as finally estimated.
+    pub fn marginalize_oldest(&mut self) -> Option<Node> {
+        let oldest = self.nodes.front()?.clone();
+        let marg = [Key::Pose(oldest.id), Key::SpeedBias(oldest.id)];
+        let mut factors = Vec::new();
+        let vals = |w: &Self, keys: &[Key]| -> Vec<Vec<f64>> { keys.iter().map(|k| w.value(*k)).collect() };
+        let mut push = |f: &dyn Factor, keys: Vec<Key>, loss: Loss, w: &Self| {
+            let v = vals(w, &keys);
+            let refs: Vec<&[f64]> = v.iter().map(|x| x.as_slice()).collect();
+            if let Some(mut lin) = linearize(f, &refs) {
+                if let Loss::Huber(d) = loss {
+                    // Iteratively reweighted: scale by sqrt(rho'(s)) as the solver saw it.
+                    let s = lin.residuals.norm_squared();
+                    if s > d * d {
+                        let w = (d / s.sqrt()).sqrt();
+                        lin.residuals *= w;
+                        lin.jacobians.iter_mut().for_each(|j| *j *= w);
+                    }
+                }
+                factors.push(LinearizedFactor { keys, lin });
+            }
+        };
+        if let Some((prior, keys)) = &self.prior {
+            if keys.iter().any(|k| marg.contains(k)) {
+                push(prior, keys.clone(), Loss::None, self);
+            }
+        }
+        if let (Some(pre), true) = (self.preints.front(), self.nodes.len() > 1) {
+            if let Some(f) = ImuFactor::new(pre.clone()) {
+                let b = self.nodes[1].id;
+                push(&f, vec![marg[0], marg[1], Key::Pose(b), Key::SpeedBias(b)], Loss::None, self);
+            }
+        }
+        if let Some(obs) = &oldest.gnss {
+            push(&self.gnss_factor(obs), vec![marg[0]], Loss::Huber(self.cfg.gnss_test.huber), self);
+        }
+        let prior_touches_marg = self.prior.as_ref().map(|(_, k)| k.iter().any(|k| marg.contains(k))).unwrap_or(false);
+        let new_prior = marginalize(&factors, &marg, |k| self.value(k));
+        if prior_touches_marg || new_prior.is_some() {
+            self.prior = new_prior;
+        }
+        self.nodes.pop_front();
+        if !self.preints.is_empty() {
+            self.preints.pop_front();
+        }
+        Some(oldest)
+    }
+
+    /// Nodes beyond the window size are marginalized, oldest first.
+    pub fn trim(&mut self) -> Vec<Node> {
+        let mut out = Vec::new();
+        while self.nodes.len() > self.cfg.size.max(2) {
+            if let Some(n) = self.marginalize_oldest() {
+                out.push(n);
+            }
+        }
+        out
+    }
+
+    /// The node's GNSS observations currently reweighted as outliers.
+    pub fn reweighted_fixes(&self) -> usize {
+        self.nodes.iter().filter(|n| n.gnss.map(|g| g.inflation > 1.0).unwrap_or(false)).count()
+    }
+}

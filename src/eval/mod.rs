@@ -1,0 +1,148 @@
+//! Trajectory evaluation as `evo_ape` computes it: timestamp association (nearest stamp of the longer
+//! trajectory within 10 ms, for each stamp of the shorter), optional SE(3) Umeyama alignment of the
+//! estimate onto the truth, ATE = RMSE of position differences (m), ARE = RMSE of the rotation angle of
+//! `q_ref^-1 q_est` (deg).
+pub mod align;
+pub mod plot;
+
+use crate::anomaly::Anomalies;
+use crate::geometry::{Quat, Vec3};
+use crate::io::tum::Pose;
+use serde::Serialize;
+use std::path::Path;
+
+pub const MAX_DIFF_S: f64 = 0.01;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Alignment {
+    Se3,
+    None,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Metrics {
+    pub pairs: usize,
+    pub ate_m: f64,
+    pub ate_max_m: f64,
+    pub are_deg: f64,
+    pub alignment: String,
+}
+
+/// Index pairs (ref, est) matched by time.
+pub fn associate(reference: &[Pose], estimate: &[Pose], max_diff: f64) -> Vec<(usize, usize)> {
+    let est_longer = estimate.len() > reference.len();
+    let (short, long) = if est_longer { (reference, estimate) } else { (estimate, reference) };
+    let mut out = Vec::new();
+    for (i, s) in short.iter().enumerate() {
+        let k = long.partition_point(|p| p.0 < s.0);
+        let best = [k.wrapping_sub(1), k]
+            .into_iter()
+            .filter(|&j| j < long.len())
+            .min_by(|&a, &b| (long[a].0 - s.0).abs().total_cmp(&(long[b].0 - s.0).abs()));
+        if let Some(j) = best {
+            if (long[j].0 - s.0).abs() <= max_diff {
+                out.push(if est_longer { (i, j) } else { (j, i) });
+            }
+        }
+    }
+    out
+}
+
+/// The pose errors over time after association and alignment: (t, position error m, angle deg).
+pub fn errors(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<Vec<(f64, f64, f64)>, String> {
+    let pairs = associate(reference, estimate, MAX_DIFF_S);
+    if pairs.len() < 3 {
+        return Err(format!("only {} poses match in time (within {} s); are both files on the same clock?", pairs.len(), MAX_DIFF_S));
+    }
+    let (r, t) = match alignment {
+        Alignment::Se3 => {
+            let src: Vec<Vec3> = pairs.iter().map(|&(_, j)| estimate[j].1).collect();
+            let dst: Vec<Vec3> = pairs.iter().map(|&(i, _)| reference[i].1).collect();
+            align::umeyama_se3(&src, &dst).ok_or("alignment failed (degenerate trajectory)")?
+        }
+        Alignment::None => (Quat::identity(), Vec3::zeros()),
+    };
+    Ok(pairs
+        .iter()
+        .map(|&(i, j)| {
+            let (tr, pr, qr) = reference[i];
+            let (_, pe, qe) = estimate[j];
+            let p = r * pe + t;
+            let q = r * qe;
+            (tr, (pr - p).norm(), qr.angle_to(&q).to_degrees())
+        })
+        .collect())
+}
+
+pub fn evaluate(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<Metrics, String> {
+    let e = errors(reference, estimate, alignment)?;
+    let n = e.len() as f64;
+    Ok(Metrics {
+        pairs: e.len(),
+        ate_m: (e.iter().map(|x| x.1 * x.1).sum::<f64>() / n).sqrt(),
+        ate_max_m: e.iter().map(|x| x.1).fold(0.0, f64::max),
+        are_deg: (e.iter().map(|x| x.2 * x.2).sum::<f64>() / n).sqrt(),
+        alignment: match alignment {
+            Alignment::Se3 => "se3".into(),
+            Alignment::None => "none".into(),
+        },
+    })
+}
+
+/// The evaluation as an SVG (top view and error over time).
+pub fn plot_svg(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<String, String> {
+    let pairs = associate(reference, estimate, MAX_DIFF_S);
+    let e = errors(reference, estimate, alignment)?;
+    let (r, t) = match alignment {
+        Alignment::Se3 => {
+            let src: Vec<Vec3> = pairs.iter().map(|&(_, j)| estimate[j].1).collect();
+            let dst: Vec<Vec3> = pairs.iter().map(|&(i, _)| reference[i].1).collect();
+            align::umeyama_se3(&src, &dst).ok_or("alignment failed")?
+        }
+        Alignment::None => (Quat::identity(), Vec3::zeros()),
+    };
+    let truth: Vec<(f64, f64)> = pairs.iter().map(|&(i, _)| (reference[i].1.x, reference[i].1.y)).collect();
+    let est: Vec<(f64, f64)> = pairs.iter().map(|&(_, j)| { let p = r * estimate[j].1 + t; (p.x, p.y) }).collect();
+    let err: Vec<(f64, f64)> = e.iter().map(|x| (x.0, x.1)).collect();
+    Ok(plot::svg("icgvins eval", &truth, &est, &err))
+}
+
+/// Reads a trajectory in TUM or EuRoC ASL (nanosecond CSV) format.
+pub fn read_trajectory(path: &Path) -> Result<Vec<Pose>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let first = text.lines().map(str::trim).find(|l| !l.is_empty() && !l.starts_with('#')).unwrap_or("");
+    let mut an = Anomalies::default();
+    let mut poses = if first.contains(',') && first.split(',').next().and_then(|s| s.trim().parse::<f64>().ok()).map(|t| t > 1e12).unwrap_or(false) {
+        crate::io::euroc::read_groundtruth(path, &mut an)?
+    } else {
+        crate::io::tum::read(path, &mut an)?
+    };
+    poses.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if poses.is_empty() {
+        return Err(format!("{}: no poses", path.display()));
+    }
+    Ok(poses)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::rot_z;
+
+    #[test]
+    fn se3_alignment_removes_a_rigid_transform_and_none_keeps_it() {
+        let truth: Vec<Pose> = (0..100)
+            .map(|k| {
+                let t = k as f64 * 0.1;
+                (t, Vec3::new(t.sin() * 5.0, t.cos() * 3.0, 0.1 * t), Quat::from_euler_angles(0.0, 0.0, t))
+            })
+            .collect();
+        let (r, tr) = (rot_z(0.5), Vec3::new(10.0, -3.0, 2.0));
+        let est: Vec<Pose> = truth.iter().map(|(t, p, q)| (*t + 0.002, r * p + tr, r * q)).collect();
+        let m = evaluate(&truth, &est, Alignment::Se3).unwrap();
+        assert_eq!(m.pairs, 100);
+        assert!(m.ate_m < 1e-9 && m.are_deg < 1e-6, "{m:?}");
+        let m = evaluate(&truth, &est, Alignment::None).unwrap();
+        assert!(m.ate_m > 5.0 && (m.are_deg - 0.5f64.to_degrees()).abs() < 1e-6);
+    }
+}

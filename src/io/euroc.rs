@@ -1,0 +1,36 @@
+//! EuRoC ASL files: `imu0/data.csv` (t[ns], gyro xyz, accel xyz) and `state_groundtruth_estimate0`
+//! (t[ns], p xyz, q wxyz, ...).
+use super::text::for_each_row;
+use crate::anomaly::Anomalies;
+use crate::geometry::{Quat, Vec3};
+use crate::imu::sanitize::RawImu;
+use nalgebra::Quaternion;
+use std::path::Path;
+
+/// Nanoseconds to seconds; the integer part goes through i128 so no precision is lost before the
+/// division.
+fn ns_to_s(v: f64, raw: &str) -> f64 {
+    let first = raw.split(|c: char| c == ',' || c.is_whitespace()).next().unwrap_or("");
+    match first.parse::<i128>() {
+        Ok(ns) => (ns / 1_000_000_000) as f64 + (ns % 1_000_000_000) as f64 * 1e-9,
+        Err(_) => v * 1e-9,
+    }
+}
+
+pub fn read_imu(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<RawImu>, String> {
+    let mut out = Vec::new();
+    for_each_row(path, 7, "imu_malformed_line", anomalies, |v, raw| {
+        out.push(RawImu::Rate { t: ns_to_s(v[0], raw), gyro: Vec3::new(v[1], v[2], v[3]), accel: Vec3::new(v[4], v[5], v[6]) });
+    })?;
+    Ok(out)
+}
+
+/// Ground truth poses (t, p, q) from an EuRoC ASL ground-truth CSV.
+pub fn read_groundtruth(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<(f64, Vec3, Quat)>, String> {
+    let mut out = Vec::new();
+    for_each_row(path, 8, "gt_malformed_line", anomalies, |v, raw| {
+        let q = Quat::from_quaternion(Quaternion::new(v[4], v[5], v[6], v[7]));
+        out.push((ns_to_s(v[0], raw), Vec3::new(v[1], v[2], v[3]), q));
+    })?;
+    Ok(out)
+}

@@ -1,0 +1,56 @@
+//! The run's output files in `--out DIR`: `trajectory.tum` (real-time INS at IMU rate),
+//! `keyframes.tum` (each window node's final estimate), `gvins.nav` (IC-GVINS nav format).
+use crate::estimator::state::Node;
+use crate::geo::LocalFrame;
+use crate::imu::NavState;
+use crate::io::{nav, tum};
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+pub struct Outputs {
+    trajectory: BufWriter<File>,
+    keyframes: BufWriter<File>,
+    nav: BufWriter<File>,
+    pub realtime_count: usize,
+    pub keyframe_count: usize,
+}
+
+fn create(dir: &Path, name: &str) -> Result<BufWriter<File>, String> {
+    let p = dir.join(name);
+    File::create(&p).map(BufWriter::new).map_err(|e| format!("cannot create {}: {e}", p.display()))
+}
+
+impl Outputs {
+    pub fn create(dir: &Path) -> Result<Self, String> {
+        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create output directory {}: {e}", dir.display()))?;
+        let mut trajectory = create(dir, "trajectory.tum")?;
+        let mut keyframes = create(dir, "keyframes.tum")?;
+        let nav = create(dir, "gvins.nav")?;
+        let header = "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the origin)";
+        writeln!(trajectory, "{header}").map_err(|e| e.to_string())?;
+        writeln!(keyframes, "{header}").map_err(|e| e.to_string())?;
+        Ok(Self { trajectory, keyframes, nav, realtime_count: 0, keyframe_count: 0 })
+    }
+
+    pub fn realtime(&mut self, frame: &LocalFrame, s: &NavState) -> Result<(), String> {
+        tum::write_pose(&mut self.trajectory, s.t, &s.p_wb, &s.q_wb).map_err(|e| e.to_string())?;
+        nav::write_state(&mut self.nav, frame, s).map_err(|e| e.to_string())?;
+        self.realtime_count += 1;
+        Ok(())
+    }
+
+    pub fn keyframe(&mut self, n: &Node) -> Result<(), String> {
+        let s = n.nav();
+        tum::write_pose(&mut self.keyframes, s.t, &s.p_wb, &s.q_wb).map_err(|e| e.to_string())?;
+        self.keyframe_count += 1;
+        Ok(())
+    }
+
+    pub fn flush(&mut self) -> Result<(), String> {
+        for w in [&mut self.trajectory, &mut self.keyframes, &mut self.nav] {
+            w.flush().map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,127 @@
+//! Deterministic replay of recorded IMU and GNSS files: readings go to the navigator in time order,
+//! one thread, so the same input always gives the same files.
+use super::outputs::Outputs;
+use super::summary::{Stat, Summary};
+use crate::anomaly::Anomalies;
+use crate::config::Config;
+use crate::estimator::navigator::{GeodeticFix, Navigator};
+use crate::imu::sample::SensorToBody;
+use crate::imu::sanitize::{ImuSanitizer, RawImu};
+use crate::io::{euroc, i2nav};
+use std::path::Path;
+use std::time::Instant;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    Gvins,
+    Vins,
+    Gins,
+}
+
+impl Mode {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Mode::Gvins => "gvins",
+            Mode::Vins => "vins",
+            Mode::Gins => "gins",
+        }
+    }
+}
+
+/// EuRoC CSV (rates, comma separated, ns stamps) or i2Nav text (increments, white space).
+pub fn read_imu_file(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<RawImu>, String> {
+    let text_start = {
+        use std::io::Read;
+        let mut f = crate::io::text::open(path)?;
+        let mut buf = [0u8; 4096];
+        let n = f.get_mut().read(&mut buf).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        String::from_utf8_lossy(&buf[..n]).into_owned()
+    };
+    let first = text_start.lines().map(str::trim).find(|l| !l.is_empty() && !l.starts_with('#') && !l.starts_with('%')).unwrap_or("");
+    if first.contains(',') {
+        euroc::read_imu(path, anomalies)
+    } else {
+        i2nav::read_imu(path, anomalies)
+    }
+}
+
+pub fn run_files(cfg: &Config, imu_path: &Path, gnss_path: &Path, out: &Path, mode: Mode) -> Result<Summary, String> {
+    if mode != Mode::Gins {
+        return Err(format!("mode {} needs camera images, which come from a bag (--bag); with --imu/--gnss use --mode gins", mode.name()));
+    }
+    let wall = Instant::now();
+    let mut anomalies = Anomalies::default();
+    let imu = read_imu_file(imu_path, &mut anomalies)?;
+    let gnss = i2nav::read_gnss(gnss_path, &mut anomalies)?;
+    if imu.is_empty() {
+        return Err(format!("{}: no IMU data rows", imu_path.display()));
+    }
+    replay(cfg, &imu, &gnss, out, mode, anomalies, wall)
+}
+
+/// Runs the navigator over time-ordered readings and writes the outputs.
+pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], out: &Path, mode: Mode, anomalies: Anomalies, wall: Instant) -> Result<Summary, String> {
+    let mut outputs = Outputs::create(out)?;
+    let r_bs = SensorToBody(nalgebra::Matrix3::from_row_slice(&cfg.imu_to_body));
+    let mut sanitizer = ImuSanitizer::new(r_bs, cfg.imudatarate);
+    let mut nav = Navigator::new(cfg, anomalies);
+    let mut gi = 0;
+    let mut samples = 0;
+    let mut last_status = String::new();
+    for raw in imu {
+        while gi < gnss.len() && gnss[gi].t <= raw.t() {
+            nav.feed_gnss(&gnss[gi]);
+            gi += 1;
+        }
+        for s in sanitizer.push(raw, &mut nav.anomalies) {
+            samples += 1;
+            nav.feed_imu(&s);
+        }
+        if !nav.initialized() && nav.init_status() != last_status {
+            last_status = nav.init_status().to_string();
+        }
+        drain(&mut nav, &mut outputs)?;
+    }
+    nav.finish();
+    drain(&mut nav, &mut outputs)?;
+    outputs.flush()?;
+    if !nav.initialized() {
+        eprintln!("warning: the initialization did not complete: {last_status}");
+    }
+    let t_first = imu.iter().map(|r| r.t()).find(|t| t.is_finite()).unwrap_or(0.0);
+    let t_last = imu.iter().rev().map(|r| r.t()).find(|t| t.is_finite()).unwrap_or(0.0);
+    let summary = Summary {
+        mode: mode.name().into(),
+        imu_samples: samples,
+        gnss_fixes: gnss.len(),
+        gnss_used: nav.gnss_used,
+        frames: 0,
+        keyframes: outputs.keyframe_count,
+        realtime_poses: outputs.realtime_count,
+        init_time_s: nav.init_done_t.zip(nav.first_imu_t).map(|(a, b)| a - b),
+        init_method: nav.init_method.map(str::to_string),
+        wall_s: wall.elapsed().as_secs_f64(),
+        data_s: t_last - t_first,
+        frontend_ms: Stat::default(),
+        fgo_ms: Stat::of(&nav.fgo_ms),
+        landmarks_per_keyframe: Default::default(),
+        dropped_frames: 0,
+        anomalies: nav.anomalies.counts().iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+        origin: nav.frame().map(|f| [f.origin.lat.to_degrees(), f.origin.lon.to_degrees(), f.origin.h]),
+    };
+    let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("summary.json"), json + "\n").map_err(|e| format!("cannot write summary.json: {e}"))?;
+    Ok(summary)
+}
+
+fn drain(nav: &mut Navigator, outputs: &mut Outputs) -> Result<(), String> {
+    if let Some(frame) = nav.frame().cloned() {
+        for s in nav.realtime.drain(..) {
+            outputs.realtime(&frame, &s)?;
+        }
+    }
+    for n in nav.finished.drain(..) {
+        outputs.keyframe(&n)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,50 @@
+//! `summary.json`: what a run processed, how long it took and what it had to skip.
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+#[derive(Clone, Debug, Serialize, Default)]
+pub struct Stat {
+    pub median: Option<f64>,
+    pub p95: Option<f64>,
+}
+
+impl Stat {
+    /// Median and 95th percentile (nearest rank); None for no samples.
+    pub fn of(values: &[f64]) -> Self {
+        if values.is_empty() {
+            return Self::default();
+        }
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| v[((q * (v.len() - 1) as f64).round() as usize).min(v.len() - 1)];
+        Self { median: Some(at(0.5)), p95: Some(at(0.95)) }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Default)]
+pub struct MinMean {
+    pub min: Option<f64>,
+    pub mean: Option<f64>,
+}
+
+#[derive(Clone, Debug, Serialize, Default)]
+pub struct Summary {
+    pub mode: String,
+    pub imu_samples: usize,
+    pub gnss_fixes: usize,
+    pub gnss_used: usize,
+    pub frames: usize,
+    pub keyframes: usize,
+    pub realtime_poses: usize,
+    /// Seconds of data before the initialization completed.
+    pub init_time_s: Option<f64>,
+    pub init_method: Option<String>,
+    pub wall_s: f64,
+    pub data_s: f64,
+    pub frontend_ms: Stat,
+    pub fgo_ms: Stat,
+    pub landmarks_per_keyframe: MinMean,
+    pub dropped_frames: usize,
+    pub anomalies: BTreeMap<String, u64>,
+    pub origin: Option<[f64; 3]>,
+}
