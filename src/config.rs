@@ -142,8 +142,6 @@ impl Default for InitConfig {
 pub struct GnssConfig {
     /// Chi-square threshold of the outlier test (3 dof, 95 %).
     pub chi2: f64,
-    /// Huber threshold on the whitened GNSS residual.
-    pub huber: f64,
     /// A fix this far (m) from the INS prediction with a std claiming far better is counted as a jump
     /// (it still enters, reweighted by the chi-square test).
     pub jump_threshold: f64,
@@ -151,7 +149,7 @@ pub struct GnssConfig {
 
 impl Default for GnssConfig {
     fn default() -> Self {
-        Self { chi2: 7.815, huber: 7.815f64.sqrt(), jump_threshold: 10.0 }
+        Self { chi2: 7.815, jump_threshold: 10.0 }
     }
 }
 

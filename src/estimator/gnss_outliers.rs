@@ -1,18 +1,20 @@
 //! GNSS outliers are reweighted, not removed (seed III.D.5): after the first optimization a fix whose
 //! whitened residual fails the chi-square test (3 dof, 95 %: 7.815) has its std inflated by
 //! sqrt(chi2 / 7.815), so a multipath jump loses its pull while a valid fix is never thrown away.
+//! The first step is purely quadratic on purpose: after a GNSS outage the state is uncertain and the
+//! returning fixes must be able to pull it back (a robust loss would cap their pull, the test would then
+//! find them far from the state and inflate them, and the estimate would never come back); an outlier
+//! against a well-known state moves it little, fails the test and loses its weight for the second step.
 
 #[derive(Clone, Copy, Debug)]
 pub struct GnssTest {
     /// Chi-square threshold (3 dof).
     pub chi2: f64,
-    /// Huber threshold on the whitened residual norm during the solve.
-    pub huber: f64,
 }
 
 impl Default for GnssTest {
     fn default() -> Self {
-        Self { chi2: 7.815, huber: 7.815f64.sqrt() }
+        Self { chi2: 7.815 }
     }
 }
 

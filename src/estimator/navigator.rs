@@ -73,7 +73,7 @@ impl Navigator {
             size: cfg.optimize_windows_size,
             lever_arm: lever_b,
             iterations: cfg.optimize_num_iterations,
-            gnss_test: GnssTest { chi2: cfg.gnss.chi2, huber: cfg.gnss.huber },
+            gnss_test: GnssTest { chi2: cfg.gnss.chi2 },
         };
         let earth = cfg.origin.map(|o| EarthModel {
             frame: LocalFrame::new(Geodetic::from_degrees(o[0], o[1], o[2])),

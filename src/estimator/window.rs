@@ -125,7 +125,7 @@ impl SlidingWindow {
         let mut gnss = Vec::new();
         for (i, n) in self.nodes.iter().enumerate() {
             if let Some(obs) = &n.gnss {
-                let id = problem.add_residual(Box::new(self.gnss_factor(obs)), &[blocks[&Key::Pose(n.id)]], Loss::Huber(self.cfg.gnss_test.huber));
+                let id = problem.add_residual(Box::new(self.gnss_factor(obs)), &[blocks[&Key::Pose(n.id)]], Loss::None);
                 gnss.push((i, id));
             }
         }
@@ -231,7 +231,7 @@ impl SlidingWindow {
             }
         }
         if let Some(obs) = &oldest.gnss {
-            push(&self.gnss_factor(obs), vec![marg[0]], Loss::Huber(self.cfg.gnss_test.huber), self);
+            push(&self.gnss_factor(obs), vec![marg[0]], Loss::None, self);
         }
         let prior_touches_marg = self.prior.as_ref().map(|(_, k)| k.iter().any(|k| marg.contains(k))).unwrap_or(false);
         let new_prior = marginalize(&factors, &marg, |k| self.value(k));

@@ -1,0 +1,74 @@
+//! INS-generated truth: an IMU sequence propagated by the INS gives exact states; fed the same IMU and
+//! fixes at the true antenna positions, the whole estimator (initialization, window, marginalization,
+//! feedback) must reproduce them. Catches any inconsistency between mechanization, preintegration,
+//! factors and marginalization (an overconfident or lossy prior shows as a drifting heading).
+use icgvins::anomaly::Anomalies;
+use icgvins::config::Config;
+use icgvins::estimator::navigator::{GeodeticFix, Navigator};
+use icgvins::geo::{Geodetic, LocalFrame};
+use icgvins::geometry::{Quat, Vec3};
+use icgvins::imu::ins::{EarthModel, Ins, NavState};
+use icgvins::imu::ImuSample;
+
+/// The truth's world origin; without it the first fix (the antenna, not the IMU) would be the origin.
+const ORIGIN: &str = "origin: [30.5, 114.3, 20.0]";
+
+fn run(heading: &str, lever: [f64; 3]) -> (f64, f64) {
+    let frame = LocalFrame::new(Geodetic::from_degrees(30.5, 114.3, 20.0));
+    let earth = EarthModel { frame: frame.clone(), with_earth_rate: true };
+    let s0 = NavState { t: 0.0, p_wb: Vec3::zeros(), q_wb: Quat::from_euler_angles(0.01, -0.02, 0.8), v_wb: Vec3::zeros(), bg: Vec3::zeros(), ba: Vec3::zeros() };
+    let mut truth = Ins::new(earth.clone(), s0);
+    let dt = 0.005;
+    let (mut imu, mut states) = (Vec::new(), Vec::new());
+    for k in 1..=(60.0 / dt) as usize {
+        let t = k as f64 * dt;
+        // At rest for 5 s, then driving with turns and sideways accelerations.
+        let (w_b, a_b) = if t < 5.0 {
+            (Vec3::zeros(), Vec3::zeros())
+        } else {
+            (Vec3::new(0.0, 0.01 * (0.7 * t).sin(), 0.1 * (0.3 * t).sin()), Vec3::new(0.5 * (0.2 * t).cos(), 0.2 * (0.5 * t).sin(), 0.05 * t.sin()))
+        };
+        let st = truth.state;
+        let w_ie = earth.earth_rate();
+        let f = a_b - st.q_wb.inverse() * (earth.gravity(&st.p_wb) - 2.0 * w_ie.cross(&st.v_wb));
+        let s = ImuSample { t, dt, dtheta: (w_b + st.q_wb.inverse() * w_ie) * dt, dvel: f * dt };
+        truth.propagate(&s);
+        imu.push(s);
+        states.push(truth.state);
+    }
+    let yaml = format!(
+        "imudatarate: 200\nimumodel: {{arw: 0.05, vrw: 0.05, gbstd: 5, abstd: 500, corrtime: 1}}\nantlever: [{}, {}, {}]\n{ORIGIN}\noptimize_windows_size: 10\ninit: {{heading: {heading}}}\n",
+        lever[0], lever[1], lever[2]
+    );
+    let cfg = Config::from_yaml(&yaml).unwrap();
+    let mut nav = Navigator::new(&cfg, Anomalies::quiet());
+    let lever = Vec3::from(lever);
+    let (mut max_p, mut max_att) = (0.0f64, 0.0f64);
+    for (k, (s, st)) in imu.iter().zip(&states).enumerate() {
+        // 10 Hz fixes at sample times, 2 cm std but exact.
+        if (k + 1) % 20 == 0 {
+            let ant = st.p_wb + st.q_wb * lever;
+            nav.feed_gnss(&GeodeticFix { t: st.t, pos: frame.to_geodetic(&ant), std_ned: Vec3::repeat(0.02) });
+        }
+        nav.feed_imu(s);
+        for e in nav.realtime.drain(..) {
+            // The heading converges as the turns make it observable; judge the last 10 s.
+            if e.t > 50.0 {
+                max_p = max_p.max((e.p_wb - st.p_wb).norm());
+                max_att = max_att.max(e.q_wb.angle_to(&st.q_wb).to_degrees());
+            }
+        }
+    }
+    assert!(nav.initialized(), "initialization: {}", nav.init_status());
+    (max_p, max_att)
+}
+
+#[test]
+fn estimator_reproduces_ins_generated_truth() {
+    for (heading, lever) in [("velocity", [0.0, 0.0, 0.0]), ("velocity", [0.3, -0.2, -0.5]), ("alignment", [0.0, 0.0, 0.0]), ("alignment", [0.3, -0.2, -0.5])] {
+        let (p, att) = run(heading, lever);
+        println!("{heading}: max position error {p:.2e} m, attitude {att:.2e} deg over the last 10 s");
+        assert!(p < 5e-3, "{heading}: position error {p} m");
+        assert!(att < 0.05, "{heading}: attitude error {att} deg");
+    }
+}
