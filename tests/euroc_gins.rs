@@ -140,8 +140,9 @@ fn bad_input_is_counted_not_fatal() {
     }
     let m = metrics(&truth, &out.join("trajectory.tum"));
     println!("with bad input: ATE {:.3} m ARE {:.2} deg", m.ate_m, m.are_deg);
-    // A complete run that does not diverge (a diverged GNSS/INS is kilometres off).
-    assert!(m.ate_m.is_finite() && m.ate_m < 5.0, "bad input made the run diverge: ATE {} m", m.ate_m);
+    // Bridged gaps carry the uncertainty of unmeasured motion and jumps are reweighted, so the run
+    // stays close to the clean one (0.12 m): a 2 s IMU hole in flight costs decimetres, not kilometres.
+    assert!(m.ate_m.is_finite() && m.ate_m < 0.5, "bad input spoiled the run: ATE {} m", m.ate_m);
 }
 
 #[test]

@@ -31,7 +31,7 @@ fn run(heading: &str, lever: [f64; 3]) -> (f64, f64) {
         let st = truth.state;
         let w_ie = earth.earth_rate();
         let f = a_b - st.q_wb.inverse() * (earth.gravity(&st.p_wb) - 2.0 * w_ie.cross(&st.v_wb));
-        let s = ImuSample { t, dt, dtheta: (w_b + st.q_wb.inverse() * w_ie) * dt, dvel: f * dt };
+        let s = ImuSample::new(t, dt, (w_b + st.q_wb.inverse() * w_ie) * dt, f * dt);
         truth.propagate(&s);
         imu.push(s);
         states.push(truth.state);

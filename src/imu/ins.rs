@@ -93,12 +93,7 @@ mod tests {
         let g = frame.gravity(&Vec3::zeros());
         let dt = 0.005;
         // Stationary in the Earth-fixed frame: the gyro reads the Earth rate, the accelerometers -g.
-        let imu = |t: f64| ImuSample {
-            t,
-            dt,
-            dtheta: q_wb.inverse() * frame.earth_rate() * dt,
-            dvel: q_wb.inverse() * (-g) * dt,
-        };
+        let imu = |t: f64| ImuSample::new(t, dt, q_wb.inverse() * frame.earth_rate() * dt, q_wb.inverse() * (-g) * dt);
         let start = NavState { t: 0.0, p_wb: Vec3::zeros(), q_wb, v_wb: Vec3::zeros(), bg: Vec3::zeros(), ba: Vec3::zeros() };
         let mut drift = [0.0; 2];
         for (i, with_earth_rate) in [true, false].into_iter().enumerate() {

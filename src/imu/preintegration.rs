@@ -17,6 +17,9 @@ pub type Mat15 = SMatrix<f64, 15, 15>;
 /// second-order error is not.
 pub const REINTEGRATE_GYRO: f64 = 1e-4;
 pub const REINTEGRATE_ACCEL: f64 = 1e-3;
+/// Angular rate and acceleration a platform may change by during an IMU data gap (rad/s, m/s^2).
+const GAP_GYRO_STD: f64 = 0.3;
+const GAP_ACCEL_STD: f64 = 2.0;
 
 #[derive(Clone, Debug)]
 pub struct Preintegration {
@@ -105,13 +108,15 @@ impl Preintegration {
         a.fixed_view_mut::<3, 3>(6, 3).copy_from(&(-r * sk));
         a.fixed_view_mut::<3, 3>(6, 9).copy_from(&(r * dinc_dbg));
         a.fixed_view_mut::<3, 3>(6, 12).copy_from(&(r * dinc_dba));
-        let qa = self.noise.arw.powi(2) * dt;
-        let qv = self.noise.vrw.powi(2) * dt;
+        // A bridged sample's held rates are a guess: add the error of unmeasured motion over its gap
+        // (fully correlated across the gap, so its variance grows with the gap's square).
+        let qa = self.noise.arw.powi(2) * dt + GAP_GYRO_STD.powi(2) * dt * s.gap;
+        let qv = self.noise.vrw.powi(2) * dt + GAP_ACCEL_STD.powi(2) * dt * s.gap;
         let mut q = Mat15::zeros();
         let jq = jr * jr.transpose() * qa;
         q.fixed_view_mut::<3, 3>(3, 3).copy_from(&jq);
         q.fixed_view_mut::<3, 3>(6, 6).copy_from(&(Mat3::identity() * qv));
-        q.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Mat3::identity() * qv * 0.25 * dt * dt));
+        q.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Mat3::identity() * qv * dt * dt / 3.0));
         q.fixed_view_mut::<3, 3>(0, 6).copy_from(&(Mat3::identity() * qv * 0.5 * dt));
         q.fixed_view_mut::<3, 3>(6, 0).copy_from(&(Mat3::identity() * qv * 0.5 * dt));
         for i in 9..12 {
@@ -180,7 +185,7 @@ mod tests {
             let t = k as f64 * dt;
             let w = Vec3::new(0.3 * t.sin(), 0.2, -0.4 * t.cos());
             let f = Vec3::new(1.0 + t, -0.5 * t, -9.8);
-            pre.add(&ImuSample { t, dt, dtheta: w * dt, dvel: f * dt });
+            pre.add(&ImuSample::new(t, dt, w * dt, f * dt));
         }
         let dbg = Vec3::new(1e-5, -2e-5, 1.5e-5);
         let dba = Vec3::new(2e-4, 1e-4, -3e-4);

@@ -13,19 +13,26 @@ pub struct ImuSample {
     pub dtheta: Vec3,
     /// Velocity increment, m/s (body frame).
     pub dvel: Vec3,
+    /// Length (s) of the data gap this sample bridges with held rates; 0 for a measured sample. The
+    /// preintegration gives bridged samples the uncertainty of motion nobody measured.
+    pub gap: f64,
 }
 
 impl ImuSample {
+    pub fn new(t: f64, dt: f64, dtheta: Vec3, dvel: Vec3) -> Self {
+        Self { t, dt, dtheta, dvel, gap: 0.0 }
+    }
+
     /// The part of this sample over `(t - dt, t_split]`, assuming constant rates within the interval.
     pub fn head(&self, t_split: f64) -> ImuSample {
         let frac = ((t_split - (self.t - self.dt)) / self.dt).clamp(0.0, 1.0);
-        ImuSample { t: t_split, dt: self.dt * frac, dtheta: self.dtheta * frac, dvel: self.dvel * frac }
+        ImuSample { t: t_split, dt: self.dt * frac, dtheta: self.dtheta * frac, dvel: self.dvel * frac, gap: self.gap }
     }
 
     /// The part of this sample over `(t_split, t]`.
     pub fn tail(&self, t_split: f64) -> ImuSample {
         let frac = ((self.t - t_split) / self.dt).clamp(0.0, 1.0);
-        ImuSample { t: self.t, dt: self.dt * frac, dtheta: self.dtheta * frac, dvel: self.dvel * frac }
+        ImuSample { t: self.t, dt: self.dt * frac, dtheta: self.dtheta * frac, dvel: self.dvel * frac, gap: self.gap }
     }
 
     pub fn gyro_rate(&self) -> Vec3 {

@@ -73,7 +73,7 @@ impl ImuSanitizer {
                 return Vec::new();
             }
             let dt = self.nominal_dt;
-            return vec![ImuSample { t, dt, dtheta: w * dt, dvel: f * dt }];
+            return vec![ImuSample::new(t, dt, w * dt, f * dt)];
         };
         if t == last_t {
             anomalies.record("imu_duplicate", || format!("IMU reading repeats t={t}; skipped"));
@@ -90,7 +90,7 @@ impl ImuSanitizer {
         if dt <= GAP_FACTOR * self.nominal_dt {
             // Trapezoid between the two rate samples; increments are taken as they are.
             let (dth, dv) = if is_rate { (0.5 * (w0 + w) * dt, 0.5 * (f0 + f) * dt) } else { (w * dt, f * dt) };
-            return vec![ImuSample { t, dt, dtheta: dth, dvel: dv }];
+            return vec![ImuSample::new(t, dt, dth, dv)];
         }
         anomalies.record("imu_gap", || format!("IMU gap of {dt:.3} s before t={t}; bridged with the rates held"));
         let n = (dt / self.nominal_dt).round().max(1.0) as usize;
@@ -98,7 +98,7 @@ impl ImuSanitizer {
         (1..=n)
             .map(|k| {
                 let tk = if k == n { t } else { last_t + step * k as f64 };
-                ImuSample { t: tk, dt: step, dtheta: w * step, dvel: f * step }
+                ImuSample { gap: dt, ..ImuSample::new(tk, step, w * step, f * step) }
             })
             .collect()
     }

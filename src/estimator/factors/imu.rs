@@ -181,7 +181,7 @@ mod tests {
         for k in 1..=100 {
             let wr = rvec(rng, 1.0);
             let f = rvec(rng, 3.0) + Vec3::new(0.0, 0.0, -9.8);
-            pre.add(&ImuSample { t: k as f64 * dt, dt, dtheta: wr * dt, dvel: f * dt });
+            pre.add(&ImuSample::new(k as f64 * dt, dt, wr * dt, f * dt));
         }
         pre
     }
