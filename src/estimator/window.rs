@@ -139,6 +139,20 @@ impl SlidingWindow {
         }
     }
 
+    /// Builds the problem from the window, solves it and takes the solution if usable.
+    fn solve_step(&mut self, iterations: usize, report: &mut OptimizeReport) -> Built {
+        let mut built = self.build();
+        let s = built.problem.solve(&SolverOptions { max_iterations: iterations, ..SolverOptions::default() });
+        report.iterations += s.iterations as usize;
+        report.solver_s += s.time_s;
+        report.usable = s.usable;
+        report.final_cost = s.final_cost;
+        if s.usable {
+            self.write_back(&built);
+        }
+        built
+    }
+
     /// The two-step optimization: solve, reweight GNSS outliers by the chi-square test, solve again if
     /// any weight changed; then re-integrate the intervals whose bias estimate moved far.
     pub fn optimize(&mut self) -> OptimizeReport {
@@ -152,16 +166,7 @@ impl SlidingWindow {
             return report;
         }
         let half = (iterations / 2).max(1);
-        let opts = SolverOptions { max_iterations: half, ..SolverOptions::default() };
-        let mut built = self.build();
-        let s = built.problem.solve(&opts);
-        report.iterations += s.iterations as usize;
-        report.solver_s += s.time_s;
-        report.usable = s.usable;
-        report.final_cost = s.final_cost;
-        if s.usable {
-            self.write_back(&built);
-        }
+        let built = self.solve_step(half, &mut report);
         // Reweight from the residuals against each fix's own std, so that a fix inflated while the
         // estimate was poor regains its weight once the estimate agrees with it.
         let mut changed = false;
@@ -179,15 +184,7 @@ impl SlidingWindow {
             }
         }
         if changed {
-            built = self.build();
-            let s = built.problem.solve(&SolverOptions { max_iterations: iterations.saturating_sub(half).max(1), ..opts });
-            report.iterations += s.iterations as usize;
-            report.solver_s += s.time_s;
-            report.usable = s.usable;
-            report.final_cost = s.final_cost;
-            if s.usable {
-                self.write_back(&built);
-            }
+            self.solve_step(iterations.saturating_sub(half).max(1), &mut report);
         }
         for i in 0..self.preints.len() {
             let (bg, ba) = (self.nodes[i].bg(), self.nodes[i].ba());

@@ -48,8 +48,8 @@ pub fn associate(reference: &[Pose], estimate: &[Pose], max_diff: f64) -> Vec<(u
     out
 }
 
-/// The pose errors over time after association and alignment: (t, position error m, angle deg).
-pub fn errors(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<Vec<(f64, f64, f64)>, String> {
+/// The matched pairs (truth pose, estimate pose moved by the alignment).
+fn aligned_pairs(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<Vec<(Pose, Pose)>, String> {
     let pairs = associate(reference, estimate, MAX_DIFF_S);
     if pairs.len() < 3 {
         return Err(format!("only {} poses match in time (within {} s); are both files on the same clock?", pairs.len(), MAX_DIFF_S));
@@ -62,15 +62,14 @@ pub fn errors(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Re
         }
         Alignment::None => (Quat::identity(), Vec3::zeros()),
     };
-    Ok(pairs
+    Ok(pairs.iter().map(|&(i, j)| (reference[i], (estimate[j].0, r * estimate[j].1 + t, r * estimate[j].2))).collect())
+}
+
+/// The pose errors over time after association and alignment: (t, position error m, angle deg).
+pub fn errors(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<Vec<(f64, f64, f64)>, String> {
+    Ok(aligned_pairs(reference, estimate, alignment)?
         .iter()
-        .map(|&(i, j)| {
-            let (tr, pr, qr) = reference[i];
-            let (_, pe, qe) = estimate[j];
-            let p = r * pe + t;
-            let q = r * qe;
-            (tr, (pr - p).norm(), qr.angle_to(&q).to_degrees())
-        })
+        .map(|((tr, pr, qr), (_, p, q))| (*tr, (pr - p).norm(), qr.angle_to(q).to_degrees()))
         .collect())
 }
 
@@ -91,19 +90,10 @@ pub fn evaluate(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> 
 
 /// The evaluation as an SVG (top view and error over time).
 pub fn plot_svg(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<String, String> {
-    let pairs = associate(reference, estimate, MAX_DIFF_S);
-    let e = errors(reference, estimate, alignment)?;
-    let (r, t) = match alignment {
-        Alignment::Se3 => {
-            let src: Vec<Vec3> = pairs.iter().map(|&(_, j)| estimate[j].1).collect();
-            let dst: Vec<Vec3> = pairs.iter().map(|&(i, _)| reference[i].1).collect();
-            align::umeyama_se3(&src, &dst).ok_or("alignment failed")?
-        }
-        Alignment::None => (Quat::identity(), Vec3::zeros()),
-    };
-    let truth: Vec<(f64, f64)> = pairs.iter().map(|&(i, _)| (reference[i].1.x, reference[i].1.y)).collect();
-    let est: Vec<(f64, f64)> = pairs.iter().map(|&(_, j)| { let p = r * estimate[j].1 + t; (p.x, p.y) }).collect();
-    let err: Vec<(f64, f64)> = e.iter().map(|x| (x.0, x.1)).collect();
+    let pairs = aligned_pairs(reference, estimate, alignment)?;
+    let truth: Vec<(f64, f64)> = pairs.iter().map(|(g, _)| (g.1.x, g.1.y)).collect();
+    let est: Vec<(f64, f64)> = pairs.iter().map(|(_, e)| (e.1.x, e.1.y)).collect();
+    let err: Vec<(f64, f64)> = pairs.iter().map(|(g, e)| (g.0, (g.1 - e.1).norm())).collect();
     Ok(plot::svg("icgvins eval", &truth, &est, &err))
 }
 
