@@ -11,13 +11,14 @@ imu_to_body: [1, 0, 0,  0, 1, 0,  0, 0, 1]
 # gyro 1.6968e-4 rad/s/sqrt(Hz) and accel 2.0e-3 m/s^2/sqrt(Hz); with the rotors running the IMU of
 # V1_01 reads 0.01-0.08 rad/s and 0.2-1.1 m/s^2 std per 200 Hz sample even at rest (its first 5 s),
 # i.e. 7e-4..6e-3 rad/s/sqrt(Hz) and 0.014..0.08 m/s^2/sqrt(Hz). The white-noise densities below are
-# tuned within that measured range by GNSS/INS batch runs, as the paper tunes its IMU noise (IV.A);
-# the bias random walks are sensor.yaml's.
+# tuned within that measured range by GNSS/INS batch runs, as the paper tunes its IMU noise (IV.A).
+# The bias random walks are tuned the same way: sensor.yaml's 1.9393e-5 / 3.0e-3 let the gyro bias sit
+# too still and the accelerometer bias wander; 1e-4 / 1e-3 gave the smallest drift in GNSS outages.
 imu_noise_kalibr:
   gyroscope_noise_density: 1.0e-3         # rad/s/sqrt(Hz)
-  gyroscope_random_walk: 1.9393e-05       # rad/s^2/sqrt(Hz)
+  gyroscope_random_walk: 1.0e-4           # rad/s^2/sqrt(Hz)
   accelerometer_noise_density: 2.0e-2     # m/s^2/sqrt(Hz)
-  accelerometer_random_walk: 3.0e-3       # m/s^3/sqrt(Hz)
+  accelerometer_random_walk: 1.0e-3       # m/s^3/sqrt(Hz)
   gyroscope_bias_std: 0.01                # rad/s, prior when nothing better is known
   accelerometer_bias_std: 0.1             # m/s^2 (ADIS16448 turn-on bias is of this order)
 

@@ -91,7 +91,7 @@ fn gins_survives_gnss_outages() {
         let max = inside.iter().copied().fold(0.0, f64::max);
         let after: f64 = err.iter().filter(|(t, _)| *t >= b + 5.0 && *t < b + 10.0).map(|x| x.1).fold(0.0, f64::max);
         println!("outage [{a}, {b}) s: RMSE {rmse:.2} m, max {max:.2} m; max error 5-10 s after it {after:.3} m");
-        assert!(max.is_finite() && max < 100.0, "diverged in the outage: {max} m");
+        assert!(rmse <= 10.0, "RMSE inside the outage {rmse} m (at most 10 m with this MEMS IMU)");
         assert!(after < 0.3, "not back under 0.3 m within 5 s of the outage's end: {after} m");
     }
 }
