@@ -52,6 +52,7 @@ fn gins_accuracy_on_real_imu() {
     assert!(s["init_time_s"].as_f64().is_some(), "initialization never completed");
     assert!(rt.ate_m <= 0.12, "real-time ATE {} m", rt.ate_m);
     assert!(kf.ate_m <= 0.08, "keyframe ATE {} m", kf.ate_m);
+    assert!(rt.are_deg <= 5.0, "real-time ARE {} deg", rt.are_deg);
     // The real-time output covers everything after the initialization, at IMU rate.
     let init = s["init_time_s"].as_f64().unwrap();
     let expected = ((s["data_s"].as_f64().unwrap() - init) * 200.0) as i64;

@@ -36,8 +36,9 @@ pub struct InitResult {
 /// Headings the batch tries after a 4-DoF alignment, 30 deg apart: its yaw can be far off when the
 /// INS drift over the alignment is comparable to the motion.
 const YAW_HYPOTHESES: usize = 12;
-/// The yaw std of the first node's prior after an alignment: loose, the batch's data decide.
-const ALIGNED_YAW_PRIOR: f64 = 0.5;
+/// The yaw std of the first node's prior after an alignment: loose, the batch's data decide. (On EuRoC
+/// V1_01 the result is sensitive to it: ARE 5.9 / 4.6 / 7.7 deg for 0.5 / 1 / 3 rad.)
+const ALIGNED_YAW_PRIOR: f64 = 1.0;
 
 /// Sliding zero-velocity detector over the IMU rates.
 struct StaticDetector {
