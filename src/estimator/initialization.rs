@@ -36,9 +36,11 @@ pub struct InitResult {
 /// Headings the batch tries after a 4-DoF alignment, 30 deg apart: its yaw can be far off when the
 /// INS drift over the alignment is comparable to the motion.
 const YAW_HYPOTHESES: usize = 12;
-/// The yaw std of the first node's prior after an alignment: loose, the batch's data decide. (On EuRoC
-/// V1_01 the result is sensitive to it: ARE 5.9 / 4.6 / 7.7 deg for 0.5 / 1 / 3 rad.)
+/// The yaw std of the first node's prior after an alignment: loose, the competing headings' data
+/// decide (on EuRoC V1_01: ARE 3.4 / 3.6 / 4.1 deg for 0.5 / 1 / 3 rad).
 const ALIGNED_YAW_PRIOR: f64 = 1.0;
+/// The position std (m) of the first node's prior after an alignment.
+const ALIGNED_POSITION_PRIOR: f64 = 10.0;
 
 /// Sliding zero-velocity detector over the IMU rates.
 struct StaticDetector {
@@ -246,8 +248,10 @@ impl Initializer {
                 if al.std_yaw.to_degrees() > self.cfg.yaw_std_deg || dist < self.cfg.min_distance {
                     return None;
                 }
-                // The batch decides the heading among hypotheses: the first node's yaw prior is loose.
-                (al.yaw, al.std_yaw.max(ALIGNED_YAW_PRIOR), al.std_t, "4-DoF GNSS/INS alignment")
+                // The batch decides the heading among hypotheses turned about the fixes' centroid: the
+                // first node's yaw and position priors are loose (its own fixes place it), so that
+                // no hypothesis pays for where the turn moved its start.
+                (al.yaw, al.std_yaw.max(ALIGNED_YAW_PRIOR), Vec3::repeat(ALIGNED_POSITION_PRIOR), "4-DoF GNSS/INS alignment")
             }
         };
         let rz = rot_z(yaw);

@@ -7,6 +7,7 @@ use super::initialization::{InitResult, Initializer};
 use super::state::{GnssFix, Key, Node};
 use super::window::{SlidingWindow, WindowConfig};
 use super::gnss_outliers::GnssTest;
+use super::heading_hypotheses::Rivals;
 use crate::anomaly::Anomalies;
 use crate::config::Config;
 use crate::geo::{Geodetic, LocalFrame};
@@ -37,6 +38,9 @@ struct Running {
     /// The IMU sample that ended at the newest node (for the coning terms of the re-propagation).
     prev_at_node: Option<ImuSample>,
     last_node_t: f64,
+    /// Heading hypotheses still competing with `window`, and `window`'s total cost.
+    rivals: Option<Rivals>,
+    best_total: f64,
 }
 
 pub struct Navigator {
@@ -261,23 +265,31 @@ impl Navigator {
         // A 4-DoF alignment over a short, slow stretch can be far off; the batch decides among
         // headings around the circle by its cost (the velocity heading of a land vehicle is trusted).
         let hypotheses: Vec<f64> = if res.hypotheses > 1 { (0..res.hypotheses).map(|k| k as f64 * std::f64::consts::TAU / res.hypotheses as f64).collect() } else { vec![0.0] };
-        let mut best: Option<(f64, SlidingWindow)> = None;
+        let several = hypotheses.len() > 1;
+        let mut all: Vec<(SlidingWindow, f64)> = Vec::new();
         for dyaw in hypotheses {
             let Some(mut w) = self.batch_window(&res, &earth, dyaw) else { continue };
+            w.reweight = !several;
             let rep = w.optimize_with(BATCH_ITERATIONS);
-            if rep.usable && best.as_ref().map(|b| rep.final_cost < b.0).unwrap_or(true) {
-                best = Some((rep.final_cost, w));
+            if rep.usable {
+                let total = w.total_cost(&rep);
+                all.push((w, total));
             }
         }
-        let Some((_, mut window)) = best else { return };
+        let Some(i) = (0..all.len()).min_by(|&a, &b| all[a].1.total_cmp(&all[b].1)) else { return };
+        let (mut window, best_total) = all.swap_remove(i);
         self.gnss_used += window.nodes().filter(|n| n.gnss.is_some()).count();
         let done = window.trim();
         self.finished.extend(done);
+        for (w, _) in all.iter_mut() {
+            w.trim();
+        }
+        let rivals = (several && !all.is_empty()).then(|| Rivals::new(all, res.state.t));
         let newest = window.newest().map(|n| n.nav()).unwrap_or(res.state);
         let pre = self.new_preintegration(&earth, &newest);
         let mut ins = Ins::new(earth, newest);
         ins.prev = self.last_imu;
-        self.run = Some(Running { ins, window, pre, since_node: Vec::new(), prev_at_node: self.last_imu, last_node_t: newest.t });
+        self.run = Some(Running { ins, window, pre, since_node: Vec::new(), prev_at_node: self.last_imu, last_node_t: newest.t, rivals, best_total });
         self.init_done_t = Some(res.state.t);
         self.init_method = Some(res.method);
         eprintln!("initialized at t={:.3} by {} over {} nodes", res.state.t, res.method, res.nodes.len());
@@ -292,6 +304,9 @@ impl Navigator {
             // A fix at the very time of the newest node: nothing to integrate, so no new node.
             r.pre = pre;
             return;
+        }
+        if let Some(rv) = r.rivals.as_mut() {
+            rv.step(&pre, gnss, self.window_cfg.iterations);
         }
         r.window.push(&state, Some(pre), gnss);
         r.since_node.clear();
@@ -314,6 +329,15 @@ impl Navigator {
         let Some(r) = self.run.as_mut() else { return };
         let t0 = Instant::now();
         let report = r.window.optimize();
+        r.best_total = r.window.total_cost(&report);
+        if let Some(rv) = r.rivals.as_mut() {
+            rv.resolve(&mut r.window, &mut r.best_total);
+            if rv.decided(r.last_node_t) {
+                eprintln!("heading hypotheses decided at t={:.3} ({} left)", r.last_node_t, rv.len() + 1);
+                r.rivals = None;
+                r.window.reweight = true;
+            }
+        }
         let done = r.window.trim();
         self.fgo_ms.push(t0.elapsed().as_secs_f64() * 1e3);
         if !report.usable {

@@ -39,6 +39,11 @@ pub struct SlidingWindow {
     preints: VecDeque<Arc<Preintegration>>,
     prior: Option<(LinearPrior, Vec<Key>)>,
     next_id: NodeId,
+    /// Cost that marginalization took out of the problem (see `Marginal::dropped_cost`).
+    dropped_cost: f64,
+    /// While heading hypotheses compete, GNSS fixes are not reweighted: a wrong heading would lower
+    /// its own cost by down-weighting the fixes it disagrees with.
+    pub reweight: bool,
 }
 
 struct Built {
@@ -49,7 +54,7 @@ struct Built {
 
 impl SlidingWindow {
     pub fn new(cfg: WindowConfig) -> Self {
-        Self { cfg, nodes: VecDeque::new(), preints: VecDeque::new(), prior: None, next_id: 0 }
+        Self { cfg, nodes: VecDeque::new(), preints: VecDeque::new(), prior: None, next_id: 0, dropped_cost: 0.0, reweight: true }
     }
 
     pub fn len(&self) -> usize {
@@ -170,6 +175,9 @@ impl SlidingWindow {
         // Reweight from the residuals against each fix's own std, so that a fix inflated while the
         // estimate was poor regains its weight once the estimate agrees with it.
         let mut changed = false;
+        if !self.reweight {
+            return self.finish_optimize(report);
+        }
         for (i, rid) in &built.gnss {
             let Some(r) = built.problem.evaluate_residual(*rid, 3) else { continue };
             let Some(obs) = self.nodes[*i].gnss.as_mut() else { continue };
@@ -186,6 +194,11 @@ impl SlidingWindow {
         if changed {
             self.solve_step(iterations.saturating_sub(half).max(1), &mut report);
         }
+        self.finish_optimize(report)
+    }
+
+    /// Re-integrates the intervals whose bias estimate moved far.
+    fn finish_optimize(&mut self, report: OptimizeReport) -> OptimizeReport {
         for i in 0..self.preints.len() {
             let (bg, ba) = (self.nodes[i].bg(), self.nodes[i].ba());
             let pre = Arc::make_mut(&mut self.preints[i]);
@@ -231,9 +244,12 @@ impl SlidingWindow {
             push(&self.gnss_factor(obs), vec![marg[0]], Loss::None, self);
         }
         let prior_touches_marg = self.prior.as_ref().map(|(_, k)| k.iter().any(|k| marg.contains(k))).unwrap_or(false);
-        let new_prior = marginalize(&factors, &marg, |k| self.value(k));
-        if prior_touches_marg || new_prior.is_some() {
-            self.prior = new_prior;
+        let marginal = marginalize(&factors, &marg, |k| self.value(k));
+        if let Some(m) = &marginal {
+            self.dropped_cost += m.dropped_cost;
+        }
+        if prior_touches_marg || marginal.is_some() {
+            self.prior = marginal.map(|m| (m.prior, m.keys));
         }
         self.nodes.pop_front();
         if !self.preints.is_empty() {
@@ -251,6 +267,12 @@ impl SlidingWindow {
             }
         }
         out
+    }
+
+    /// The whole cost of everything this window has seen: what marginalization took out plus the
+    /// current problem's cost after the last solve.
+    pub fn total_cost(&self, last: &OptimizeReport) -> f64 {
+        self.dropped_cost + last.final_cost
     }
 
     /// The node's GNSS observations currently reweighted as outliers.
