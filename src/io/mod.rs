@@ -3,5 +3,6 @@
 pub mod euroc;
 pub mod i2nav;
 pub mod nav;
+pub mod navsatfix;
 pub mod text;
 pub mod tum;
