@@ -11,4 +11,5 @@ pub mod geometry;
 pub mod imu;
 pub mod io;
 pub mod pipeline;
+pub mod sim;
 pub mod solver;

@@ -1,0 +1,5 @@
+//! The simulator (issue 3, in progress): smooth trajectories and IMU synthesis consistent with the
+//! project's INS model. Rendering, GNSS models, scenarios and bag output follow.
+pub mod imu_synth;
+pub mod motion;
+pub mod spline;
