@@ -19,6 +19,9 @@ use nalgebra::{DMatrix, DVector};
 use std::collections::VecDeque;
 use std::time::Instant;
 
+/// Nodes closer in time than this are the same epoch (s).
+const SAME_TIME_S: f64 = 1e-6;
+
 /// Solver iterations for the initialization's batch (it starts further from the optimum).
 const BATCH_ITERATIONS: usize = 30;
 
@@ -300,9 +303,16 @@ impl Navigator {
         let Some(r) = self.run.as_mut() else { return };
         let state = r.ins.state;
         let pre = std::mem::replace(&mut r.pre, Preintegration::new(state.t, state.bg, state.ba, Vec3::zeros(), Vec3::zeros(), self.noise, None));
-        if pre.dt <= 0.0 {
-            // A fix at the very time of the newest node: nothing to integrate, so no new node.
+        if pre.dt <= SAME_TIME_S {
+            // Nothing to integrate since the newest node (a fix at the time a timeout node was just
+            // inserted): the fix joins that node instead of being lost.
             r.pre = pre;
+            if let Some(fix) = gnss {
+                if r.window.attach_gnss(fix) {
+                    self.gnss_used += 1;
+                    self.optimize();
+                }
+            }
             return;
         }
         if let Some(rv) = r.rivals.as_mut() {

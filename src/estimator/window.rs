@@ -84,6 +84,17 @@ impl SlidingWindow {
         id
     }
 
+    /// Attaches a fix to the newest node when it has none (a fix at a node's own epoch).
+    pub fn attach_gnss(&mut self, fix: GnssFix) -> bool {
+        match self.nodes.back_mut() {
+            Some(n) if n.gnss.is_none() => {
+                n.gnss = Some(GnssObservation { fix, inflation: 1.0 });
+                true
+            }
+            _ => false,
+        }
+    }
+
     /// A prior on blocks of the window (the initialization's first-state prior).
     pub fn add_prior(&mut self, prior: LinearPrior, keys: Vec<Key>) {
         self.prior = Some((prior, keys));

@@ -18,13 +18,18 @@ pub trait Motion {
 }
 
 /// A land vehicle on a C2 path: body x forward along the velocity, y right, z down (FRD), heading and
-/// pitch following the velocity, no roll. Below `min_speed` the heading is held.
+/// pitch following the velocity, no roll. At rest it keeps `rest_heading` (rad), which should be the
+/// direction it starts off in.
 pub struct LandVehicle {
     pub path: CubicBSpline,
+    pub rest_heading: f64,
 }
 
 impl LandVehicle {
-    fn attitude(v: &Vec3) -> Quat {
+    fn attitude(&self, v: &Vec3) -> Quat {
+        if v.norm() < 1e-9 {
+            return Quat::from_euler_angles(0.0, 0.0, self.rest_heading);
+        }
         let yaw = v.y.atan2(v.x);
         let pitch = (-v.z).atan2(v.xy().norm());
         Quat::from_euler_angles(0.0, pitch, yaw)
@@ -40,6 +45,6 @@ impl Motion for LandVehicle {
     }
     fn state(&self, t: f64) -> (Vec3, Vec3, Vec3, Quat) {
         let (p, v, a) = self.path.eval(t);
-        (p, v, a, Self::attitude(&v))
+        (p, v, a, self.attitude(&v))
     }
 }
