@@ -1,8 +1,10 @@
 //! Text formats at the edge of the system: EuRoC ASL, i2Nav (KF-GINS) IMU and GNSS files, TUM
 //! trajectories and the IC-GVINS nav output. Readers skip and count malformed lines.
+pub mod bag;
 pub mod euroc;
 pub mod i2nav;
 pub mod nav;
+pub mod ros_msgs;
 pub mod navsatfix;
 pub mod text;
 pub mod tum;

@@ -1,0 +1,96 @@
+//! Bag reader for replay: every message of the wanted topics, in time order, with its type, from
+//! uncompressed, bz2 or lz4 chunks. A corrupt record ends the reading with a message saying where;
+//! what was read before it is kept.
+use rosbag::{ChunkRecord, MessageRecord, RosBag};
+use std::collections::HashMap;
+use std::path::Path;
+
+#[derive(Clone, Debug)]
+pub struct BagMessage {
+    pub topic: String,
+    pub msg_type: String,
+    /// Record (receive) time, s.
+    pub time: f64,
+    pub data: Vec<u8>,
+}
+
+pub struct BagReader;
+
+/// The `rosbag` crate slices the file at the header's `index_pos` without checking it, so a truncated
+/// or unindexed bag (a recorder that was killed) would panic there: check it first.
+fn check_index_pos(path: &Path) -> Result<(), String> {
+    use std::io::Read;
+    let name = path.display();
+    let len = std::fs::metadata(path).map_err(|e| format!("cannot open bag {name}: {e}"))?.len();
+    let mut head = vec![0u8; 4096 + 13];
+    let mut f = std::fs::File::open(path).map_err(|e| format!("cannot open bag {name}: {e}"))?;
+    let n = f.read(&mut head).map_err(|e| format!("cannot read bag {name}: {e}"))?;
+    let head = &head[..n];
+    if !head.starts_with(b"#ROSBAG V2.0\n") || head.len() < 17 {
+        return Err(format!("{name} is not a ROS 1 bag (format 2.0)"));
+    }
+    let hlen = u32::from_le_bytes([head[13], head[14], head[15], head[16]]) as usize;
+    let fields = head.get(17..17 + hlen).ok_or_else(|| format!("bag {name}: header truncated"))?;
+    let mut i = 0;
+    let mut index_pos = None;
+    while i + 4 <= fields.len() {
+        let flen = u32::from_le_bytes([fields[i], fields[i + 1], fields[i + 2], fields[i + 3]]) as usize;
+        let Some(f) = fields.get(i + 4..i + 4 + flen) else { break };
+        if let Some(v) = f.strip_prefix(b"index_pos=") {
+            if v.len() == 8 {
+                let mut b = [0u8; 8];
+                b.copy_from_slice(v);
+                index_pos = Some(u64::from_le_bytes(b));
+            }
+        }
+        i += 4 + flen;
+    }
+    match index_pos {
+        Some(p) if p > 13 && p <= len => Ok(()),
+        Some(p) => Err(format!("bag {name} is truncated or unindexed (index at byte {p}, file has {len}); `rosbag reindex` can repair it")),
+        None => Err(format!("bag {name}: header has no index_pos")),
+    }
+}
+
+impl BagReader {
+    /// All messages on `topics` (all topics when empty), sorted by record time; plus a warning when
+    /// the bag is damaged after some point.
+    pub fn read(path: &Path, topics: &[&str]) -> Result<(Vec<BagMessage>, Option<String>), String> {
+        check_index_pos(path)?;
+        let bag = RosBag::new(path).map_err(|e| format!("cannot open bag {}: {e}", path.display()))?;
+        let mut conns: HashMap<u32, (String, String)> = HashMap::new();
+        let mut out = Vec::new();
+        let mut warning = None;
+        'chunks: for rec in bag.chunk_records() {
+            let chunk = match rec {
+                Ok(ChunkRecord::Chunk(c)) => c,
+                Ok(ChunkRecord::IndexData(_)) => continue,
+                Err(e) => {
+                    warning = Some(format!("bag {} is damaged ({e}); read {} messages before it", path.display(), out.len()));
+                    break;
+                }
+            };
+            for m in chunk.messages() {
+                match m {
+                    Ok(MessageRecord::Connection(c)) => {
+                        conns.insert(c.id, (c.topic.to_string(), c.tp.to_string()));
+                    }
+                    Ok(MessageRecord::MessageData(d)) => {
+                        let Some((topic, ty)) = conns.get(&d.conn_id) else { continue };
+                        if topics.is_empty() || topics.contains(&topic.as_str()) {
+                            // The crate gives nanoseconds; split before converting so no precision is lost.
+                            let time = (d.time / 1_000_000_000) as f64 + (d.time % 1_000_000_000) as f64 * 1e-9;
+                            out.push(BagMessage { topic: topic.clone(), msg_type: ty.clone(), time, data: d.data.to_vec() });
+                        }
+                    }
+                    Err(e) => {
+                        warning = Some(format!("bag {} has a damaged chunk ({e}); read {} messages before it", path.display(), out.len()));
+                        break 'chunks;
+                    }
+                }
+            }
+        }
+        out.sort_by(|a, b| a.time.total_cmp(&b.time));
+        Ok((out, warning))
+    }
+}

@@ -1,0 +1,95 @@
+//! ROS 1 bags: our writer's output read back by our reader and accepted by Debian's rosbag tools,
+//! and the real bags of ../shared/data/bags decoded.
+mod common;
+
+use common::{data_file, out_dir};
+use icgvins::io::bag::{BagReader, BagWriter};
+use icgvins::io::ros_msgs::{self, Header, Imu, NavSatFix};
+use std::process::Command;
+
+fn write_test_bag(path: &std::path::Path) {
+    let mut w = BagWriter::create(path).unwrap();
+    let imu = w.connection("/imu0", &ros_msgs::IMU);
+    let gnss = w.connection("/gnss0", &ros_msgs::NAVSATFIX);
+    for k in 0..2000u32 {
+        let t = 1000.0 + k as f64 * 0.005;
+        let m = Imu {
+            header: Header { seq: k, stamp: t, frame_id: "imu".into() },
+            orientation: [0.0, 0.0, 0.0, 1.0],
+            orientation_covariance: [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            angular_velocity: [0.01 * k as f64, 0.0, 0.0],
+            angular_velocity_covariance: [0.0; 9],
+            linear_acceleration: [0.0, 0.0, 9.8],
+            linear_acceleration_covariance: [0.0; 9],
+        };
+        w.write(imu, t, &m.serialize()).unwrap();
+        if k % 200 == 0 {
+            let f = NavSatFix { header: Header { seq: k / 200, stamp: t, frame_id: "gnss".into() }, status: 2, service: 1, latitude: 30.5, longitude: 114.3, altitude: 20.0, position_covariance: [4e-4, 0.0, 0.0, 0.0, 4e-4, 0.0, 0.0, 0.0, 1.6e-3], position_covariance_type: 2 };
+            w.write(gnss, t, &f.serialize()).unwrap();
+        }
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn written_bags_read_back_and_repeat_byte_for_byte() {
+    let out = out_dir("bag_roundtrip");
+    let (a, b) = (out.join("a.bag"), out.join("b.bag"));
+    write_test_bag(&a);
+    write_test_bag(&b);
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "same messages, same bytes");
+    let (msgs, warn) = BagReader::read(&a, &[]).unwrap();
+    assert!(warn.is_none());
+    assert_eq!(msgs.iter().filter(|m| m.topic == "/imu0").count(), 2000);
+    assert_eq!(msgs.iter().filter(|m| m.topic == "/gnss0").count(), 10);
+    let last = msgs.iter().filter(|m| m.topic == "/imu0").last().unwrap();
+    let imu = Imu::deserialize(&last.data).unwrap();
+    assert!((imu.header.stamp - (1000.0 + 1999.0 * 0.005)).abs() < 1e-9);
+    assert!((imu.angular_velocity[0] - 19.99).abs() < 1e-12);
+    // A truncated bag is a message, not a panic.
+    let data = std::fs::read(&a).unwrap();
+    let cut = out.join("cut.bag");
+    std::fs::write(&cut, &data[..data.len() / 2]).unwrap();
+    match BagReader::read(&cut, &[]) {
+        Ok((m, w)) => assert!(w.is_some() || m.len() < 2010, "a cut bag cannot read complete"),
+        Err(e) => assert!(e.contains("cut.bag"), "{e}"),
+    }
+}
+
+#[test]
+fn debian_rosbag_accepts_our_bags() {
+    if Command::new("rosbag").arg("help").output().is_err() {
+        assert!(std::env::var("CI").map(|v| v != "true").unwrap_or(true), "CI: Debian's rosbag is not installed");
+        println!("skipped: Debian's rosbag is not installed");
+        return;
+    }
+    let out = out_dir("bag_rosbag_tools");
+    let bag = out.join("t.bag");
+    write_test_bag(&bag);
+    let info = Command::new("rosbag").arg("info").arg(&bag).output().unwrap();
+    let text = String::from_utf8_lossy(&info.stdout);
+    println!("{text}");
+    assert!(info.status.success(), "{}", String::from_utf8_lossy(&info.stderr));
+    assert!(text.contains("/imu0") && text.contains("2000 msgs") && text.contains("sensor_msgs/Imu"), "{text}");
+    assert!(text.contains("/gnss0") && text.contains("10 msgs"), "{text}");
+    let check = Command::new("rosbag").arg("check").arg(&bag).output().unwrap();
+    let text = String::from_utf8_lossy(&check.stdout);
+    assert!(check.status.success() && text.contains("Bag file does not need any migrations"), "{text} {}", String::from_utf8_lossy(&check.stderr));
+}
+
+#[test]
+fn real_husky_bag_decodes_every_imu_and_fix() {
+    let Some(path) = data_file("bags/robot_localization_test1_husky_imu_gps_odom.bag") else { return };
+    let (msgs, warn) = BagReader::read(&path, &["/imu/data", "/fix"]).unwrap();
+    assert!(warn.is_none(), "{warn:?}");
+    let imus: Vec<Imu> = msgs.iter().filter(|m| m.topic == "/imu/data").map(|m| Imu::deserialize(&m.data).unwrap()).collect();
+    let fixes: Vec<NavSatFix> = msgs.iter().filter(|m| m.topic == "/fix").map(|m| NavSatFix::deserialize(&m.data).unwrap()).collect();
+    println!("husky: {} Imu, {} NavSatFix", imus.len(), fixes.len());
+    assert!(msgs.iter().filter(|m| m.topic == "/imu/data").all(|m| m.msg_type == "sensor_msgs/Imu"));
+    // 395 s at 30 Hz and 2.5 Hz.
+    assert!(imus.len() > 11_000 && fixes.len() > 900, "{} {}", imus.len(), fixes.len());
+    // The IMU reads gravity on +y (frame imu_link).
+    let mean_y: f64 = imus.iter().map(|m| m.linear_acceleration[1]).sum::<f64>() / imus.len() as f64;
+    assert!(mean_y > 9.0, "gravity on +y expected, mean a_y {mean_y}");
+    assert!(fixes.iter().all(|f| f.latitude.is_finite() && f.position_covariance[0] >= 0.0));
+}
