@@ -79,6 +79,13 @@ pub struct Config {
     /// preintegration.
     #[serde(default = "d_node_interval")]
     pub node_max_interval: f64,
+    /// Topics (IC-GVINS takes them as the ROS parameters ~imu_topic, ~gnss_topic, ~image_topic).
+    #[serde(default = "d_imu_topic")]
+    pub imu_topic: String,
+    #[serde(default = "d_gnss_topic")]
+    pub gnss_topic: String,
+    #[serde(default = "d_image_topic")]
+    pub image_topic: String,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -188,6 +195,15 @@ fn d_identity() -> [f64; 9] {
 }
 fn d_node_interval() -> f64 {
     1.0
+}
+fn d_imu_topic() -> String {
+    "/imu0".into()
+}
+fn d_gnss_topic() -> String {
+    "/gnss0".into()
+}
+fn d_image_topic() -> String {
+    "/cam0".into()
 }
 
 impl Config {

@@ -32,12 +32,15 @@ enum Cmd {
     Run {
         #[arg(long)]
         config: PathBuf,
+        /// A ROS 1 bag with the config's topics (instead of --imu/--gnss).
+        #[arg(long, conflicts_with_all = ["imu", "gnss"], required_unless_present_all = ["imu", "gnss"])]
+        bag: Option<PathBuf>,
         /// IMU file: EuRoC ASL data.csv (rates) or i2Nav text (increments).
-        #[arg(long)]
-        imu: PathBuf,
+        #[arg(long, requires = "gnss")]
+        imu: Option<PathBuf>,
         /// GNSS file: t lat lon h std_n std_e std_d.
-        #[arg(long)]
-        gnss: PathBuf,
+        #[arg(long, requires = "imu")]
+        gnss: Option<PathBuf>,
         #[arg(long)]
         out: PathBuf,
         #[arg(long, value_enum, default_value = "gins")]
@@ -60,14 +63,18 @@ enum Cmd {
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.cmd {
-        Cmd::Run { config, imu, gnss, out, mode } => {
+        Cmd::Run { config, bag, imu, gnss, out, mode } => {
             let cfg = Config::load(&config)?;
             let mode = match mode {
                 ModeArg::Gvins => Mode::Gvins,
                 ModeArg::Vins => Mode::Vins,
                 ModeArg::Gins => Mode::Gins,
             };
-            let s = replay::run_files(&cfg, &imu, &gnss, &out, mode)?;
+            let s = match (bag, imu, gnss) {
+                (Some(bag), _, _) => replay::run_bag(&cfg, &bag, &out, mode)?,
+                (None, Some(imu), Some(gnss)) => replay::run_files(&cfg, &imu, &gnss, &out, mode)?,
+                _ => return Err("give --bag, or --imu and --gnss".into()),
+            };
             println!(
                 "{} IMU samples, {} GNSS fixes ({} used), {} keyframes; initialized after {} s; {:.1} s of data in {:.2} s ({:.0}x real time); FGO median {:.2} ms",
                 s.imu_samples,

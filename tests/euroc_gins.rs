@@ -47,7 +47,7 @@ fn gins_accuracy_on_real_imu() {
     let rt = metrics(&truth, &out.join("trajectory.tum"));
     let kf = metrics(&truth, &out.join("keyframes.tum"));
     println!("trajectory.tum: ATE {:.4} m ARE {:.3} deg; keyframes.tum: ATE {:.4} m ARE {:.3} deg; init after {} s", rt.ate_m, rt.are_deg, kf.ate_m, kf.are_deg, s["init_time_s"]);
-    assert_eq!(s["imu_samples"], 29119);
+    assert_eq!(s["imu_samples"], 29120);
     assert_eq!(s["gnss_fixes"], 1448);
     assert!(s["init_time_s"].as_f64().is_some(), "initialization never completed");
     assert!(rt.ate_m <= 0.12, "real-time ATE {} m", rt.ate_m);

@@ -7,7 +7,8 @@ use crate::config::Config;
 use crate::estimator::navigator::{GeodeticFix, Navigator};
 use crate::imu::sample::SensorToBody;
 use crate::imu::sanitize::{ImuSanitizer, RawImu};
-use crate::io::{euroc, i2nav};
+use crate::io::bag::BagReader;
+use crate::io::{euroc, i2nav, ros_convert, ros_msgs};
 use std::path::Path;
 use std::time::Instant;
 
@@ -56,17 +57,54 @@ pub fn run_files(cfg: &Config, imu_path: &Path, gnss_path: &Path, out: &Path, mo
     if imu.is_empty() {
         return Err(format!("{}: no IMU data rows", imu_path.display()));
     }
-    replay(cfg, &imu, &gnss, out, mode, anomalies, wall)
+    let counts = (imu.len() + anomalies.count("imu_malformed_line") as usize, gnss.len() + anomalies.count("gnss_malformed_line") as usize);
+    replay(cfg, &imu, &gnss, counts, out, mode, anomalies, wall)
+}
+
+/// GNSS/INS from a bag: the config's IMU and GNSS topics (sensor_msgs/Imu, sensor_msgs/NavSatFix).
+pub fn run_bag(cfg: &Config, bag: &Path, out: &Path, mode: Mode) -> Result<Summary, String> {
+    if mode != Mode::Gins {
+        return Err(format!("mode {} needs the visual front end, which is not built yet; use --mode gins", mode.name()));
+    }
+    let wall = Instant::now();
+    let mut anomalies = Anomalies::default();
+    let (msgs, warning) = BagReader::read(bag, &[cfg.imu_topic.as_str(), cfg.gnss_topic.as_str()])?;
+    if let Some(w) = warning {
+        anomalies.record("bag_damaged", || w.clone());
+    }
+    let (mut imu, mut gnss) = (Vec::new(), Vec::new());
+    let imu_msgs = msgs.iter().filter(|m| m.topic == cfg.imu_topic).count();
+    let gnss_msgs = msgs.iter().filter(|m| m.topic == cfg.gnss_topic).count();
+    for m in &msgs {
+        if m.topic == cfg.imu_topic {
+            match ros_msgs::Imu::deserialize(&m.data) {
+                Ok(x) => imu.push(ros_convert::imu(&x)),
+                Err(e) => anomalies.record("bag_bad_message", || format!("{} at {:.3}: {e}", m.topic, m.time)),
+            }
+        } else if m.topic == cfg.gnss_topic {
+            match ros_msgs::NavSatFix::deserialize(&m.data) {
+                Ok(x) => gnss.extend(ros_convert::gnss(&x, &mut anomalies)),
+                Err(e) => anomalies.record("bag_bad_message", || format!("{} at {:.3}: {e}", m.topic, m.time)),
+            }
+        }
+    }
+    if imu.is_empty() {
+        return Err(format!("{}: no sensor_msgs/Imu on {}", bag.display(), cfg.imu_topic));
+    }
+    // Replay in header-stamp order: the record times of a bag are when the recorder got them.
+    imu.sort_by(|a, b| a.t().total_cmp(&b.t()));
+    gnss.sort_by(|a, b| a.t.total_cmp(&b.t));
+    replay(cfg, &imu, &gnss, (imu_msgs, gnss_msgs), out, mode, anomalies, wall)
 }
 
 /// Runs the navigator over time-ordered readings and writes the outputs.
-pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], out: &Path, mode: Mode, anomalies: Anomalies, wall: Instant) -> Result<Summary, String> {
+/// `counts` are the IMU and GNSS messages (rows) received, including those that were skipped.
+pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize, usize), out: &Path, mode: Mode, anomalies: Anomalies, wall: Instant) -> Result<Summary, String> {
     let mut outputs = Outputs::create(out)?;
     let r_bs = SensorToBody(nalgebra::Matrix3::from_row_slice(&cfg.imu_to_body));
     let mut sanitizer = ImuSanitizer::new(r_bs, cfg.imudatarate);
     let mut nav = Navigator::new(cfg, anomalies);
     let mut gi = 0;
-    let mut samples = 0;
     let mut last_status = String::new();
     for raw in imu {
         while gi < gnss.len() && gnss[gi].t <= raw.t() {
@@ -74,7 +112,6 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], out: &Path, mo
             gi += 1;
         }
         for s in sanitizer.push(raw, &mut nav.anomalies) {
-            samples += 1;
             nav.feed_imu(&s);
         }
         if !nav.initialized() && nav.init_status() != last_status {
@@ -92,8 +129,8 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], out: &Path, mo
     let t_last = imu.iter().rev().map(|r| r.t()).find(|t| t.is_finite()).unwrap_or(0.0);
     let summary = Summary {
         mode: mode.name().into(),
-        imu_samples: samples,
-        gnss_fixes: gnss.len(),
+        imu_samples: counts.0,
+        gnss_fixes: counts.1,
         gnss_used: nav.gnss_used,
         frames: 0,
         keyframes: outputs.keyframe_count,

@@ -1,0 +1,28 @@
+//! ROS messages to the estimator's inputs: `sensor_msgs/Imu` to rate readings and
+//! `sensor_msgs/NavSatFix` to geodetic fixes (ENU covariance to NED std). Stamps are the headers'
+//! (the sensors' clock); fixes without a solution are counted and skipped.
+use super::navsatfix::std_ned;
+use super::ros_msgs::{Imu, NavSatFix};
+use crate::anomaly::Anomalies;
+use crate::estimator::navigator::GeodeticFix;
+use crate::geo::Geodetic;
+use crate::geometry::Vec3;
+use crate::imu::sanitize::RawImu;
+
+pub fn imu(m: &Imu) -> RawImu {
+    let (w, a) = (m.angular_velocity, m.linear_acceleration);
+    RawImu::Rate { t: m.header.stamp, gyro: Vec3::new(w[0], w[1], w[2]), accel: Vec3::new(a[0], a[1], a[2]) }
+}
+
+/// NavSatFix status -1 means no fix.
+pub fn gnss(m: &NavSatFix, anomalies: &mut Anomalies) -> Option<GeodeticFix> {
+    if m.status < 0 {
+        anomalies.record("gnss_no_fix", || format!("NavSatFix at t={} has status {} (no fix); skipped", m.header.stamp, m.status));
+        return None;
+    }
+    let Some(std) = std_ned(&m.position_covariance) else {
+        anomalies.record("gnss_bad_covariance", || format!("NavSatFix at t={} has an invalid covariance; skipped", m.header.stamp));
+        return None;
+    };
+    Some(GeodeticFix { t: m.header.stamp, pos: Geodetic::from_degrees(m.latitude, m.longitude, m.altitude), std_ned: std })
+}
