@@ -3,6 +3,8 @@ use clap::{Parser, Subcommand, ValueEnum};
 use icgvins::config::Config;
 use icgvins::eval::{self, Alignment};
 use icgvins::pipeline::replay::{self, Mode};
+use icgvins::sim::scenario::Scenario;
+use icgvins::sim::sequence::write_sequence;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -45,6 +47,22 @@ enum Cmd {
         out: PathBuf,
         #[arg(long, value_enum, default_value = "gins")]
         mode: ModeArg,
+    },
+    /// Simulate a sequence: sequence.bag, groundtruth.tum, config.yaml (camera images: not yet).
+    Sim {
+        /// A built-in scenario: urban or robot.
+        #[arg(long, conflicts_with = "spec", required_unless_present = "spec")]
+        scenario: Option<String>,
+        /// A scenario spec in YAML.
+        #[arg(long)]
+        spec: Option<PathBuf>,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Length in seconds (the scenario's own when absent).
+        #[arg(long)]
+        duration: Option<f64>,
+        #[arg(long)]
+        out: PathBuf,
     },
     /// ATE (m) and ARE (deg) of an estimate against ground truth (TUM or EuRoC ASL files).
     Eval {
@@ -90,6 +108,27 @@ fn run(cli: Cli) -> Result<(), String> {
             if !s.anomalies.is_empty() {
                 println!("anomalies: {:?}", s.anomalies);
             }
+            Ok(())
+        }
+        Cmd::Sim { scenario, spec, seed, duration, out } => {
+            let s = match (scenario, spec) {
+                (Some(name), _) => Scenario::builtin(&name).ok_or_else(|| format!("unknown scenario `{name}` (built in: {})", Scenario::BUILTINS.join(", ")))?,
+                (None, Some(path)) => {
+                    let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+                    Scenario::from_yaml(&text).map_err(|e| format!("spec {}: {e}", path.display()))?
+                }
+                (None, None) => return Err("give --scenario or --spec".into()),
+            };
+            let r = write_sequence(&s, duration, seed, &out)?;
+            println!(
+                "{:.0} s, {:.0} m: {} IMU and {} GNSS messages ({} multipath outliers) in {}",
+                r.duration,
+                r.distance,
+                r.imu_messages,
+                r.gnss_messages,
+                r.outliers,
+                out.join("sequence.bag").display()
+            );
             Ok(())
         }
         Cmd::Eval { gt, est, align, json, plot } => {

@@ -103,6 +103,24 @@ impl ImuCorruptor {
         (self.gyro_bias.value + self.gyro_turn_on, self.accel_bias.value + self.accel_turn_on)
     }
 
+    /// Instantaneous rates at `t` (what `sensor_msgs/Imu` carries), `dt` after the previous sample:
+    /// white noise of density arw/vrw, so that integrating the samples gives the profile's random walks.
+    pub fn corrupt_rates(&mut self, t: f64, dt: f64, w: &Vec3, f: &Vec3) -> (Vec3, Vec3) {
+        self.gyro_bias.step(dt, &mut self.noise);
+        self.accel_bias.step(dt, &mut self.noise);
+        let (bg, ba) = self.biases();
+        let arw = self.profile.arw * DEG / HOUR.sqrt();
+        let vrw = self.profile.vrw / HOUR.sqrt();
+        let om = std::f64::consts::TAU * self.profile.vib_hz;
+        let p = self.vib_phase;
+        let vib = |amp: f64, phase: f64| amp * (om * t + phase).sin();
+        let vg = Vec3::new(vib(self.profile.vib_gyro, p[0]), vib(self.profile.vib_gyro, p[1]), vib(self.profile.vib_gyro, p[2]));
+        let va = Vec3::new(vib(self.profile.vib_accel, p[3]), vib(self.profile.vib_accel, p[4]), vib(self.profile.vib_accel, p[5]));
+        let wm = w.component_mul(&(Vec3::repeat(1.0) + self.gyro_scale)) + bg + self.noise.gauss3(arw / dt.sqrt()) + vg;
+        let fm = f.component_mul(&(Vec3::repeat(1.0) + self.accel_scale)) + ba + self.noise.gauss3(vrw / dt.sqrt()) + va;
+        (wm, fm)
+    }
+
     pub fn corrupt(&mut self, s: &ImuSample) -> ImuSample {
         let dt = s.dt;
         self.gyro_bias.step(dt, &mut self.noise);

@@ -5,4 +5,6 @@ pub mod imu_errors;
 pub mod imu_synth;
 pub mod motion;
 pub mod noise;
+pub mod scenario;
+pub mod sequence;
 pub mod spline;

@@ -1,0 +1,263 @@
+//! Scenario specs: a land vehicle's route as segments (stops, speed changes, straights, turns,
+//! slopes, speed bumps), its IMU profile and its GNSS conditions. Built-in scenarios are specs too,
+//! scaled to `--duration` by repeating their route.
+use super::gnss_model::GnssModel;
+use super::imu_errors::ImuErrorProfile;
+use super::motion::LandVehicle;
+use super::spline::CubicBSpline;
+use crate::geometry::Vec3;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// A named profile (adis16465, mti300, adis16448, leador-a15) or the figures themselves.
+    pub imu: ImuChoice,
+    #[serde(default = "d_imu_rate")]
+    pub imu_rate_hz: f64,
+    /// Geodetic start `[lat deg, lon deg, h m]`.
+    pub origin: [f64; 3],
+    /// Initial heading, deg from north.
+    #[serde(default)]
+    pub heading_deg: f64,
+    /// GNSS antenna in the body frame (FRD), m.
+    #[serde(default)]
+    pub lever_arm: [f64; 3],
+    #[serde(default)]
+    pub gnss: GnssModel,
+    /// Written as one-key maps (`- straight: 200`).
+    #[serde(with = "serde_yaml::with::singleton_map_recursive")]
+    pub segments: Vec<Segment>,
+    /// Repeat the segments until the duration is reached.
+    #[serde(default = "d_true")]
+    pub repeat: bool,
+    /// Default length of the sequence, s.
+    #[serde(default = "d_duration")]
+    pub duration: f64,
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(untagged)]
+pub enum ImuChoice {
+    Named(String),
+    Profile(ImuErrorProfile),
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Segment {
+    /// Stand still, s.
+    Stop(f64),
+    /// Change speed linearly to `to` m/s over `time` s.
+    Speed { to: f64, time: f64 },
+    /// Go straight, m.
+    Straight(f64),
+    /// Turn by `angle` deg (positive to the right) on a circle of `radius` m.
+    Turn { angle: f64, radius: f64 },
+    /// Climb (or descend, negative) at `grade` percent over `length` m.
+    Slope { grade: f64, length: f64 },
+    /// Speed bumps (or potholes, negative height): `count` of `height` m and 0.5 m long, `spacing` m apart.
+    Bumps { count: usize, height: f64, spacing: f64 },
+}
+
+fn d_imu_rate() -> f64 {
+    200.0
+}
+fn d_true() -> bool {
+    true
+}
+fn d_duration() -> f64 {
+    300.0
+}
+
+/// Control points of the path every `CTRL_DT` s: the B-spline through them is C2 and follows the
+/// route to within centimetres at these speeds.
+const CTRL_DT: f64 = 0.1;
+const STEP: f64 = 0.01;
+const BUMP_LENGTH: f64 = 0.5;
+
+impl Scenario {
+    pub fn builtin(name: &str) -> Option<Self> {
+        let text = match name {
+            "urban" => include_str!("scenarios/urban.yaml"),
+            "robot" => include_str!("scenarios/robot.yaml"),
+            _ => return None,
+        };
+        Self::from_yaml(text).ok()
+    }
+
+    pub const BUILTINS: [&'static str; 2] = ["urban", "robot"];
+
+    pub fn from_yaml(text: &str) -> Result<Self, String> {
+        let s: Scenario = serde_yaml::from_str(text).map_err(|e| e.to_string().replace('\n', " "))?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        self.imu_profile()?;
+        if self.segments.is_empty() {
+            return Err("field `segments` must name at least one segment".into());
+        }
+        if !(self.imu_rate_hz > 0.0) {
+            return Err(format!("field `imu_rate_hz` must be positive, got {}", self.imu_rate_hz));
+        }
+        for s in &self.segments {
+            let bad = match s {
+                Segment::Stop(t) => *t < 0.0,
+                Segment::Speed { to, time } => *to < 0.0 || *time <= 0.0,
+                Segment::Straight(l) => *l < 0.0,
+                Segment::Turn { radius, .. } => *radius <= 0.0,
+                Segment::Slope { length, .. } => *length < 0.0,
+                Segment::Bumps { spacing, .. } => *spacing <= BUMP_LENGTH,
+            };
+            if bad {
+                return Err(format!("segment {s:?} has a negative or zero length, time or radius"));
+            }
+        }
+        Ok(())
+    }
+
+    pub fn imu_profile(&self) -> Result<ImuErrorProfile, String> {
+        match &self.imu {
+            ImuChoice::Named(n) => ImuErrorProfile::named(n).ok_or_else(|| format!("unknown IMU profile `{n}` (known: {})", ImuErrorProfile::NAMES.join(", "))),
+            ImuChoice::Profile(p) => Ok(p.clone()),
+        }
+    }
+
+    /// The vehicle's motion over `duration` s (the spec's own when None).
+    pub fn motion(&self, duration: Option<f64>) -> Result<LandVehicle, String> {
+        let duration = duration.unwrap_or(self.duration);
+        if !(duration > 1.0) {
+            return Err(format!("duration must be over 1 s, got {duration}"));
+        }
+        let mut route = Route { p: Vec3::zeros(), heading: self.heading_deg.to_radians(), speed: 0.0, t: 0.0, points: vec![Vec3::zeros()], next_ctrl: CTRL_DT, bump_z: 0.0 };
+        'outer: loop {
+            for seg in &self.segments {
+                route.run(seg);
+                if route.t >= duration + 1.0 {
+                    break 'outer;
+                }
+            }
+            if !self.repeat {
+                break;
+            }
+            if route.speed == 0.0 && !self.segments.iter().any(|s| matches!(s, Segment::Speed { to, .. } if *to > 0.0)) {
+                break;
+            }
+        }
+        // Pad with standstill/continuation so the spline covers the start and the end.
+        let first = route.points[0];
+        let mut ctrl = vec![first, first];
+        ctrl.extend(route.points.iter().copied());
+        let last = *ctrl.last().unwrap_or(&first);
+        ctrl.push(last);
+        let path = CubicBSpline::new(-CTRL_DT, CTRL_DT, ctrl).ok_or("the route is too short")?;
+        Ok(LandVehicle { path, rest_heading: self.heading_deg.to_radians() })
+    }
+}
+
+struct Route {
+    p: Vec3,
+    heading: f64,
+    speed: f64,
+    t: f64,
+    points: Vec<Vec3>,
+    next_ctrl: f64,
+    bump_z: f64,
+}
+
+impl Route {
+    /// Advances by STEP at the current speed, turn rate (rad/m) and grade, with a vertical offset.
+    fn step(&mut self, turn_per_m: f64, grade: f64, bump_z: f64) {
+        let ds = self.speed * STEP;
+        self.heading += turn_per_m * ds;
+        self.p += Vec3::new(self.heading.cos() * ds, self.heading.sin() * ds, -grade * ds);
+        self.bump_z = bump_z;
+        self.t += STEP;
+        if self.t >= self.next_ctrl - 1e-9 {
+            self.points.push(self.p + Vec3::new(0.0, 0.0, -self.bump_z));
+            self.next_ctrl += CTRL_DT;
+        }
+    }
+
+    fn distance(&mut self, length: f64, turn_per_m: f64, grade: f64, bumps: Option<(usize, f64, f64)>) {
+        let mut s = 0.0;
+        // A vehicle cannot cover distance at standstill: creep at 0.5 m/s if asked to.
+        if self.speed < 0.5 {
+            self.speed = 0.5;
+        }
+        while s < length {
+            let z = match bumps {
+                Some((_, h, spacing)) => {
+                    let u = s % spacing;
+                    if u < BUMP_LENGTH { h * (std::f64::consts::PI * u / BUMP_LENGTH).sin().powi(2) } else { 0.0 }
+                }
+                None => 0.0,
+            };
+            self.step(turn_per_m, grade, z);
+            s += self.speed * STEP;
+        }
+    }
+
+    fn run(&mut self, seg: &Segment) {
+        match *seg {
+            Segment::Stop(t) => {
+                self.speed = 0.0;
+                let end = self.t + t;
+                while self.t < end {
+                    self.step(0.0, 0.0, 0.0);
+                }
+            }
+            Segment::Speed { to, time } => {
+                let (v0, end) = (self.speed, self.t + time);
+                let t0 = self.t;
+                while self.t < end {
+                    self.speed = v0 + (to - v0) * ((self.t - t0) / time).min(1.0);
+                    self.step(0.0, 0.0, 0.0);
+                }
+                self.speed = to;
+            }
+            Segment::Straight(l) => self.distance(l, 0.0, 0.0, None),
+            Segment::Turn { angle, radius } => self.distance(angle.abs().to_radians() * radius, angle.signum() / radius, 0.0, None),
+            Segment::Slope { grade, length } => self.distance(length, 0.0, grade / 100.0, None),
+            Segment::Bumps { count, height, spacing } => self.distance(count as f64 * spacing, 0.0, 0.0, Some((count, height, spacing))),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::motion::Motion;
+
+    #[test]
+    fn builtins_parse_and_scale_to_the_duration() {
+        for name in Scenario::BUILTINS {
+            let s = Scenario::builtin(name).unwrap_or_else(|| panic!("{name} parses"));
+            s.validate().unwrap();
+            let m = s.motion(Some(60.0)).unwrap();
+            assert!(m.end() - m.start() >= 60.0, "{name}: {}", m.end());
+        }
+    }
+
+    #[test]
+    fn a_malformed_spec_names_what_is_wrong() {
+        let e = Scenario::from_yaml("imu: adis16465\norigin: [30, 114, 20]\nsegments: [{straigt: 10}]\n").unwrap_err();
+        assert!(e.contains("straigt") && !e.contains('\n'), "{e}");
+        let e = Scenario::from_yaml("imu: nosuchimu\norigin: [30, 114, 20]\nsegments: [{straight: 10}]\n").unwrap_err();
+        assert!(e.contains("nosuchimu"), "{e}");
+    }
+
+    #[test]
+    fn a_turn_turns_by_its_angle_at_its_speed() {
+        let s = Scenario::from_yaml("imu: adis16465\norigin: [30, 114, 20]\nrepeat: false\nduration: 30\nsegments: [{stop: 2}, {speed: {to: 10, time: 4}}, {straight: 30}, {turn: {angle: 90, radius: 30}}, {straight: 30}]\n").unwrap();
+        let m = s.motion(None).unwrap();
+        let (_, v, _, q) = m.state(m.end() - 0.5);
+        let yaw = crate::geometry::euler_zyx(&q).z.to_degrees();
+        assert!((yaw - 90.0).abs() < 1.0, "heading {yaw}");
+        assert!((v.norm() - 10.0).abs() < 0.1, "speed {}", v.norm());
+        let (_, v0, _, _) = m.state(1.0);
+        assert!(v0.norm() < 1e-9, "at rest first");
+    }
+}

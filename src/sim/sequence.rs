@@ -1,0 +1,124 @@
+//! A simulated sequence on disk: `sequence.bag` (sensor_msgs/Imu on /imu0, sensor_msgs/NavSatFix on
+//! /gnss0; camera images come with the renderer), `groundtruth.tum` (the IMU pose at IMU rate in the
+//! world frame the estimator will use: local NED at the first fix) and `config.yaml` (the estimator's
+//! configuration, IC-GVINS field names, nothing from the truth but the calibration a user has).
+use super::imu_errors::ImuCorruptor;
+use super::motion::Motion;
+use super::scenario::Scenario;
+use crate::geo::{Geodetic, LocalFrame};
+use crate::imu::ins::EarthModel;
+use crate::io::bag::BagWriter;
+use crate::io::ros_msgs::{self, Header, Imu, NavSatFix};
+use crate::io::tum;
+use std::io::Write;
+use std::path::Path;
+
+pub struct SimReport {
+    pub imu_messages: usize,
+    pub gnss_messages: usize,
+    pub outliers: usize,
+    pub duration: f64,
+    pub distance: f64,
+}
+
+pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path) -> Result<SimReport, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let motion = s.motion(duration)?;
+    let origin = Geodetic::from_degrees(s.origin[0], s.origin[1], s.origin[2]);
+    let sim_frame = LocalFrame::new(origin);
+    let earth = EarthModel { frame: sim_frame.clone(), with_earth_rate: true };
+    let lever = crate::geometry::Vec3::from(s.lever_arm);
+    let fixes = s.gnss.generate(&motion, &sim_frame, &lever, seed.wrapping_mul(2).wrapping_add(1));
+    // The estimator's world: NED at the first fix. The truth is written in it.
+    let world = fixes.first().map(|f| LocalFrame::new(f.0.pos)).unwrap_or_else(|| sim_frame.clone());
+    let to_world = |p: &crate::geometry::Vec3| world.to_world(&sim_frame.to_geodetic(p));
+    let r_ws = {
+        // Rotation between the two NED frames (they differ by the curvature between the origins).
+        let e_sim = sim_frame.origin.r_en();
+        let e_w = world.origin.r_en();
+        crate::geometry::Quat::from_matrix(&(e_w.transpose() * e_sim))
+    };
+
+    let profile = s.imu_profile()?;
+    let mut corrupt = ImuCorruptor::new(profile.clone(), seed);
+    let mut bag = BagWriter::create(&out.join("sequence.bag"))?;
+    let imu_conn = bag.connection("/imu0", &ros_msgs::IMU);
+    let gnss_conn = bag.connection("/gnss0", &ros_msgs::NAVSATFIX);
+    let gt_path = out.join("groundtruth.tum");
+    let mut gt = std::io::BufWriter::new(std::fs::File::create(&gt_path).map_err(|e| format!("cannot create {}: {e}", gt_path.display()))?);
+    writeln!(gt, "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the first GNSS fix)").map_err(|e| e.to_string())?;
+    let dt = 1.0 / s.imu_rate_hz;
+    let length = duration.unwrap_or(s.duration).min(motion.end() - motion.start());
+    let n = (length / dt).floor() as usize;
+    let w_ie = earth.earth_rate();
+    let mut fi = 0;
+    let mut distance = 0.0;
+    let mut last_p: Option<crate::geometry::Vec3> = None;
+    for k in 0..=n {
+        let t = motion.start() + k as f64 * dt;
+        // Fixes up to this time first, so that the bag is in time order.
+        while fi < fixes.len() && fixes[fi].0.t <= t {
+            let f = &fixes[fi].0;
+            let cov_enu = [f.std_ned.y.powi(2), 0.0, 0.0, 0.0, f.std_ned.x.powi(2), 0.0, 0.0, 0.0, f.std_ned.z.powi(2)];
+            let msg = NavSatFix { header: Header { seq: fi as u32, stamp: stamp(f.t), frame_id: "gnss".into() }, status: 2, service: 1, latitude: f.pos.lat.to_degrees(), longitude: f.pos.lon.to_degrees(), altitude: f.pos.h, position_covariance: cov_enu, position_covariance_type: 2 };
+            bag.write(gnss_conn, stamp(f.t), &msg.serialize())?;
+            fi += 1;
+        }
+        let (p, v, a, q) = motion.state(t);
+        let q_bw = q.inverse();
+        let w_ib = motion.body_rate(t) + q_bw * w_ie;
+        let f = q_bw * (a - earth.gravity(&p) + 2.0 * w_ie.cross(&v));
+        let (wm, fm) = corrupt.corrupt_rates(t, dt, &w_ib, &f);
+        let msg = Imu {
+            header: Header { seq: k as u32, stamp: stamp(t), frame_id: "imu".into() },
+            orientation: [0.0, 0.0, 0.0, 1.0],
+            orientation_covariance: [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            angular_velocity: [wm.x, wm.y, wm.z],
+            angular_velocity_covariance: [0.0; 9],
+            linear_acceleration: [fm.x, fm.y, fm.z],
+            linear_acceleration_covariance: [0.0; 9],
+        };
+        bag.write(imu_conn, stamp(t), &msg.serialize())?;
+        tum::write_pose(&mut gt, stamp(t), &to_world(&p), &(r_ws * q)).map_err(|e| e.to_string())?;
+        if let Some(lp) = last_p {
+            distance += (p - lp).norm();
+        }
+        last_p = Some(p);
+    }
+    bag.finish()?;
+    gt.flush().map_err(|e| e.to_string())?;
+    std::fs::write(out.join("config.yaml"), estimator_config(s, &profile)).map_err(|e| format!("cannot write config.yaml: {e}"))?;
+    Ok(SimReport { imu_messages: n + 1, gnss_messages: fi, outliers: fixes[..fi].iter().filter(|f| f.1).count(), duration: n as f64 * dt, distance })
+}
+
+/// Sensor clock: sequences start at 1000 s so that no stamp is near zero.
+fn stamp(t: f64) -> f64 {
+    1000.0 + t
+}
+
+fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile) -> String {
+    format!(
+        "# Estimator configuration for this simulated sequence (IC-GVINS field names). The IMU figures\n\
+         # are the profile's datasheet values a user would configure; nothing here comes from the truth.\n\
+         imudatarate: {rate}\n\
+         iswithearth: true\n\
+         antlever: [{l0}, {l1}, {l2}]\n\
+         imumodel:\n  arw: {arw}\n  vrw: {vrw}\n  gbstd: {gb}\n  abstd: {ab}\n  corrtime: {ct}\n\
+         gnssthreshold: 20\n\
+         optimize_windows_size: 10\n\
+         optimize_num_iterations: 20\n\
+         imu_topic: /imu0\n\
+         gnss_topic: /gnss0\n\
+         image_topic: /cam0\n\
+         init:\n  heading: velocity\n",
+        rate = s.imu_rate_hz,
+        l0 = s.lever_arm[0],
+        l1 = s.lever_arm[1],
+        l2 = s.lever_arm[2],
+        arw = p.arw,
+        vrw = p.vrw,
+        gb = p.gb_std.max(p.gb_turn_on),
+        ab = p.ab_std.max(p.ab_turn_on),
+        ct = p.corr_time_h,
+    )
+}

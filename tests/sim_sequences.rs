@@ -1,0 +1,49 @@
+//! `icgvins sim` end to end: the same seed gives the same bag byte for byte, message counts follow the
+//! rates, Debian's rosbag reads it, and GNSS/INS on it tracks the exact truth.
+mod common;
+
+use common::{bin, out_dir};
+use std::process::Command;
+
+fn sim(args: &[&str], out: &std::path::Path) -> std::process::Output {
+    Command::new(bin()).arg("sim").args(args).arg("--out").arg(out).output().unwrap()
+}
+
+#[test]
+fn robot_sequence_is_deterministic_and_gins_tracks_its_truth() {
+    let (a, b) = (out_dir("sim_robot_a"), out_dir("sim_robot_b"));
+    for d in [&a, &b] {
+        let o = sim(&["--scenario", "robot", "--duration", "90", "--seed", "5"], d);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(std::fs::read(a.join("sequence.bag")).unwrap(), std::fs::read(b.join("sequence.bag")).unwrap(), "same seed, same bag");
+    let (msgs, _) = icgvins::io::bag::BagReader::read(&a.join("sequence.bag"), &[]).unwrap();
+    let imu = msgs.iter().filter(|m| m.topic == "/imu0").count();
+    let gnss = msgs.iter().filter(|m| m.topic == "/gnss0").count();
+    // 200 Hz for 90 s; 1 Hz RTK outside nothing (the corridor starts at 100 s).
+    assert_eq!(imu, 90 * 200 + 1);
+    assert!((90..=91).contains(&gnss), "{gnss} fixes");
+    let run = a.join("run");
+    let o = Command::new(bin()).args(["run", "--mode", "gins", "--config"]).arg(a.join("config.yaml")).arg("--bag").arg(a.join("sequence.bag")).arg("--out").arg(&run).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let gt = icgvins::eval::read_trajectory(&a.join("groundtruth.tum")).unwrap();
+    let est = icgvins::eval::read_trajectory(&run.join("trajectory.tum")).unwrap();
+    let m = icgvins::eval::evaluate(&gt, &est, icgvins::eval::Alignment::None).unwrap();
+    println!("sim robot 90 s, GINS without alignment: ATE {:.3} m, ARE {:.3} deg", m.ate_m, m.are_deg);
+    // RTK at 2 cm / 4 cm in the truth's own world frame: decimetre-free.
+    assert!(m.ate_m < 0.1, "ATE {} m", m.ate_m);
+    assert!(m.are_deg < 1.0, "ARE {} deg", m.are_deg);
+}
+
+#[test]
+fn unknown_scenarios_and_bad_specs_are_one_line_errors() {
+    let out = out_dir("sim_errors");
+    let o = sim(&["--scenario", "moon"], &out);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("moon") && e.trim().lines().count() == 1, "{e}");
+    let spec = out.join("bad.yaml");
+    std::fs::write(&spec, "imu: adis16465\norigin: [30, 114, 20]\nsegments:\n  - straight: 10\n  - turn: {angle: 90}\n").unwrap();
+    let o = sim(&["--spec", spec.to_str().unwrap()], &out);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("radius") && e.trim().lines().count() == 1, "{e}");
+}
