@@ -2,7 +2,7 @@
 //! rates, Debian's rosbag reads it, and GNSS/INS on it tracks the exact truth.
 mod common;
 
-use common::{bin, out_dir};
+use common::{bin, data_file, out_dir};
 use std::process::Command;
 
 fn sim(args: &[&str], out: &std::path::Path) -> std::process::Output {
@@ -46,4 +46,25 @@ fn unknown_scenarios_and_bad_specs_are_one_line_errors() {
     let o = sim(&["--spec", spec.to_str().unwrap()], &out);
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && e.contains("radius") && e.trim().lines().count() == 1, "{e}");
+}
+
+#[test]
+fn euroc_scenario_follows_the_real_track() {
+    let Some(truth) = data_file("euroc_v101/groundtruth.tum") else { return };
+    let out = out_dir("sim_euroc");
+    let o = Command::new(bin()).args(["sim", "--scenario", "euroc", "--out"]).arg(&out).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sim = icgvins::eval::read_trajectory(&out.join("groundtruth.tum")).unwrap();
+    let real = icgvins::eval::read_trajectory(&truth).unwrap();
+    // Same shape (the clocks differ: compare by index over the same span, both at their own rates).
+    let span_sim = sim.last().unwrap().0 - sim[0].0;
+    let span_real = real.last().unwrap().0 - real[0].0;
+    assert!((span_sim - span_real).abs() < 0.2, "{span_sim} vs {span_real}");
+    let len = |t: &[icgvins::io::tum::Pose]| t.windows(2).map(|w| (w[1].1 - w[0].1).norm()).sum::<f64>();
+    let (ls, lr) = (len(&sim), len(&real));
+    println!("sim euroc: {span_sim:.1} s, path {ls:.2} m (real {lr:.2} m)");
+    assert!((ls - lr).abs() < 0.05 * lr, "path length {ls} vs {lr}");
+    let (msgs, _) = icgvins::io::bag::BagReader::read(&out.join("sequence.bag"), &[]).unwrap();
+    let gnss = msgs.iter().filter(|m| m.topic == "/gnss0").count() as f64;
+    assert!((gnss - span_sim * 10.0).abs() < 2.0, "10 Hz GNSS: {gnss}");
 }

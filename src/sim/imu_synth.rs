@@ -77,4 +77,29 @@ mod tests {
         assert!(motion.end() - motion.start() >= 60.0);
         assert!(max_p <= 0.01 && max_att <= 0.01, "{max_p} m, {max_att} deg");
     }
+
+    /// A free-moving body tumbling through 3D (MAV-like): the same consistency.
+    #[test]
+    fn ins_reproduces_an_error_free_free_body() {
+        use crate::geometry::{exp_so3, Quat};
+        use crate::sim::motion::FreeBody;
+        use crate::sim::so3_spline::So3Spline;
+        let n = 70;
+        let pos: Vec<Vec3> = (0..n).map(|k| { let t = k as f64 * 0.5; Vec3::new(3.0 * (0.3 * t).sin(), 2.0 * (0.2 * t).cos(), 0.5 * (0.5 * t).sin()) }).collect();
+        let att: Vec<Quat> = (0..n).map(|k| { let t = k as f64 * 0.5; exp_so3(&Vec3::new(0.3 * (0.4 * t).sin(), 0.2 * (0.3 * t).cos(), 0.1 * t)) }).collect();
+        let motion = FreeBody { path: CubicBSpline::new(0.0, 0.5, pos).unwrap(), attitude: So3Spline::new(0.0, 0.5, att).unwrap() };
+        let earth = EarthModel { frame: LocalFrame::new(Geodetic::from_degrees(47.4, 8.5, 450.0)), with_earth_rate: true };
+        let imu = increments(&motion, &earth, 200.0);
+        let (p0, v0, _, q0) = motion.state(motion.start());
+        let mut ins = Ins::new(earth, NavState { t: motion.start(), p_wb: p0, q_wb: q0, v_wb: v0, bg: Vec3::zeros(), ba: Vec3::zeros() });
+        let (mut max_p, mut max_att) = (0.0f64, 0.0f64);
+        for s in &imu {
+            let st = ins.propagate(s);
+            let (p, _, _, q) = motion.state(s.t);
+            max_p = max_p.max((st.p_wb - p).norm());
+            max_att = max_att.max(st.q_wb.angle_to(&q).to_degrees());
+        }
+        println!("error-free free body, {:.0} s: INS within {max_p:.2e} m and {max_att:.2e} deg", motion.end() - motion.start());
+        assert!(max_p <= 0.01 && max_att <= 0.01, "{max_p} m, {max_att} deg");
+    }
 }

@@ -7,4 +7,6 @@ pub mod motion;
 pub mod noise;
 pub mod scenario;
 pub mod sequence;
+pub mod so3_spline;
 pub mod spline;
+pub mod track;

@@ -1,4 +1,5 @@
 //! Motion of a simulated body: pose, velocity, acceleration and angular rate in the world frame.
+use super::so3_spline::So3Spline;
 use super::spline::CubicBSpline;
 use crate::geometry::{log_so3, Quat, Vec3};
 
@@ -10,6 +11,8 @@ pub trait Motion {
     /// `w_wb` in the body frame, by a central difference of the attitude (O(h^2)).
     fn body_rate(&self, t: f64) -> Vec3 {
         let h = 1e-4;
+        // Keep both points inside the motion's span: past its ends the splines are clamped.
+        let t = t.clamp(self.start() + h, self.end() - h);
         let (_, _, _, qm) = self.state(t - h);
         let (_, _, _, qp) = self.state(t + h);
         // Log(q_m^-1 q_p) is the rotation over 2h, in the body frame at t to second order.
@@ -46,5 +49,24 @@ impl Motion for LandVehicle {
     fn state(&self, t: f64) -> (Vec3, Vec3, Vec3, Quat) {
         let (p, v, a) = self.path.eval(t);
         (p, v, a, self.attitude(&v))
+    }
+}
+
+/// A free-moving body (MAV, handheld rig) whose attitude is its own C2 spline.
+pub struct FreeBody {
+    pub path: CubicBSpline,
+    pub attitude: So3Spline,
+}
+
+impl Motion for FreeBody {
+    fn start(&self) -> f64 {
+        self.path.start()
+    }
+    fn end(&self) -> f64 {
+        self.path.end()
+    }
+    fn state(&self, t: f64) -> (Vec3, Vec3, Vec3, Quat) {
+        let (p, v, a) = self.path.eval(t);
+        (p, v, a, self.attitude.eval(t))
     }
 }

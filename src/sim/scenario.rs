@@ -3,7 +3,8 @@
 //! scaled to `--duration` by repeating their route.
 use super::gnss_model::GnssModel;
 use super::imu_errors::ImuErrorProfile;
-use super::motion::LandVehicle;
+use super::motion::{LandVehicle, Motion};
+use super::track::{self, Track};
 use super::spline::CubicBSpline;
 use crate::geometry::Vec3;
 use serde::{Deserialize, Serialize};
@@ -25,9 +26,12 @@ pub struct Scenario {
     pub lever_arm: [f64; 3],
     #[serde(default)]
     pub gnss: GnssModel,
-    /// Written as one-key maps (`- straight: 200`).
-    #[serde(with = "serde_yaml::with::singleton_map_recursive")]
+    /// A land vehicle's route, written as one-key maps (`- straight: 200`); or give `track`.
+    #[serde(default, with = "serde_yaml::with::singleton_map_recursive")]
     pub segments: Vec<Segment>,
+    /// A real track to follow instead of `segments`.
+    #[serde(default)]
+    pub track: Option<Track>,
     /// Repeat the segments until the duration is reached.
     #[serde(default = "d_true")]
     pub repeat: bool,
@@ -81,12 +85,13 @@ impl Scenario {
         let text = match name {
             "urban" => include_str!("scenarios/urban.yaml"),
             "robot" => include_str!("scenarios/robot.yaml"),
+            "euroc" => include_str!("scenarios/euroc.yaml"),
             _ => return None,
         };
         Self::from_yaml(text).ok()
     }
 
-    pub const BUILTINS: [&'static str; 2] = ["urban", "robot"];
+    pub const BUILTINS: [&'static str; 3] = ["urban", "robot", "euroc"];
 
     pub fn from_yaml(text: &str) -> Result<Self, String> {
         let s: Scenario = serde_yaml::from_str(text).map_err(|e| e.to_string().replace('\n', " "))?;
@@ -96,8 +101,10 @@ impl Scenario {
 
     fn validate(&self) -> Result<(), String> {
         self.imu_profile()?;
-        if self.segments.is_empty() {
-            return Err("field `segments` must name at least one segment".into());
+        match (self.segments.is_empty(), &self.track) {
+            (true, None) => return Err("give the field `segments` (a route) or `track` (a real track)".into()),
+            (false, Some(_)) => return Err("give only one of the fields `segments` and `track`".into()),
+            _ => {}
         }
         if !(self.imu_rate_hz > 0.0) {
             return Err(format!("field `imu_rate_hz` must be positive, got {}", self.imu_rate_hz));
@@ -125,8 +132,15 @@ impl Scenario {
         }
     }
 
-    /// The vehicle's motion over `duration` s (the spec's own when None).
-    pub fn motion(&self, duration: Option<f64>) -> Result<LandVehicle, String> {
+    /// The motion over `duration` s (the spec's own when None; a track gives what it has).
+    pub fn motion(&self, duration: Option<f64>) -> Result<Box<dyn Motion>, String> {
+        if let Some(t) = &self.track {
+            return track::motion(t);
+        }
+        Ok(Box::new(self.route_motion(duration)?))
+    }
+
+    fn route_motion(&self, duration: Option<f64>) -> Result<LandVehicle, String> {
         let duration = duration.unwrap_or(self.duration);
         if !(duration > 1.0) {
             return Err(format!("duration must be over 1 s, got {duration}"));
@@ -229,11 +243,10 @@ impl Route {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::motion::Motion;
 
     #[test]
     fn builtins_parse_and_scale_to_the_duration() {
-        for name in Scenario::BUILTINS {
+        for name in ["urban", "robot"] {
             let s = Scenario::builtin(name).unwrap_or_else(|| panic!("{name} parses"));
             s.validate().unwrap();
             let m = s.motion(Some(60.0)).unwrap();

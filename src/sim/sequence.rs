@@ -3,7 +3,6 @@
 //! world frame the estimator will use: local NED at the first fix) and `config.yaml` (the estimator's
 //! configuration, IC-GVINS field names, nothing from the truth but the calibration a user has).
 use super::imu_errors::ImuCorruptor;
-use super::motion::Motion;
 use super::scenario::Scenario;
 use crate::geo::{Geodetic, LocalFrame};
 use crate::imu::ins::EarthModel;
@@ -28,7 +27,7 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
     let sim_frame = LocalFrame::new(origin);
     let earth = EarthModel { frame: sim_frame.clone(), with_earth_rate: true };
     let lever = crate::geometry::Vec3::from(s.lever_arm);
-    let fixes = s.gnss.generate(&motion, &sim_frame, &lever, seed.wrapping_mul(2).wrapping_add(1));
+    let fixes = s.gnss.generate(motion.as_ref(), &sim_frame, &lever, seed.wrapping_mul(2).wrapping_add(1));
     // The estimator's world: NED at the first fix. The truth is written in it.
     let world = fixes.first().map(|f| LocalFrame::new(f.0.pos)).unwrap_or_else(|| sim_frame.clone());
     let to_world = |p: &crate::geometry::Vec3| world.to_world(&sim_frame.to_geodetic(p));
@@ -110,7 +109,7 @@ fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile) -> Str
          imu_topic: /imu0\n\
          gnss_topic: /gnss0\n\
          image_topic: /cam0\n\
-         init:\n  heading: velocity\n",
+         init:\n  heading: {heading}\n",
         rate = s.imu_rate_hz,
         l0 = s.lever_arm[0],
         l1 = s.lever_arm[1],
@@ -120,5 +119,10 @@ fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile) -> Str
         gb = p.gb_std.max(p.gb_turn_on),
         ab = p.ab_std.max(p.ab_turn_on),
         ct = p.corr_time_h,
+        // A free-moving body has no forward axis to trust: align positions instead.
+        heading = match &s.track {
+            Some(t) if t.format == super::track::TrackFormat::Poses => "alignment",
+            _ => "velocity",
+        },
     )
 }
