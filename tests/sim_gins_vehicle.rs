@@ -25,7 +25,7 @@ fn vehicle_with_adis16465_and_rtk() {
         p += Vec3::new(heading.cos(), heading.sin(), 0.0) * speed;
         ctrl.push(p);
     }
-    let motion = LandVehicle { path: CubicBSpline::new(0.0, 1.0, ctrl).unwrap(), rest_heading: 0.4 };
+    let motion = LandVehicle::new(CubicBSpline::new(0.0, 1.0, ctrl).unwrap(), 0.4);
     let frame = LocalFrame::new(Geodetic::from_degrees(30.53, 114.35, 25.0));
     let earth = EarthModel { frame: frame.clone(), with_earth_rate: true };
     let lever = Vec3::new(-0.073, 0.302, 0.087);

@@ -68,3 +68,30 @@ fn euroc_scenario_follows_the_real_track() {
     let gnss = msgs.iter().filter(|m| m.topic == "/gnss0").count() as f64;
     assert!((gnss - span_sim * 10.0).abs() < 2.0, "10 Hz GNSS: {gnss}");
 }
+
+/// Built-in scenarios at full length, through their repeats and stops: the IMU stream is clean (no
+/// sample the sanitizer would reject: no heading flip at a standstill, no step in speed).
+#[test]
+fn builtin_scenarios_give_clean_imu_streams() {
+    use icgvins::anomaly::Anomalies;
+    use icgvins::imu::sample::SensorToBody;
+    use icgvins::imu::sanitize::ImuSanitizer;
+    for name in ["robot", "urban"] {
+        let out = out_dir(&format!("sim_clean_{name}"));
+        let o = sim(&["--scenario", name, "--duration", "400"], &out);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let (msgs, _) = icgvins::io::bag::BagReader::read(&out.join("sequence.bag"), &["/imu0"]).unwrap();
+        let rate = if name == "robot" { 200.0 } else { 100.0 };
+        let mut san = ImuSanitizer::new(SensorToBody(icgvins::geometry::Mat3::identity()), rate);
+        let mut an = Anomalies::quiet();
+        let mut max_w: f64 = 0.0;
+        for m in &msgs {
+            let imu = icgvins::io::ros_msgs::Imu::deserialize(&m.data).unwrap();
+            max_w = max_w.max(imu.angular_velocity.iter().map(|x| x.abs()).fold(0.0, f64::max));
+            san.push(&icgvins::io::ros_convert::imu(&imu), &mut an);
+        }
+        println!("{name}: {} IMU messages, max rate {max_w:.2} rad/s, anomalies {:?}", msgs.len(), an.counts());
+        assert!(an.counts().is_empty(), "{name}: {:?}", an.counts());
+        assert!(max_w < 3.0, "{name}: {max_w} rad/s");
+    }
+}

@@ -126,7 +126,7 @@ mod tests {
     #[test]
     fn fixed_errors_match_their_std_and_zones_apply() {
         let ctrl: Vec<Vec3> = (0..400).map(|k| Vec3::new(k as f64 * 2.0, 0.0, 0.0)).collect();
-        let motion = LandVehicle { path: CubicBSpline::new(0.0, 1.0, ctrl).unwrap(), rest_heading: 0.0 };
+        let motion = LandVehicle::new(CubicBSpline::new(0.0, 1.0, ctrl).unwrap(), 0.0);
         let frame = LocalFrame::new(Geodetic::from_degrees(30.0, 114.0, 20.0));
         let lever = Vec3::new(0.5, 0.0, -1.0);
         let model = GnssModel {

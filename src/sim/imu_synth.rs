@@ -61,7 +61,7 @@ mod tests {
             p += Vec3::new(heading.cos() * speed, heading.sin() * speed, climb);
             ctrl.push(p);
         }
-        let motion = LandVehicle { path: CubicBSpline::new(0.0, 1.0, ctrl).unwrap(), rest_heading: 0.0 };
+        let motion = LandVehicle::new(CubicBSpline::new(0.0, 1.0, ctrl).unwrap(), 0.0);
         let earth = EarthModel { frame: LocalFrame::new(Geodetic::from_degrees(37.5, 127.0, 40.0)), with_earth_rate: true };
         let imu = increments(&motion, &earth, 200.0);
         let (p0, v0, _, q0) = motion.state(motion.start());

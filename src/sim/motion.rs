@@ -21,21 +21,39 @@ pub trait Motion {
 }
 
 /// A land vehicle on a C2 path: body x forward along the velocity, y right, z down (FRD), heading and
-/// pitch following the velocity, no roll. At rest it keeps `rest_heading` (rad), which should be the
-/// direction it starts off in.
+/// pitch following the velocity, no roll. Heading and pitch are a C2 spline of their own through the
+/// path's knots, held while the vehicle is (nearly) at rest, where the velocity has no direction.
 pub struct LandVehicle {
     pub path: CubicBSpline,
-    pub rest_heading: f64,
+    /// Unwrapped yaw (x) and pitch (y), rad.
+    attitude: CubicBSpline,
 }
 
+/// Below this speed (m/s) the heading is held.
+const HOLD_SPEED: f64 = 0.2;
+
 impl LandVehicle {
-    fn attitude(&self, v: &Vec3) -> Quat {
-        if v.norm() < 1e-9 {
-            return Quat::from_euler_angles(0.0, 0.0, self.rest_heading);
+    /// `rest_heading` (rad) is the heading before the vehicle first moves.
+    pub fn new(path: CubicBSpline, rest_heading: f64) -> Self {
+        let (t0, dt) = (path.start(), path.knot_spacing());
+        let n = path.len();
+        let mut yaw = rest_heading;
+        let mut pitch = 0.0;
+        let mut ctrl = Vec::with_capacity(n);
+        for k in 0..n {
+            // The control point k mostly shapes the curve around knot k - 1.
+            let t = t0 + (k as f64 - 1.0) * dt;
+            let (_, v, _) = path.eval(t);
+            if v.norm() > HOLD_SPEED {
+                let y = v.y.atan2(v.x);
+                // Unwrap: stay continuous across +-pi.
+                yaw += (y - yaw + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+                pitch = (-v.z).atan2(v.xy().norm());
+            }
+            ctrl.push(Vec3::new(yaw, pitch, 0.0));
         }
-        let yaw = v.y.atan2(v.x);
-        let pitch = (-v.z).atan2(v.xy().norm());
-        Quat::from_euler_angles(0.0, pitch, yaw)
+        let attitude = CubicBSpline::new(t0, dt, ctrl).expect("same knots as the path");
+        Self { path, attitude }
     }
 }
 
@@ -48,7 +66,8 @@ impl Motion for LandVehicle {
     }
     fn state(&self, t: f64) -> (Vec3, Vec3, Vec3, Quat) {
         let (p, v, a) = self.path.eval(t);
-        (p, v, a, self.attitude(&v))
+        let (ang, _, _) = self.attitude.eval(t);
+        (p, v, a, Quat::from_euler_angles(0.0, ang.y, ang.x))
     }
 }
 

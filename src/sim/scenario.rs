@@ -167,7 +167,7 @@ impl Scenario {
         let last = *ctrl.last().unwrap_or(&first);
         ctrl.push(last);
         let path = CubicBSpline::new(-CTRL_DT, CTRL_DT, ctrl).ok_or("the route is too short")?;
-        Ok(LandVehicle { path, rest_heading: self.heading_deg.to_radians() })
+        Ok(LandVehicle::new(path, self.heading_deg.to_radians()))
     }
 }
 
@@ -217,6 +217,10 @@ impl Route {
     fn run(&mut self, seg: &Segment) {
         match *seg {
             Segment::Stop(t) => {
+                if self.speed > 0.0 {
+                    // Brake at a comfortable 1.5 m/s^2 rather than stop dead.
+                    self.run(&Segment::Speed { to: 0.0, time: self.speed / 1.5 });
+                }
                 self.speed = 0.0;
                 let end = self.t + t;
                 while self.t < end {

@@ -20,6 +20,19 @@ impl CubicBSpline {
         self.t0
     }
 
+    pub fn knot_spacing(&self) -> f64 {
+        self.dt
+    }
+
+    /// Number of control points.
+    pub fn len(&self) -> usize {
+        self.ctrl.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.ctrl.is_empty()
+    }
+
     pub fn end(&self) -> f64 {
         self.t0 + (self.ctrl.len() - 3) as f64 * self.dt
     }

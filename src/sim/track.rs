@@ -92,7 +92,7 @@ pub fn motion(track: &Track) -> Result<Box<dyn Motion>, String> {
             let dt = (fixes[fixes.len() - 1].t - fixes[0].t) / (fixes.len() - 1) as f64;
             let pos: Vec<Vec3> = fixes.iter().map(|f| frame.to_world(&f.pos)).collect();
             let first_move = pos.iter().find(|p| p.xy().norm() > 1.0).copied().unwrap_or_else(Vec3::x);
-            Ok(Box::new(LandVehicle { path: CubicBSpline::new(-dt, dt, pos).ok_or("track too short")?, rest_heading: first_move.y.atan2(first_move.x) }))
+            Ok(Box::new(LandVehicle::new(CubicBSpline::new(-dt, dt, pos).ok_or("track too short")?, first_move.y.atan2(first_move.x))))
         }
     }
 }
