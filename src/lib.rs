@@ -12,4 +12,5 @@ pub mod imu;
 pub mod io;
 pub mod pipeline;
 pub mod sim;
+pub mod vision;
 pub mod solver;

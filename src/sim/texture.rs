@@ -1,0 +1,69 @@
+//! Textures for the rendered world: the real EuRoC photographs (tiled, rescaled by the quads' texture
+//! scale) mixed with procedural detail, so surfaces carry real image statistics without repeating.
+use super::noise::Noise;
+use std::path::Path;
+
+#[derive(Clone, Debug)]
+pub struct Texture {
+    pub w: usize,
+    pub h: usize,
+    pub data: Vec<f32>,
+}
+
+impl Texture {
+    /// A grayscale PNG (8-bit gray or RGB(A), converted to gray).
+    pub fn from_png(path: &Path) -> Result<Self, String> {
+        let file = std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+        let mut dec = png::Decoder::new(std::io::BufReader::new(file));
+        dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+        let mut reader = dec.read_info().map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut buf = vec![0u8; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).map_err(|e| format!("{}: {e}", path.display()))?;
+        let ch = info.color_type.samples();
+        let (w, h) = (info.width as usize, info.height as usize);
+        let data = (0..w * h)
+            .map(|i| {
+                let px = &buf[i * ch..i * ch + ch.min(3)];
+                if px.len() >= 3 { 0.299 * px[0] as f32 + 0.587 * px[1] as f32 + 0.114 * px[2] as f32 } else { px[0] as f32 }
+            })
+            .collect();
+        Ok(Self { w, h, data })
+    }
+
+    /// Band-limited value noise (octaves of bilinear random grids), mean 128.
+    pub fn procedural(size: usize, seed: u64) -> Self {
+        let mut noise = Noise::new(seed);
+        let mut data = vec![128.0f32; size * size];
+        for (octave, amp) in [(4usize, 50.0f32), (16, 30.0), (64, 18.0), (size / 2, 10.0)] {
+            let g: Vec<f32> = (0..octave * octave).map(|_| noise.gauss() as f32).collect();
+            for y in 0..size {
+                for x in 0..size {
+                    let (fx, fy) = (x as f32 * octave as f32 / size as f32, y as f32 * octave as f32 / size as f32);
+                    let (x0, y0) = (fx.floor() as usize % octave, fy.floor() as usize % octave);
+                    let (x1, y1) = ((x0 + 1) % octave, (y0 + 1) % octave);
+                    let (ax, ay) = (fx.fract(), fy.fract());
+                    let v = g[y0 * octave + x0] * (1.0 - ax) * (1.0 - ay) + g[y0 * octave + x1] * ax * (1.0 - ay) + g[y1 * octave + x0] * (1.0 - ax) * ay + g[y1 * octave + x1] * ax * ay;
+                    data[y * size + x] += amp * v;
+                }
+            }
+        }
+        Self { w: size, h: size, data }
+    }
+
+    /// Mixes another texture in (tiled), weight `w` of `other`.
+    pub fn mix(&self, other: &Texture, w: f32) -> Self {
+        let data = (0..self.w * self.h).map(|i| (1.0 - w) * self.data[i] + w * other.data[(i / self.w % other.h) * other.w + (i % self.w) % other.w]).collect();
+        Self { w: self.w, h: self.h, data }
+    }
+
+    /// Bilinear sample at texel coordinates, wrapping (tiling).
+    pub fn sample(&self, u: f64, v: f64) -> f32 {
+        let (w, h) = (self.w as f64, self.h as f64);
+        let (u, v) = (u.rem_euclid(w), v.rem_euclid(h));
+        let (x0, y0) = (u.floor() as usize % self.w, v.floor() as usize % self.h);
+        let (x1, y1) = ((x0 + 1) % self.w, (y0 + 1) % self.h);
+        let (ax, ay) = ((u - u.floor()) as f32, (v - v.floor()) as f32);
+        let p = |x: usize, y: usize| self.data[y * self.w + x];
+        p(x0, y0) * (1.0 - ax) * (1.0 - ay) + p(x1, y0) * ax * (1.0 - ay) + p(x0, y1) * (1.0 - ax) * ay + p(x1, y1) * ax * ay
+    }
+}
