@@ -121,9 +121,10 @@ fn run(cli: Cli) -> Result<(), String> {
             };
             let r = write_sequence(&s, duration, seed, &out)?;
             println!(
-                "{:.0} s, {:.0} m: {} IMU and {} GNSS messages ({} multipath outliers) in {}",
+                "{:.0} s, {:.0} m: {} images, {} IMU and {} GNSS messages ({} multipath outliers) in {}",
                 r.duration,
                 r.distance,
+                r.images,
                 r.imu_messages,
                 r.gnss_messages,
                 r.outliers,

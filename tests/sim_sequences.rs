@@ -95,3 +95,25 @@ fn builtin_scenarios_give_clean_imu_streams() {
         assert!(max_w < 3.0, "{name}: {max_w} rad/s");
     }
 }
+
+/// Rendered images: one per camera period, mono8 at the configured resolution, textured (not blank),
+/// and the config carries the camera calibration.
+#[test]
+fn robot_camera_renders_textured_frames() {
+    let out = out_dir("sim_camera");
+    let o = Command::new(bin()).args(["sim", "--scenario", "robot", "--duration", "2", "--out"]).arg(&out).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (msgs, _) = icgvins::io::bag::BagReader::read(&out.join("sequence.bag"), &["/cam0"]).unwrap();
+    assert_eq!(msgs.len(), 41, "20 Hz for 2 s");
+    for m in msgs.iter().step_by(10) {
+        let img = icgvins::io::ros_msgs::Image::deserialize(&m.data).unwrap();
+        assert_eq!((img.width, img.height, img.encoding.as_str(), img.step), (1280, 1024, "mono8", 1280));
+        let n = img.data.len() as f64;
+        let mean = img.data.iter().map(|&v| v as f64).sum::<f64>() / n;
+        let std = (img.data.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / n).sqrt();
+        assert!(std > 15.0, "a textured scene has contrast: std {std}");
+    }
+    let cfg = icgvins::config::Config::load(&out.join("config.yaml")).unwrap();
+    let cam = cfg.cam0.expect("config.yaml has cam0");
+    assert_eq!(cam.resolution, [1280, 1024]);
+}

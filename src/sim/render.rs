@@ -21,6 +21,7 @@ pub struct Renderer {
 }
 
 const SKY: f32 = 205.0;
+const NOISE_TABLE: usize = 65_536;
 
 impl Renderer {
     pub fn new(camera: Camera) -> Self {
@@ -53,10 +54,8 @@ impl Renderer {
         Self { camera, vw, vh, vcx, vcy, map, near: 0.2, far: 150.0 }
     }
 
-    fn rasterize(&self, world: &World, t: f64, q_wc: &Quat, p_wc: &Vec3) -> Vec<f32> {
-        let (vw, vh) = (self.vw, self.vh);
-        let mut img = vec![SKY; vw * vh];
-        let mut zbuf = vec![f32::INFINITY; vw * vh];
+    /// Rasterizes rows `[y0, y1)` of the virtual image into `img`/`zbuf` (those rows only).
+    fn rasterize_rows(&self, world: &World, t: f64, q_wc: &Quat, p_wc: &Vec3, rows: (usize, usize), img: &mut [f32], zbuf: &mut [f32]) {
         let q_cw = q_wc.inverse();
         let (fx, fy) = (self.camera.fx, self.camera.fy);
         for quad in &world.quads {
@@ -86,16 +85,31 @@ impl Renderer {
                     }
                 }
                 for k in 1..poly.len().saturating_sub(1) {
-                    self.fill(&mut img, &mut zbuf, [poly[0], poly[k], poly[k + 1]], fx, fy, tex, (lu, lv), quad.offset, quad.gain);
+                    self.fill(img, zbuf, rows, [poly[0], poly[k], poly[k + 1]], fx, fy, tex, (lu, lv), quad.offset, quad.gain);
                 }
             }
         }
-        let _ = (vw, vh);
+    }
+
+    /// The virtual image, rendered in horizontal bands on the machine's cores.
+    fn rasterize(&self, world: &World, t: f64, q_wc: &Quat, p_wc: &Vec3) -> Vec<f32> {
+        let (vw, vh) = (self.vw, self.vh);
+        let mut img = vec![SKY; vw * vh];
+        let mut zbuf = vec![f32::INFINITY; vw * vh];
+        let bands = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).clamp(1, 8);
+        let rows_per = vh.div_ceil(bands);
+        std::thread::scope(|sc| {
+            for (k, (ib, zb)) in img.chunks_mut(rows_per * vw).zip(zbuf.chunks_mut(rows_per * vw)).enumerate() {
+                let y0 = k * rows_per;
+                let y1 = (y0 + rows_per).min(vh);
+                sc.spawn(move || self.rasterize_rows(world, t, q_wc, p_wc, (y0, y1), ib, zb));
+            }
+        });
         img
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn fill(&self, img: &mut [f32], zbuf: &mut [f32], tri: [(Vec3, (f64, f64)); 3], fx: f64, fy: f64, tex: &super::texture::Texture, len: (f64, f64), off: (f64, f64), gain: f32) {
+    fn fill(&self, img: &mut [f32], zbuf: &mut [f32], rows: (usize, usize), tri: [(Vec3, (f64, f64)); 3], fx: f64, fy: f64, tex: &super::texture::Texture, len: (f64, f64), off: (f64, f64), gain: f32) {
         let (vw, vh) = (self.vw as i64, self.vh as i64);
         let s: Vec<(f64, f64, f64, f64, f64)> = tri
             .iter()
@@ -110,8 +124,8 @@ impl Renderer {
         }
         let xmin = s.iter().map(|p| p.0).fold(f64::MAX, f64::min).floor().max(0.0) as i64;
         let xmax = s.iter().map(|p| p.0).fold(f64::MIN, f64::max).ceil().min((vw - 1) as f64) as i64;
-        let ymin = s.iter().map(|p| p.1).fold(f64::MAX, f64::min).floor().max(0.0) as i64;
-        let ymax = s.iter().map(|p| p.1).fold(f64::MIN, f64::max).ceil().min((vh - 1) as f64) as i64;
+        let ymin = (s.iter().map(|p| p.1).fold(f64::MAX, f64::min).floor().max(0.0) as i64).max(rows.0 as i64);
+        let ymax = (s.iter().map(|p| p.1).fold(f64::MIN, f64::max).ceil().min((vh - 1) as f64) as i64).min(rows.1 as i64 - 1);
         for y in ymin..=ymax {
             let py = y as f64 + 0.5;
             for x in xmin..=xmax {
@@ -125,7 +139,8 @@ impl Renderer {
                 }
                 let iz = w0 * s[0].2 + w1 * s[1].2 + w2 * s[2].2;
                 let z = (1.0 / iz) as f32;
-                let i = (y * vw + x) as usize;
+                // Index within this band's rows.
+                let i = ((y - rows.0 as i64) * vw + x) as usize;
                 if z >= zbuf[i] {
                     continue;
                 }
@@ -153,16 +168,35 @@ impl Renderer {
             let p = |xx: usize, yy: usize| virt[yy * vw + xx];
             p(x0, y0) * (1.0 - ax) * (1.0 - ay) + p(x0 + 1, y0) * ax * (1.0 - ay) + p(x0, y0 + 1) * (1.0 - ax) * ay + p(x0 + 1, y0 + 1) * ax * ay
         };
-        // Real pixel (u, v) has its centre at (u, v) in the camera model's convention (OpenCV's): the
-        // map holds the virtual coordinates of that centre, and `sample` finds them between the
-        // virtual pixel centres, which the rasterizer put at +0.5.
-        self.map
-            .iter()
-            .map(|&(x, y)| {
-                let v = if x.is_nan() { SKY } else { sample(x, y) } * exposure + (noise.gauss() * noise_std) as f32;
-                v.round().clamp(0.0, 255.0) as u8
-            })
-            .collect()
+        // Sensor noise from a table of Gaussian draws indexed by a per-frame xorshift stream: a
+        // Box-Muller draw per pixel would cost more than the rendering.
+        let table: Vec<f32> = (0..NOISE_TABLE).map(|_| (noise.gauss() * noise_std) as f32).collect();
+        let seed = (noise.uniform(0.0, 1.0) * u64::MAX as f64) as u64 | 1;
+        let mut out = vec![0u8; self.map.len()];
+        let w = self.camera.width as usize;
+        let bands = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).clamp(1, 8);
+        let rows_per = (self.camera.height as usize).div_ceil(bands);
+        std::thread::scope(|sc| {
+            for (k, (chunk, map)) in out.chunks_mut(rows_per * w).zip(self.map.chunks(rows_per * w)).enumerate() {
+                let table = &table;
+                let sample = &sample;
+                sc.spawn(move || {
+                    let mut x = seed ^ ((k as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+                    // Real pixel (u, v) has its centre at (u, v) in the camera model's convention
+                    // (OpenCV's): the map holds the virtual coordinates of that centre, and `sample`
+                    // finds them between the virtual pixel centres, which the rasterizer put at +0.5.
+                    for (o, &(mx, my)) in chunk.iter_mut().zip(map) {
+                        x ^= x << 13;
+                        x ^= x >> 7;
+                        x ^= x << 17;
+                        let n = table[(x % NOISE_TABLE as u64) as usize];
+                        let v = if mx.is_nan() { SKY } else { sample(mx, my) } * exposure + n;
+                        *o = v.round().clamp(0.0, 255.0) as u8;
+                    }
+                });
+            }
+        });
+        out
     }
 }
 

@@ -5,6 +5,7 @@ use super::gnss_model::GnssModel;
 use super::imu_errors::ImuErrorProfile;
 use super::motion::{LandVehicle, Motion};
 use super::track::{self, Track};
+use super::world::WorldStyle;
 use super::spline::CubicBSpline;
 use crate::geometry::Vec3;
 use serde::{Deserialize, Serialize};
@@ -38,6 +39,48 @@ pub struct Scenario {
     /// Default length of the sequence, s.
     #[serde(default = "d_duration")]
     pub duration: f64,
+    /// A camera, rendered on /cam0; none: IMU and GNSS only.
+    #[serde(default)]
+    pub camera: Option<CameraSpec>,
+    /// How the world along a route looks (a track of poses gets a room around it).
+    #[serde(default)]
+    pub world: WorldStyle,
+}
+
+/// A camera in IC-GVINS's `cam0` terms: `P_b = R_bc P_c + t_bc`, `t_imu = t_cam + td`.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CameraSpec {
+    pub rate_hz: f64,
+    pub resolution: [u32; 2],
+    pub intrinsic: [f64; 4],
+    pub distortion: Vec<f64>,
+    pub q_b_c: [f64; 4],
+    pub t_b_c: [f64; 3],
+    #[serde(default)]
+    pub td_b_c: f64,
+    /// A directory of PNG photographs to texture the world with (relative to ICGVINS_DATA), mixed
+    /// with procedural detail; procedural only when absent.
+    #[serde(default)]
+    pub textures: Option<String>,
+    /// Sensor noise, grey levels.
+    #[serde(default = "d_noise")]
+    pub noise_std: f64,
+    /// Exposure drifts by +-`exposure_swing` over `exposure_period` s (auto-exposure at work).
+    #[serde(default = "d_swing")]
+    pub exposure_swing: f64,
+    #[serde(default = "d_period")]
+    pub exposure_period: f64,
+}
+
+fn d_noise() -> f64 {
+    2.0
+}
+fn d_swing() -> f64 {
+    0.2
+}
+fn d_period() -> f64 {
+    25.0
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]

@@ -7,13 +7,15 @@ use super::scenario::Scenario;
 use crate::geo::{Geodetic, LocalFrame};
 use crate::imu::ins::EarthModel;
 use crate::io::bag::BagWriter;
-use crate::io::ros_msgs::{self, Header, Imu, NavSatFix};
+use super::camera_sim::CameraSim;
+use crate::io::ros_msgs::{self, Header, Image, Imu, NavSatFix};
 use crate::io::tum;
 use std::io::Write;
 use std::path::Path;
 
 pub struct SimReport {
     pub imu_messages: usize,
+    pub images: usize,
     pub gnss_messages: usize,
     pub outliers: usize,
     pub duration: f64,
@@ -43,6 +45,12 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
     let mut bag = BagWriter::create(&out.join("sequence.bag"))?;
     let imu_conn = bag.connection("/imu0", &ros_msgs::IMU);
     let gnss_conn = bag.connection("/gnss0", &ros_msgs::NAVSATFIX);
+    let mut cam = match &s.camera {
+        Some(spec) => Some(CameraSim::new(s, spec, motion.as_ref(), seed)?),
+        None => None,
+    };
+    let cam_conn = cam.as_ref().map(|_| bag.connection("/cam0", &ros_msgs::IMAGE));
+    let mut frames = 0usize;
     let gt_path = out.join("groundtruth.tum");
     let mut gt = std::io::BufWriter::new(std::fs::File::create(&gt_path).map_err(|e| format!("cannot create {}: {e}", gt_path.display()))?);
     writeln!(gt, "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the first GNSS fix)").map_err(|e| e.to_string())?;
@@ -62,6 +70,18 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
             let msg = NavSatFix { header: Header { seq: fi as u32, stamp: stamp(f.t), frame_id: "gnss".into() }, status: 2, service: 1, latitude: f.pos.lat.to_degrees(), longitude: f.pos.lon.to_degrees(), altitude: f.pos.h, position_covariance: cov_enu, position_covariance_type: 2 };
             bag.write(gnss_conn, stamp(f.t), &msg.serialize())?;
             fi += 1;
+        }
+        // Camera frames up to this time, likewise.
+        if let (Some(c), Some(conn)) = (cam.as_mut(), cam_conn) {
+            let rate = c.spec.rate_hz;
+            while (frames as f64) / rate <= t - motion.start() && (frames as f64) / rate <= length {
+                let t_cam = motion.start() + frames as f64 / rate;
+                let data = c.image(motion.as_ref(), t_cam);
+                let (w, h) = (c.camera.width, c.camera.height);
+                let msg = Image { header: Header { seq: frames as u32, stamp: stamp(t_cam), frame_id: "cam0".into() }, height: h, width: w, encoding: "mono8".into(), is_bigendian: 0, step: w, data };
+                bag.write(conn, stamp(t_cam), &msg.serialize())?;
+                frames += 1;
+            }
         }
         let (p, v, a, q) = motion.state(t);
         let q_bw = q.inverse();
@@ -87,7 +107,7 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
     bag.finish()?;
     gt.flush().map_err(|e| e.to_string())?;
     std::fs::write(out.join("config.yaml"), estimator_config(s, &profile)).map_err(|e| format!("cannot write config.yaml: {e}"))?;
-    Ok(SimReport { imu_messages: n + 1, gnss_messages: fi, outliers: fixes[..fi].iter().filter(|f| f.1).count(), duration: n as f64 * dt, distance })
+    Ok(SimReport { images: frames, imu_messages: n + 1, gnss_messages: fi, outliers: fixes[..fi].iter().filter(|f| f.1).count(), duration: n as f64 * dt, distance })
 }
 
 /// Sensor clock: sequences start at 1000 s so that no stamp is near zero.
@@ -96,7 +116,19 @@ fn stamp(t: f64) -> f64 {
 }
 
 fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile) -> String {
-    format!(
+    let cam = s.camera.as_ref().map(|c| {
+        let list = |v: &[f64]| v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", ");
+        format!(
+            "cam0:\n  intrinsic: [{}]\n  distortion: [{}]\n  resolution: [{}, {}]\n  q_b_c: [{}]\n  t_b_c: [{}]\n  td_b_c: 0.0\n",
+            list(&c.intrinsic),
+            list(&c.distortion),
+            c.resolution[0],
+            c.resolution[1],
+            list(&c.q_b_c),
+            list(&c.t_b_c)
+        )
+    });
+    let body = format!(
         "# Estimator configuration for this simulated sequence (IC-GVINS field names). The IMU figures\n\
          # are the profile's datasheet values a user would configure; nothing here comes from the truth.\n\
          imudatarate: {rate}\n\
@@ -124,5 +156,7 @@ fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile) -> Str
             Some(t) if t.format == super::track::TrackFormat::Poses => "alignment",
             _ => "velocity",
         },
-    )
+    );
+    // The time offset is left at 0 for the estimator to find (the truth's td is not a calibration).
+    body + &cam.unwrap_or_default()
 }

@@ -34,7 +34,8 @@ pub struct World {
     pub textures: Vec<Texture>,
 }
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Deserialize, serde::Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
 pub struct WorldStyle {
     /// Height of the IMU above the ground, m.
     pub imu_height: f64,
@@ -48,7 +49,45 @@ pub struct WorldStyle {
     pub mover_speed: f64,
 }
 
+impl Default for WorldStyle {
+    fn default() -> Self {
+        Self { imu_height: 0.8, facade_offset: (8.0, 15.0), facade_height: (4.0, 20.0), poles: 5.0, movers: 3.0, mover_speed: 5.0 }
+    }
+}
+
 impl World {
+    /// A closed room around a free body's track (floor, ceiling, four walls), 2 m beyond it, with
+    /// boxes on the floor: the Vicon-room setting of EuRoC.
+    pub fn room(motion: &dyn Motion, textures: Vec<Texture>, seed: u64) -> Self {
+        let mut n = Noise::new(seed);
+        let (mut lo, mut hi) = (Vec3::repeat(f64::MAX), Vec3::repeat(f64::MIN));
+        let mut t = motion.start();
+        while t <= motion.end() {
+            let (p, _, _, _) = motion.state(t);
+            lo = lo.inf(&p);
+            hi = hi.sup(&p);
+            t += 0.1;
+        }
+        let (lo, hi) = (lo - Vec3::repeat(2.0), hi + Vec3::repeat(2.0));
+        let d = hi - lo;
+        let nt = textures.len().max(1);
+        let mut quads = Vec::new();
+        let mut add = |p0: Vec3, du: Vec3, dv: Vec3, n: &mut Noise| {
+            quads.push(Quad { p0, du, dv, texture: (n.uniform(0.0, nt as f64) as usize).min(nt - 1), scale: 150.0, offset: (n.uniform(0.0, 500.0), n.uniform(0.0, 500.0)), gain: n.uniform(0.7, 1.1) as f32, velocity: Vec3::zeros(), t_ref: 0.0 });
+        };
+        let (x, y, z) = (Vec3::new(d.x, 0.0, 0.0), Vec3::new(0.0, d.y, 0.0), Vec3::new(0.0, 0.0, d.z));
+        // Tiles of at most 3 m so that a texture does not stretch over a whole wall.
+        for (p0, du, dv) in [(lo, x, y), (lo + z, x, y), (lo, x, z), (lo + y, x, z), (lo, y, z), (lo + x, y, z)] {
+            let (nu, nv) = ((du.norm() / 3.0).ceil() as usize, (dv.norm() / 3.0).ceil() as usize);
+            for i in 0..nu {
+                for j in 0..nv {
+                    add(p0 + du * (i as f64 / nu as f64) + dv * (j as f64 / nv as f64), du / nu as f64, dv / nv as f64, &mut n);
+                }
+            }
+        }
+        Self { quads, textures }
+    }
+
     pub fn along(motion: &dyn Motion, style: &WorldStyle, textures: Vec<Texture>, seed: u64) -> Self {
         let mut n = Noise::new(seed);
         let nt = textures.len().max(1);
@@ -70,17 +109,19 @@ impl World {
             let side = Vec3::new(-dir.y, dir.x, 0.0);
             let ground = p + Vec3::new(0.0, 0.0, style.imu_height);
             // Ground: a 12 m wide, 6 m long tile (overlapping the next) under the path.
-            quads.push(Quad { p0: ground - side * 6.0 - dir * 0.5, du: dir * 6.0, dv: side * 12.0, texture: tex(&mut n), scale: 60.0, offset: (n.uniform(0.0, 500.0), n.uniform(0.0, 500.0)), gain: 0.8, velocity: Vec3::zeros(), t_ref: 0.0 });
+            // Alternate tiles sit a millimetre apart in height so that overlaps do not flicker.
+            let lift = Vec3::new(0.0, 0.0, -0.001 * (i % 2) as f64);
+            quads.push(Quad { p0: ground + lift - side * 6.0 - dir * 0.5, du: dir * 6.0, dv: side * 12.0, texture: tex(&mut n), scale: 200.0, offset: (n.uniform(0.0, 500.0), n.uniform(0.0, 500.0)), gain: 0.8, velocity: Vec3::zeros(), t_ref: 0.0 });
             for s in [-1.0, 1.0] {
                 let off = n.uniform(style.facade_offset.0, style.facade_offset.1);
                 let height = n.uniform(style.facade_height.0, style.facade_height.1);
                 let base = ground + side * (s * off);
-                quads.push(Quad { p0: base, du: dir * 5.5, dv: Vec3::new(0.0, 0.0, -height), texture: tex(&mut n), scale: 40.0, offset: (n.uniform(0.0, 500.0), n.uniform(0.0, 500.0)), gain: n.uniform(0.7, 1.2) as f32, velocity: Vec3::zeros(), t_ref: 0.0 });
+                quads.push(Quad { p0: base, du: dir * 5.5, dv: Vec3::new(0.0, 0.0, -height), texture: tex(&mut n), scale: 120.0, offset: (n.uniform(0.0, 500.0), n.uniform(0.0, 500.0)), gain: n.uniform(0.7, 1.2) as f32, velocity: Vec3::zeros(), t_ref: 0.0 });
             }
             if n.chance(style.poles * 5.0 / 100.0) {
                 let s = if n.chance(0.5) { 1.0 } else { -1.0 };
                 let base = ground + side * (s * n.uniform(3.5, 6.0)) + dir * n.uniform(0.0, 5.0);
-                quads.push(Quad { p0: base - side * 0.15, du: side * 0.3, dv: Vec3::new(0.0, 0.0, -n.uniform(3.0, 6.0)), texture: tex(&mut n), scale: 80.0, offset: (n.uniform(0.0, 500.0), 0.0), gain: 0.6, velocity: Vec3::zeros(), t_ref: 0.0 });
+                quads.push(Quad { p0: base - side * 0.15, du: side * 0.3, dv: Vec3::new(0.0, 0.0, -n.uniform(3.0, 6.0)), texture: tex(&mut n), scale: 200.0, offset: (n.uniform(0.0, 500.0), 0.0), gain: 0.6, velocity: Vec3::zeros(), t_ref: 0.0 });
             }
             if i % 2 == 0 && n.chance(style.movers * 10.0 / 100.0) {
                 // A box car: front and side faces, driving along the road in either direction.
@@ -92,7 +133,7 @@ impl World {
                 let (t0, g) = (tex(&mut n), n.uniform(0.4, 1.3) as f32);
                 let up = Vec3::new(0.0, 0.0, -hgt);
                 for (p0, du) in [(base, dir * len), (base + side * wid, dir * len), (base, side * wid), (base + dir * len, side * wid)] {
-                    quads.push(Quad { p0, du, dv: up, texture: t0, scale: 50.0, offset: (n.uniform(0.0, 500.0), 0.0), gain: g, velocity: v, t_ref: *ts });
+                    quads.push(Quad { p0, du, dv: up, texture: t0, scale: 150.0, offset: (n.uniform(0.0, 500.0), 0.0), gain: g, velocity: v, t_ref: *ts });
                 }
             }
         }

@@ -9,3 +9,12 @@ gnss:
   rate_hz: 10
   std_h: 0.2
   std_v: 0.2
+# cam0 of the VI-Sensor (mav0/cam0/sensor.yaml), T_BS as q_b_c / t_b_c.
+camera:
+  rate_hz: 20
+  resolution: [752, 480]
+  intrinsic: [458.654, 457.296, 367.215, 248.375]
+  distortion: [-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]
+  q_b_c: [-0.0077, 0.0105, 0.7018, 0.7123]
+  t_b_c: [-0.0216, -0.0647, 0.0098]
+  textures: euroc_v101/mav0/cam0/data

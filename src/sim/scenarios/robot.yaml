@@ -12,6 +12,23 @@ gnss:
   zones:
     - {time: [100, 140], kind: outage}
     - {time: [200, 230], kind: degraded}
+# The i2Nav robot's Mako-G131 (IC-GVINS's gvins.yaml): 1280x1024 at 20 Hz looking forward.
+camera:
+  rate_hz: 20
+  resolution: [1280, 1024]
+  intrinsic: [787.16, 787.39, 640.0, 512.0]
+  distortion: [-0.0917, 0.0813, 0.00018, 0.00017]
+  q_b_c: [0.5, 0.5, 0.5, 0.5]
+  t_b_c: [0.074, -0.030, 0.128]
+  td_b_c: 0.005
+  textures: euroc_v101/mav0/cam0/data
+world:
+  imu_height: 0.5
+  facade_offset: [5.0, 14.0]
+  facade_height: [3.0, 18.0]
+  poles: 8
+  movers: 3
+  mover_speed: 2.0
 segments:
   - stop: 10
   - speed: {to: 1.5, time: 3}

@@ -13,6 +13,23 @@ gnss:
     - {time: [70, 95], kind: degraded}
     - {time: [180, 200], kind: degraded}
     - {time: [240, 250], kind: outage}
+# KAIST's left camera (1280x560 at 10 Hz) looking forward.
+camera:
+  rate_hz: 10
+  resolution: [1280, 560]
+  intrinsic: [816.9, 811.6, 640.0, 280.0]
+  distortion: [-0.056, 0.114, -0.0012, 0.0005]
+  q_b_c: [0.5, 0.5, 0.5, 0.5]
+  t_b_c: [1.6, 0.3, -0.3]
+  td_b_c: 0.0
+  textures: euroc_v101/mav0/cam0/data
+world:
+  imu_height: 1.6
+  facade_offset: [9.0, 20.0]
+  facade_height: [8.0, 40.0]
+  poles: 10
+  movers: 8
+  mover_speed: 10.0
 segments:
   - stop: 8
   - speed: {to: 12, time: 6}
