@@ -43,38 +43,30 @@ mod tests {
     use crate::geo::{Geodetic, LocalFrame};
     use crate::geometry::Vec3;
     use crate::imu::ins::{Ins, NavState};
-    use crate::sim::motion::LandVehicle;
     use crate::sim::spline::CubicBSpline;
 
-    /// 60 s of urban driving (15 m/s, two 90 deg turns, a slope) synthesised without noise and
-    /// mechanized by the INS: within 1 cm and 0.01 deg of the truth.
+    /// 60 s of the built-in `urban` scenario (15 m/s, stops, turns, a slope) synthesised without
+    /// noise and mechanized by the INS: within 1 cm and 0.01 deg of the truth.
     #[test]
     fn ins_reproduces_an_error_free_urban_segment() {
-        let mut ctrl = Vec::new();
-        let (mut p, mut heading) = (Vec3::zeros(), 0.3f64);
-        for k in 0..64 {
-            let speed = if k < 3 { 5.0 + 3.0 * k as f64 } else { 15.0 };
-            if (20..26).contains(&k) || (40..46).contains(&k) {
-                heading += std::f64::consts::FRAC_PI_2 / 6.0;
-            }
-            let climb = if (30..36).contains(&k) { -0.6 } else { 0.0 };
-            p += Vec3::new(heading.cos() * speed, heading.sin() * speed, climb);
-            ctrl.push(p);
-        }
-        let motion = LandVehicle::new(CubicBSpline::new(0.0, 1.0, ctrl).unwrap(), 0.0);
+        let scenario = crate::sim::scenario::Scenario::builtin("urban").unwrap();
+        let motion = scenario.motion(Some(120.0)).unwrap();
         let earth = EarthModel { frame: LocalFrame::new(Geodetic::from_degrees(37.5, 127.0, 40.0)), with_earth_rate: true };
-        let imu = increments(&motion, &earth, 200.0);
-        let (p0, v0, _, q0) = motion.state(motion.start());
-        let mut ins = Ins::new(earth, NavState { t: motion.start(), p_wb: p0, q_wb: q0, v_wb: v0, bg: Vec3::zeros(), ba: Vec3::zeros() });
-        let (mut max_p, mut max_att) = (0.0f64, 0.0f64);
-        for s in &imu {
+        let imu = increments(motion.as_ref(), &earth, 100.0);
+        // From 50 s to 110 s: up to 15 m/s, a 90 deg turn, a 4 % slope.
+        let t0 = motion.start() + 50.0;
+        let (p0, v0, _, q0) = motion.state(t0);
+        let mut ins = Ins::new(earth, NavState { t: t0, p_wb: p0, q_wb: q0, v_wb: v0, bg: Vec3::zeros(), ba: Vec3::zeros() });
+        let (mut max_p, mut max_att, mut top_speed) = (0.0f64, 0.0f64, 0.0f64);
+        for s in imu.iter().filter(|s| s.t > t0 + 1e-9).take_while(|s| s.t <= t0 + 60.0) {
             let st = ins.propagate(s);
-            let (p, _, _, q) = motion.state(s.t);
+            let (p, v, _, q) = motion.state(s.t);
             max_p = max_p.max((st.p_wb - p).norm());
             max_att = max_att.max(st.q_wb.angle_to(&q).to_degrees());
+            top_speed = top_speed.max(v.norm());
         }
-        println!("error-free urban segment, {:.0} s: INS within {max_p:.2e} m and {max_att:.2e} deg", motion.end() - motion.start());
-        assert!(motion.end() - motion.start() >= 60.0);
+        println!("error-free urban, 60 s up to {top_speed:.1} m/s: INS within {max_p:.2e} m and {max_att:.2e} deg");
+        assert!(top_speed > 14.0);
         assert!(max_p <= 0.01 && max_att <= 0.01, "{max_p} m, {max_att} deg");
     }
 
