@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The README's main command: installs what is needed, builds, simulates a 300 s `robot` sequence
-# (ADIS16465 IMU, 1 Hz RTK with a GNSS-denied corridor), runs GNSS/INS on its bag and prints the
+# (ADIS16465 IMU, 1 Hz RTK with a GNSS-denied corridor; no images, as GNSS/INS needs none), runs GNSS/INS on its bag and prints the
 # accuracy against the exact truth. With the shared data beside the repo it also runs the real EuRoC
 # V1_01 IMU with 20 cm GNSS.
 set -euo pipefail
@@ -9,7 +9,7 @@ bash scripts/install-deps.sh core
 cargo build --release --locked
 out=${1:-out/demo}
 bin=./target/release/icgvins
-$bin sim --scenario robot --duration 300 --seed 1 --out "$out/robot"
+$bin sim --scenario robot --duration 300 --seed 1 --no-camera --out "$out/robot"
 $bin run --config "$out/robot/config.yaml" --bag "$out/robot/sequence.bag" --mode gins --out "$out/robot/run"
 echo "simulated robot, real-time output against the truth:"
 $bin eval --gt "$out/robot/groundtruth.tum" --est "$out/robot/run/trajectory.tum" --align none --plot "$out/robot/run/trajectory.svg"

@@ -61,6 +61,9 @@ enum Cmd {
         /// Length in seconds (the scenario's own when absent).
         #[arg(long)]
         duration: Option<f64>,
+        /// IMU and GNSS only: skip the camera even if the scenario has one.
+        #[arg(long)]
+        no_camera: bool,
         #[arg(long)]
         out: PathBuf,
     },
@@ -110,8 +113,8 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
-        Cmd::Sim { scenario, spec, seed, duration, out } => {
-            let s = match (scenario, spec) {
+        Cmd::Sim { scenario, spec, seed, duration, no_camera, out } => {
+            let mut s = match (scenario, spec) {
                 (Some(name), _) => Scenario::builtin(&name).ok_or_else(|| format!("unknown scenario `{name}` (built in: {})", Scenario::BUILTINS.join(", ")))?,
                 (None, Some(path)) => {
                     let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
@@ -119,6 +122,9 @@ fn run(cli: Cli) -> Result<(), String> {
                 }
                 (None, None) => return Err("give --scenario or --spec".into()),
             };
+            if no_camera {
+                s.camera = None;
+            }
             let r = write_sequence(&s, duration, seed, &out)?;
             println!(
                 "{:.0} s, {:.0} m: {} images, {} IMU and {} GNSS messages ({} multipath outliers) in {}",

@@ -11,12 +11,17 @@ fn sim(args: &[&str], out: &std::path::Path) -> std::process::Output {
 
 #[test]
 fn robot_sequence_is_deterministic_and_gins_tracks_its_truth() {
+    // Images included, a short run twice: the same seed gives the same bytes.
     let (a, b) = (out_dir("sim_robot_a"), out_dir("sim_robot_b"));
     for d in [&a, &b] {
-        let o = sim(&["--scenario", "robot", "--duration", "90", "--seed", "5"], d);
+        let o = Command::new(bin()).args(["sim", "--scenario", "robot", "--duration", "2", "--seed", "5", "--out"]).arg(d).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     assert_eq!(std::fs::read(a.join("sequence.bag")).unwrap(), std::fs::read(b.join("sequence.bag")).unwrap(), "same seed, same bag");
+    // GNSS/INS over 90 s needs no images.
+    let a = out_dir("sim_robot_gins");
+    let o = sim(&["--scenario", "robot", "--duration", "90", "--seed", "5", "--no-camera"], &a);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (msgs, _) = icgvins::io::bag::BagReader::read(&a.join("sequence.bag"), &[]).unwrap();
     let imu = msgs.iter().filter(|m| m.topic == "/imu0").count();
     let gnss = msgs.iter().filter(|m| m.topic == "/gnss0").count();
@@ -52,7 +57,7 @@ fn unknown_scenarios_and_bad_specs_are_one_line_errors() {
 fn euroc_scenario_follows_the_real_track() {
     let Some(truth) = data_file("euroc_v101/groundtruth.tum") else { return };
     let out = out_dir("sim_euroc");
-    let o = Command::new(bin()).args(["sim", "--scenario", "euroc", "--out"]).arg(&out).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+    let o = Command::new(bin()).args(["sim", "--scenario", "euroc", "--no-camera", "--out"]).arg(&out).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let sim = icgvins::eval::read_trajectory(&out.join("groundtruth.tum")).unwrap();
     let real = icgvins::eval::read_trajectory(&truth).unwrap();
@@ -78,7 +83,7 @@ fn builtin_scenarios_give_clean_imu_streams() {
     use icgvins::imu::sanitize::ImuSanitizer;
     for name in ["robot", "urban"] {
         let out = out_dir(&format!("sim_clean_{name}"));
-        let o = sim(&["--scenario", name, "--duration", "400"], &out);
+        let o = sim(&["--scenario", name, "--duration", "400", "--no-camera"], &out);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let (msgs, _) = icgvins::io::bag::BagReader::read(&out.join("sequence.bag"), &["/imu0"]).unwrap();
         let rate = if name == "robot" { 200.0 } else { 100.0 };
