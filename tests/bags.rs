@@ -58,9 +58,7 @@ fn written_bags_read_back_and_repeat_byte_for_byte() {
 
 #[test]
 fn debian_rosbag_accepts_our_bags() {
-    if Command::new("rosbag").arg("help").output().is_err() {
-        assert!(std::env::var("CI").map(|v| v != "true").unwrap_or(true), "CI: Debian's rosbag is not installed");
-        println!("skipped: Debian's rosbag is not installed");
+    if !common::tool_available("rosbag", "help") {
         return;
     }
     let out = out_dir("bag_rosbag_tools");
@@ -99,9 +97,7 @@ fn real_husky_bag_decodes_every_imu_and_fix() {
 fn rosbag_play_delivers_a_simulated_sequence() {
     use std::io::{BufRead, BufReader};
     use std::process::Stdio;
-    if Command::new("roscore").arg("--help").output().is_err() {
-        assert!(std::env::var("CI").map(|v| v != "true").unwrap_or(true), "CI: Debian's roscore is not installed");
-        println!("skipped: Debian's ROS tools are not installed");
+    if !common::tool_available("roscore", "--help") {
         return;
     }
     let out = out_dir("bag_play");

@@ -30,3 +30,15 @@ pub fn out_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).expect("test output directory");
     d
 }
+
+/// Whether a system tool (Debian's ROS tools) can be run: a failure in CI, a printed skip elsewhere.
+pub fn tool_available(cmd: &str, arg: &str) -> bool {
+    if std::process::Command::new(cmd).arg(arg).output().is_ok() {
+        return true;
+    }
+    if std::env::var("CI").map(|v| v == "true").unwrap_or(false) {
+        panic!("CI: `{cmd}` is not installed (scripts/install-deps.sh ros)");
+    }
+    println!("skipped: `{cmd}` is not installed");
+    false
+}
