@@ -9,13 +9,14 @@ use std::path::Path;
 #[serde(deny_unknown_fields)]
 pub struct Config {
     // ---- IC-GVINS fields ----
-    /// Output directory when `--out` is not given.
+    /// Accepted for compatibility and not used: `--out` names the output directory.
     #[serde(default)]
     pub outputpath: String,
     /// Accepted for compatibility: `--out` names the directory itself.
     #[serde(default)]
     pub is_make_outputdir: bool,
-    /// Length of the GNSS/INS window of the initialization, s.
+    /// Accepted for compatibility and not used: the initialization ends when the heading is known
+    /// (see `init`), not after a fixed length.
     #[serde(default = "d_initlength")]
     pub initlength: f64,
     /// IMU sample rate, Hz.
@@ -38,8 +39,13 @@ pub struct Config {
     /// Fixes whose largest std exceeds this (m) are not used.
     #[serde(default = "d_gnssthreshold")]
     pub gnssthreshold: f64,
+    /// Accepted for compatibility and not used (no viewer).
     #[serde(default)]
     pub is_use_visualization: bool,
+    // The visual front end and factors (not built yet) will read the fields from here to `cam0`, with
+    // IC-GVINS's meanings: histogram check, keyframe parallax (px), observation-frame interval (s),
+    // feature count, reprojection std (px), window size and iterations (used now), extrinsic and
+    // time-offset estimation.
     #[serde(default)]
     pub track_check_histogram: bool,
     #[serde(default = "d_min_parallax")]

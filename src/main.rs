@@ -96,17 +96,17 @@ fn run(cli: Cli) -> Result<(), String> {
                 (None, Some(imu), Some(gnss)) => replay::run_files(&cfg, &imu, &gnss, &out, mode)?,
                 _ => return Err("give --bag, or --imu and --gnss".into()),
             };
+            let init = s.init_time_s.map(|t| format!("initialized after {t:.2} s")).unwrap_or_else(|| "never initialized".into());
+            let fgo = s.fgo_ms.median.map(|m| format!("FGO median {m:.2} ms")).unwrap_or_else(|| "no FGO ran".into());
             println!(
-                "{} IMU samples, {} GNSS fixes ({} used), {} keyframes; initialized after {} s; {:.1} s of data in {:.2} s ({:.0}x real time); FGO median {:.2} ms",
+                "{} IMU samples, {} GNSS fixes ({} used), {} keyframes; {init}; {:.1} s of data in {:.2} s ({:.0}x real time); {fgo}",
                 s.imu_samples,
                 s.gnss_fixes,
                 s.gnss_used,
                 s.keyframes,
-                s.init_time_s.map(|t| format!("{t:.2}")).unwrap_or_else(|| "never".into()),
                 s.data_s,
                 s.wall_s,
                 s.data_s / s.wall_s.max(1e-9),
-                s.fgo_ms.median.unwrap_or(f64::NAN)
             );
             if !s.anomalies.is_empty() {
                 println!("anomalies: {:?}", s.anomalies);

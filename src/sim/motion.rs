@@ -4,8 +4,14 @@ use super::spline::CubicBSpline;
 use crate::geometry::{log_so3, Quat, Vec3};
 
 pub trait Motion {
-    fn start(&self) -> f64;
-    fn end(&self) -> f64;
+    /// The position spline; the motion is defined over its span.
+    fn path(&self) -> &CubicBSpline;
+    fn start(&self) -> f64 {
+        self.path().start()
+    }
+    fn end(&self) -> f64 {
+        self.path().end()
+    }
     /// `p_wb`, `v_wb`, `a_wb` (world), `q_wb`.
     fn state(&self, t: f64) -> (Vec3, Vec3, Vec3, Quat);
     /// `w_wb` in the body frame, by a central difference of the attitude (O(h^2)).
@@ -58,11 +64,8 @@ impl LandVehicle {
 }
 
 impl Motion for LandVehicle {
-    fn start(&self) -> f64 {
-        self.path.start()
-    }
-    fn end(&self) -> f64 {
-        self.path.end()
+    fn path(&self) -> &CubicBSpline {
+        &self.path
     }
     fn state(&self, t: f64) -> (Vec3, Vec3, Vec3, Quat) {
         let (p, v, a) = self.path.eval(t);
@@ -78,11 +81,8 @@ pub struct FreeBody {
 }
 
 impl Motion for FreeBody {
-    fn start(&self) -> f64 {
-        self.path.start()
-    }
-    fn end(&self) -> f64 {
-        self.path.end()
+    fn path(&self) -> &CubicBSpline {
+        &self.path
     }
     fn state(&self, t: f64) -> (Vec3, Vec3, Vec3, Quat) {
         let (p, v, a) = self.path.eval(t);

@@ -1,6 +1,6 @@
 //! Bag reader for replay: every message of the wanted topics, in time order, with its type, from
-//! uncompressed, bz2 or lz4 chunks. A corrupt record ends the reading with a message saying where;
-//! what was read before it is kept.
+//! uncompressed, bz2 or lz4 chunks. A damaged chunk is skipped with a warning; a damaged record
+//! between chunks ends the reading, keeping what was read before it.
 use rosbag::{ChunkRecord, MessageRecord, RosBag};
 use std::collections::HashMap;
 use std::path::Path;
@@ -61,6 +61,7 @@ impl BagReader {
         let mut conns: HashMap<u32, (String, String)> = HashMap::new();
         let mut out = Vec::new();
         let mut warning = None;
+        let mut damaged = 0;
         'chunks: for rec in bag.chunk_records() {
             let chunk = match rec {
                 Ok(ChunkRecord::Chunk(c)) => c,
@@ -84,8 +85,10 @@ impl BagReader {
                         }
                     }
                     Err(e) => {
-                        warning = Some(format!("bag {} has a damaged chunk ({e}); read {} messages before it", path.display(), out.len()));
-                        break 'chunks;
+                        // The chunk's own length framed it: skip the rest of it, keep reading.
+                        damaged += 1;
+                        warning = Some(format!("bag {}: {damaged} damaged chunk(s) skipped (last: {e})", path.display()));
+                        continue 'chunks;
                     }
                 }
             }
