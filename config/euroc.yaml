@@ -36,3 +36,13 @@ init:
   # The window keeps refining the yaw; 4 deg is reached after ~5 s of this slow take-off.
   yaw_std_deg: 4.0
   min_distance: 0.5
+
+# cam0 of mav0/cam0/sensor.yaml: T_BS as q_b_c [x y z w] and t_b_c (P_b = R_bc P_c + t_bc).
+track_max_features: 150
+cam0:
+  intrinsic: [458.654, 457.296, 367.215, 248.375]
+  distortion: [-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]
+  resolution: [752, 480]
+  q_b_c: [-0.00770718, 0.01049932, 0.7017528, 0.71230146]
+  t_b_c: [-0.0216401454975, -0.064676986768, 0.00981073058949]
+  td_b_c: 0.0

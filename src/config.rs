@@ -42,9 +42,8 @@ pub struct Config {
     /// Accepted for compatibility and not used (no viewer).
     #[serde(default)]
     pub is_use_visualization: bool,
-    // The visual front end and factors (not built yet) will read the fields from here to `cam0`, with
-    // IC-GVINS's meanings: histogram check, keyframe parallax (px), observation-frame interval (s),
-    // feature count, reprojection std (px), window size and iterations (used now), extrinsic and
+    // IC-GVINS's visual fields: abrupt-illumination check, keyframe parallax (px), observation-frame
+    // interval (s), feature count, reprojection std (px), window size and iterations, extrinsic and
     // time-offset estimation.
     #[serde(default)]
     pub track_check_histogram: bool,
@@ -81,6 +80,9 @@ pub struct Config {
     pub init: InitConfig,
     #[serde(default)]
     pub gnss: GnssConfig,
+    /// Front-end thresholds IC-GVINS hard-codes (grid, separation, LK, triangulation, depth range).
+    #[serde(default)]
+    pub frontend: crate::frontend::FrontendConfig,
     /// A node is inserted after this long without one (s), so GNSS outages do not make one long
     /// preintegration.
     #[serde(default = "d_node_interval")]
@@ -244,6 +246,28 @@ impl Config {
             return Err("field `imu_to_body` must be a rotation matrix (row-major, orthonormal, det +1)".into());
         }
         Ok(())
+    }
+
+    /// The camera of `cam0`, or a one-line error.
+    pub fn camera(&self) -> Result<(crate::vision::Camera, crate::frontend::Extrinsic), String> {
+        let c = self.cam0.as_ref().ok_or("the config has no `cam0` section (needed for vins and gvins modes)")?;
+        let cam = crate::vision::Camera::pinhole_radtan(c.resolution, &c.intrinsic, &c.distortion).map_err(|e| format!("cam0: {e}"))?;
+        let q = nalgebra::Quaternion::new(c.q_b_c[3], c.q_b_c[0], c.q_b_c[1], c.q_b_c[2]);
+        if (q.norm() - 1.0).abs() > 1e-3 {
+            return Err(format!("field `cam0.q_b_c` must be a unit quaternion [x y z w], its norm is {:.4}", q.norm()));
+        }
+        let ex = crate::frontend::Extrinsic { q_bc: nalgebra::UnitQuaternion::from_quaternion(q), t_bc: crate::geometry::Vec3::from(c.t_b_c) };
+        Ok((cam, ex))
+    }
+
+    pub fn tracking(&self) -> crate::frontend::TrackingParams {
+        crate::frontend::TrackingParams {
+            max_features: self.track_max_features,
+            keyframe_parallax: self.track_min_parallax,
+            max_interval: self.track_max_interval,
+            check_histogram: self.track_check_histogram,
+            cfg: self.frontend.clone(),
+        }
     }
 
     pub fn imu_error_model(&self) -> ImuErrorModel {

@@ -5,6 +5,7 @@
 pub mod anomaly;
 pub mod config;
 pub mod estimator;
+pub mod frontend;
 pub mod eval;
 pub mod geo;
 pub mod geometry;

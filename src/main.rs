@@ -2,6 +2,7 @@
 use clap::{Parser, Subcommand, ValueEnum};
 use icgvins::config::Config;
 use icgvins::eval::{self, Alignment};
+use icgvins::pipeline::frontend_sim;
 use icgvins::pipeline::replay::{self, Mode};
 use icgvins::sim::scenario::Scenario;
 use icgvins::sim::sequence::write_sequence;
@@ -20,6 +21,11 @@ enum ModeArg {
     Gvins,
     Vins,
     Gins,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum BenchArg {
+    Frontend,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -66,6 +72,28 @@ enum Cmd {
         no_camera: bool,
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Benchmarks that print figures (release build): `frontend` runs the visual front end on a
+    /// rendered scenario with truth priors, INS-aided and not, and prints per-frame times and tracking.
+    Bench {
+        #[arg(value_enum)]
+        what: BenchArg,
+        #[arg(long, default_value = "robot")]
+        scenario: String,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Camera time span `[from, to)` in s; statistics from `measure_from`.
+        #[arg(long, default_value_t = 12.0)]
+        from: f64,
+        #[arg(long, default_value_t = 60.0)]
+        to: f64,
+        #[arg(long, default_value_t = 17.0)]
+        measure_from: f64,
+        /// Feature budget (the paper: 120 for the robot, 200 for KAIST).
+        #[arg(long)]
+        features: Option<usize>,
+        #[arg(long)]
+        json: Option<PathBuf>,
     },
     /// ATE (m) and ARE (deg) of an estimate against ground truth (TUM or EuRoC ASL files).
     Eval {
@@ -136,6 +164,27 @@ fn run(cli: Cli) -> Result<(), String> {
                 r.outliers,
                 out.join("sequence.bag").display()
             );
+            Ok(())
+        }
+        Cmd::Bench { what: BenchArg::Frontend, scenario, seed, from, to, measure_from, features, json } => {
+            let s = Scenario::builtin(&scenario).ok_or_else(|| format!("unknown scenario `{scenario}` (built in: {})", Scenario::BUILTINS.join(", ")))?;
+            let n = features.unwrap_or(if scenario == "urban" { 200 } else { 120 });
+            let variants = [
+                frontend_sim::Variant { name: "ins-aided".into(), ins_aided: true, max_features: n },
+                frontend_sim::Variant { name: "no-aiding".into(), ins_aided: false, max_features: n },
+            ];
+            let reports = frontend_sim::run(&s, seed, from, to, measure_from, &variants)?;
+            let res = s.camera.as_ref().map(|c| format!("{}x{}", c.resolution[0], c.resolution[1])).unwrap_or_default();
+            println!("front end on `{scenario}` {res}, {n} features, camera time {from}-{to} s (measured from {measure_from} s), truth priors:");
+            for r in &reports {
+                println!(
+                    "  {:<10} {} frames, {} keyframes | ms/frame median {:.2} p95 {:.2} (track {:.2}, detect {:.2}) | tracked/frame {:.1} of {:.1} | track length {:.1} keyframes | landmarks/keyframe min {} mean {:.1} | depth error median {:.2} % p90 {:.2} % ({} landmarks)",
+                    r.name, r.frames, r.keyframes, r.frontend_ms_median, r.frontend_ms_p95, r.track_ms_median, r.detect_ms_median, r.tracked_per_frame_mean, r.features_per_frame_mean, r.mean_track_keyframes, r.landmarks_per_keyframe_min, r.landmarks_per_keyframe_mean, 100.0 * r.depth_rel_error_median, 100.0 * r.depth_rel_error_p90, r.landmarks
+                );
+            }
+            if let Some(j) = json {
+                std::fs::write(&j, serde_json::to_string_pretty(&reports).map_err(|e| e.to_string())?).map_err(|e| format!("cannot write {}: {e}", j.display()))?;
+            }
             Ok(())
         }
         Cmd::Eval { gt, est, align, json, plot } => {

@@ -4,6 +4,7 @@ pub mod bag;
 pub mod euroc;
 pub mod i2nav;
 pub mod nav;
+pub mod png_image;
 pub mod ros_convert;
 pub mod ros_msgs;
 pub mod navsatfix;

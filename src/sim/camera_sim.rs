@@ -53,12 +53,24 @@ impl CameraSim {
     /// The image at camera time `t_cam` (motion time; the stamp adds the sequence offset).
     pub fn image(&mut self, motion: &dyn Motion, t_cam: f64) -> Vec<u8> {
         let t = t_cam + self.spec.td_b_c;
-        let (p_wb, _, _, q_wb) = motion.state(t);
-        let q_bc = quat_from_xyzw(&self.spec.q_b_c);
-        let t_bc = Vec3::from(self.spec.t_b_c);
-        let (q_wc, p_wc) = (q_wb * q_bc, p_wb + q_wb * t_bc);
+        let (q_wc, p_wc) = self.pose(motion, t_cam);
         let exposure = 1.0 + self.spec.exposure_swing * (std::f64::consts::TAU * t / self.spec.exposure_period).sin();
         self.renderer.render(&self.world, t, &q_wc, &p_wc, exposure as f32, self.spec.noise_std, &mut self.noise)
+    }
+
+    /// The camera pose at camera time `t_cam` (the truth the renderer used).
+    pub fn pose(&self, motion: &dyn Motion, t_cam: f64) -> (crate::geometry::Quat, Vec3) {
+        let (p_wb, _, _, q_wb) = motion.state(t_cam + self.spec.td_b_c);
+        let q_bc = quat_from_xyzw(&self.spec.q_b_c);
+        (q_wb * q_bc, p_wb + q_wb * Vec3::from(self.spec.t_b_c))
+    }
+
+    /// True depth (camera z) of the surface seen through normalized coordinates `uv` at `t_cam`.
+    pub fn depth(&self, motion: &dyn Motion, t_cam: f64, uv: (f64, f64)) -> Option<f64> {
+        let (q_wc, p_wc) = self.pose(motion, t_cam);
+        let ray_c = Vec3::new(uv.0, uv.1, 1.0).normalize();
+        let s = self.world.raycast(t_cam + self.spec.td_b_c, &p_wc, &(q_wc * ray_c))?;
+        Some(s * ray_c.z)
     }
 
     pub fn quads(&self) -> usize {

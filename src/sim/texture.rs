@@ -13,21 +13,8 @@ pub struct Texture {
 impl Texture {
     /// A grayscale PNG (8-bit gray or RGB(A), converted to gray).
     pub fn from_png(path: &Path) -> Result<Self, String> {
-        let file = std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
-        let mut dec = png::Decoder::new(std::io::BufReader::new(file));
-        dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
-        let mut reader = dec.read_info().map_err(|e| format!("{}: {e}", path.display()))?;
-        let mut buf = vec![0u8; reader.output_buffer_size()];
-        let info = reader.next_frame(&mut buf).map_err(|e| format!("{}: {e}", path.display()))?;
-        let ch = info.color_type.samples();
-        let (w, h) = (info.width as usize, info.height as usize);
-        let data = (0..w * h)
-            .map(|i| {
-                let px = &buf[i * ch..i * ch + ch.min(3)];
-                if px.len() >= 3 { 0.299 * px[0] as f32 + 0.587 * px[1] as f32 + 0.114 * px[2] as f32 } else { px[0] as f32 }
-            })
-            .collect();
-        Ok(Self { w, h, data })
+        let img = crate::io::png_image::read_gray_png(path)?;
+        Ok(Self { w: img.width, h: img.height, data: img.data.iter().map(|&v| v as f32).collect() })
     }
 
     /// Band-limited value noise (octaves of bilinear random grids), mean 128.

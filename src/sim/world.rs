@@ -27,11 +27,40 @@ impl Quad {
     pub fn at(&self, t: f64) -> Vec3 {
         self.p0 + self.velocity * (t - self.t_ref)
     }
+
+    /// Distance along a unit ray from `o` to this quad at time `t`, if it hits it.
+    pub fn hit(&self, t: f64, o: &Vec3, d: &Vec3) -> Option<f64> {
+        let p0 = self.at(t);
+        let pv = d.cross(&self.dv);
+        let det = self.du.dot(&pv);
+        if det.abs() < 1e-12 {
+            return None;
+        }
+        let tv = o - p0;
+        let a = tv.dot(&pv) / det;
+        if !(0.0..=1.0).contains(&a) {
+            return None;
+        }
+        let qv = tv.cross(&self.du);
+        let b = d.dot(&qv) / det;
+        if !(0.0..=1.0).contains(&b) {
+            return None;
+        }
+        let s = self.dv.dot(&qv) / det;
+        (s > 0.0).then_some(s)
+    }
 }
 
 pub struct World {
     pub quads: Vec<Quad>,
     pub textures: Vec<Texture>,
+}
+
+impl World {
+    /// The nearest surface along a unit ray at time `t` (exact truth for depth checks).
+    pub fn raycast(&self, t: f64, o: &Vec3, d: &Vec3) -> Option<f64> {
+        self.quads.iter().filter_map(|q| q.hit(t, o, d)).min_by(|a, b| a.total_cmp(b))
+    }
 }
 
 #[derive(Clone, Debug, serde::Deserialize, serde::Serialize, PartialEq)]

@@ -1,5 +1,8 @@
-//! The visual side: camera models now; image adapters, detector, tracker, keyframes and
-//! triangulation follow (issue 4).
+//! Camera models, the grey image type and the OpenCV adapter.
 pub mod camera;
+pub mod image;
+pub mod opencv_ops;
 
-pub use camera::{Camera, Distortion};
+pub use camera::{Camera, Distortion, Vec2};
+pub use image::{GrayImage, ImageError};
+pub use opencv_ops::{decode_compressed, OpenCvOps};

@@ -1,0 +1,354 @@
+//! The INS-aided visual front end (seed III.C): each image, with the INS prior pose at its time, is
+//! tracked from the previous one by pyramidal LK started at the flow the INS predicts (the landmark
+//! projected where its depth is known, the ray rotated otherwise), checked backwards and by RANSAC;
+//! then a keyframe decision, triangulation from the INS poses at keyframes, and new corners in the grid
+//! cells that lack them.
+use super::config::TrackingParams;
+use super::grid::{select, Grid};
+use super::keyframe::{parallax_px, rotate_uv, FrameKind, KeyframePolicy};
+use super::ops::ImageOps;
+use super::pose::{CameraPose, Extrinsic};
+use super::triangulation::{triangulate, Triangulated};
+use crate::geometry::{Quat, Vec3};
+use crate::vision::{Camera, GrayImage, ImageError, Vec2};
+use std::collections::HashSet;
+use std::time::Instant;
+
+/// Where and how a feature was seen in its first keyframe.
+#[derive(Clone, Copy, Debug)]
+struct FirstSight {
+    keyframe: u64,
+    uv: Vec2,
+    pose: Option<CameraPose>,
+}
+
+#[derive(Clone, Debug)]
+struct Feature {
+    id: u64,
+    px: Vec2,
+    uv: Vec2,
+    velocity: Vec2,
+    /// Normalized coordinates at the last keyframe (for its parallax).
+    kf_uv: Option<Vec2>,
+    first: Option<FirstSight>,
+    /// World point used to predict the flow (triangulated here or refined by the window).
+    p_w: Option<Vec3>,
+    /// Triangulated and handed to the window under this id.
+    landmark: bool,
+    frames: usize,
+}
+
+/// A feature as the window sees it: undistorted normalized coordinates and their velocity (per s,
+/// for the time-offset term of the reprojection factor).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Observation {
+    pub id: u64,
+    pub px: Vec2,
+    pub uv: Vec2,
+    pub velocity: Vec2,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NewLandmark {
+    pub id: u64,
+    pub p_w: Vec3,
+    /// First observing keyframe, the feature's coordinates there, and its depth in it.
+    pub anchor: u64,
+    pub anchor_uv: Vec2,
+    pub depth: f64,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct FrameStats {
+    pub features: usize,
+    pub tracked: usize,
+    pub lost: usize,
+    pub new: usize,
+    pub landmarks: usize,
+    pub parallax: f64,
+    pub track_ms: f64,
+    pub detect_ms: f64,
+    pub total_ms: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct FrameOutput {
+    pub t: f64,
+    pub kind: FrameKind,
+    /// This frame's keyframe number, for keyframes.
+    pub keyframe: Option<u64>,
+    pub pose: Option<CameraPose>,
+    /// Every feature, for keyframes and observation frames (empty otherwise).
+    pub observations: Vec<Observation>,
+    pub new_landmarks: Vec<NewLandmark>,
+    pub stats: FrameStats,
+}
+
+struct Previous<P> {
+    image: P,
+    t: f64,
+    pose: Option<CameraPose>,
+    mean: f64,
+}
+
+pub struct Frontend<O: ImageOps> {
+    ops: O,
+    pub camera: Camera,
+    pub extrinsic: Extrinsic,
+    params: TrackingParams,
+    grid: Grid,
+    policy: KeyframePolicy,
+    prev: Option<Previous<O::Prepared>>,
+    features: Vec<Feature>,
+    next_id: u64,
+    next_keyframe: u64,
+    last_keyframe: Option<(f64, Option<CameraPose>)>,
+    last_inserted: Option<f64>,
+}
+
+/// Triangulations with a larger normalized reprojection error than this many pixels are rejected.
+const TRIANGULATION_MAX_ERR_PX: f64 = 3.0;
+/// A feature whose triangulation fails with this multiple of the parallax threshold is an outlier.
+const REJECT_PARALLAX_FACTOR: f64 = 3.0;
+
+impl<O: ImageOps> Frontend<O> {
+    pub fn new(ops: O, camera: Camera, extrinsic: Extrinsic, params: TrackingParams) -> Self {
+        let grid = Grid::new(camera.width as usize, camera.height as usize, params.cfg.grid_px);
+        let policy = KeyframePolicy { parallax: params.keyframe_parallax, max_interval: params.max_interval, min_interval: params.cfg.min_keyframe_interval };
+        Self { ops, camera, extrinsic, params, grid, policy, prev: None, features: Vec::new(), next_id: 0, next_keyframe: 0, last_keyframe: None, last_inserted: None }
+    }
+
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// The features tracked now.
+    pub fn features(&self) -> Vec<Observation> {
+        self.features.iter().map(|f| Observation { id: f.id, px: f.px, uv: f.uv, velocity: f.velocity }).collect()
+    }
+
+    fn uv_of(&self, px: &Vec2) -> Option<Vec2> {
+        self.camera.ray(px).map(|r| Vec2::new(r.x / r.z, r.y / r.z))
+    }
+
+    fn px_of_uv(&self, uv: &Vec2) -> Vec2 {
+        self.camera.project(&Vec3::new(uv.x, uv.y, 1.0)).unwrap_or(*uv)
+    }
+
+    /// Where each feature should be in the new image (seed III.C.1's INS aiding).
+    fn predict(&self, pose: Option<&CameraPose>, prev_pose: Option<&CameraPose>) -> Vec<Vec2> {
+        let (Some(pose), Some(prev_pose), true) = (pose, prev_pose, self.params.cfg.ins_aided) else {
+            return self.features.iter().map(|f| f.px).collect();
+        };
+        let r = prev_pose.rotation_to(pose);
+        let border = self.params.cfg.border;
+        self.features
+            .iter()
+            .map(|f| {
+                let by_point = f.p_w.and_then(|p| self.camera.project(&pose.to_camera(&p))).filter(|px| self.camera.contains(px, border));
+                let by_rotation = || rotate_uv(&r, &f.uv).map(|uv| self.px_of_uv(&uv)).filter(|px| self.camera.contains(px, border));
+                by_point.or_else(by_rotation).unwrap_or(f.px)
+            })
+            .collect()
+    }
+
+    /// Tracks the features into `cur`; returns how many were lost.
+    fn track(&mut self, cur: &O::Prepared, t: f64, pose: Option<&CameraPose>) -> usize {
+        let Some(prev) = self.prev.as_ref() else { return 0 };
+        if self.features.is_empty() {
+            return 0;
+        }
+        let from: Vec<Vec2> = self.features.iter().map(|f| f.px).collect();
+        let guess = self.predict(pose, prev.pose.as_ref());
+        let fwd = self.ops.track(&prev.image, cur, &from, &guess);
+        let border = self.params.cfg.border;
+        let cand: Vec<usize> = (0..from.len()).filter(|&i| fwd[i].map(|p| self.camera.contains(&p, border)).unwrap_or(false)).collect();
+        let fwd_pts: Vec<Vec2> = cand.iter().filter_map(|&i| fwd[i]).collect();
+        let back_from: Vec<Vec2> = cand.iter().map(|&i| from[i]).collect();
+        let bwd = self.ops.track(cur, &prev.image, &fwd_pts, &back_from);
+        let mut kept: Vec<(usize, Vec2, Vec2)> = Vec::new();
+        for (k, &i) in cand.iter().enumerate() {
+            let ok = bwd.get(k).copied().flatten().map(|b| (b - from[i]).norm() < self.params.cfg.fb_threshold).unwrap_or(false);
+            if let (true, Some(uv)) = (ok, self.uv_of(&fwd_pts[k])) {
+                kept.push((i, fwd_pts[k], uv));
+            }
+        }
+        // RANSAC on undistorted points in pixel units, so the threshold keeps its meaning.
+        let to_px = |uv: &Vec2| Vec2::new(uv.x * self.camera.fx + self.camera.cx, uv.y * self.camera.fy + self.camera.cy);
+        let a: Vec<Vec2> = kept.iter().map(|(i, _, _)| to_px(&self.features[*i].uv)).collect();
+        let b: Vec<Vec2> = kept.iter().map(|(_, _, uv)| to_px(uv)).collect();
+        let inliers = self.ops.fundamental_inliers(&a, &b, self.params.cfg.ransac_px).unwrap_or_else(|| vec![true; kept.len()]);
+        let dt = (t - prev.t).max(1e-6);
+        let mut next = Vec::with_capacity(kept.len());
+        for ((i, px, uv), inlier) in kept.into_iter().zip(inliers) {
+            if !inlier {
+                continue;
+            }
+            let mut f = self.features[i].clone();
+            f.velocity = (uv - f.uv) / dt;
+            f.px = px;
+            f.uv = uv;
+            f.frames += 1;
+            next.push(f);
+        }
+        let lost = self.features.len() - next.len();
+        self.features = next;
+        lost
+    }
+
+    fn mean_parallax(&self, pose: Option<&CameraPose>) -> Option<f64> {
+        let kf_pose = self.last_keyframe.and_then(|(_, p)| p);
+        let poses = match (kf_pose.as_ref(), pose) {
+            (Some(a), Some(b)) => Some((a, b)),
+            _ => None,
+        };
+        let v: Vec<f64> = self.features.iter().filter_map(|f| f.kf_uv.map(|kf| parallax_px(&kf, &f.uv, poses, self.camera.fx))).collect();
+        (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+    }
+
+    /// Triangulates the features with enough parallax since their first keyframe.
+    fn triangulate_at(&mut self, pose: &CameraPose) -> Vec<NewLandmark> {
+        let cfg = &self.params.cfg;
+        let (range, max_err) = ((cfg.min_depth, cfg.max_depth), TRIANGULATION_MAX_ERR_PX / self.camera.fx);
+        let mut out = Vec::new();
+        let mut outliers = HashSet::new();
+        for f in self.features.iter_mut().filter(|f| !f.landmark) {
+            let Some(first) = f.first else { continue };
+            let Some(first_pose) = first.pose else { continue };
+            let parallax = parallax_px(&first.uv, &f.uv, Some((&first_pose, pose)), self.camera.fx);
+            if parallax < cfg.triangulation_parallax {
+                continue;
+            }
+            match triangulate(&first_pose, &first.uv, pose, &f.uv, range, max_err) {
+                Triangulated::Point { p_w, depth } => {
+                    f.p_w = Some(p_w);
+                    f.landmark = true;
+                    out.push(NewLandmark { id: f.id, p_w, anchor: first.keyframe, anchor_uv: first.uv, depth });
+                }
+                Triangulated::Rejected if parallax > REJECT_PARALLAX_FACTOR * cfg.triangulation_parallax => {
+                    outliers.insert(f.id);
+                }
+                Triangulated::Rejected => {}
+            }
+        }
+        self.features.retain(|f| !outliers.contains(&f.id));
+        out
+    }
+
+    /// New corners in the cells below their share; they are first seen in `keyframe` if given.
+    fn detect(&mut self, cur: &O::Prepared, keyframe: Option<(u64, Option<CameraPose>)>) -> usize {
+        let max = self.params.max_features;
+        if self.features.len() >= max {
+            return 0;
+        }
+        let existing: Vec<Vec2> = self.features.iter().map(|f| f.px).collect();
+        let reqs = self.grid.requests(&existing, max);
+        if reqs.is_empty() {
+            return 0;
+        }
+        let cells: Vec<_> = reqs.iter().map(|r| r.1).collect();
+        let lacks: Vec<usize> = reqs.iter().map(|r| r.2).collect();
+        let found = self.ops.detect(cur, &cells, &existing, self.params.cfg.min_distance);
+        let mut added = 0;
+        for px in select(&found, &lacks, max - self.features.len()) {
+            if !self.camera.contains(&px, self.params.cfg.border) {
+                continue;
+            }
+            let Some(uv) = self.uv_of(&px) else { continue };
+            let first = keyframe.map(|(k, pose)| FirstSight { keyframe: k, uv, pose });
+            self.features.push(Feature { id: self.next_id, px, uv, velocity: Vec2::zeros(), kf_uv: first.map(|_| uv), first, p_w: None, landmark: false, frames: 1 });
+            self.next_id += 1;
+            added += 1;
+        }
+        added
+    }
+
+    /// Processes one image with the INS body pose at its (IMU-clock) time, when the INS has one.
+    pub fn process(&mut self, t: f64, img: &GrayImage, prior: Option<(Quat, Vec3)>) -> Result<FrameOutput, ImageError> {
+        let t0 = Instant::now();
+        img.check_usable((self.camera.width as usize, self.camera.height as usize))?;
+        let cur = self.ops.prepare(img).map_err(ImageError::Corrupt)?;
+        let pose = prior.map(|(q, p)| CameraPose::from_body(&q, &p, &self.extrinsic));
+        let mean = img.data.iter().step_by(31).map(|&v| v as f64).sum::<f64>() / img.data.iter().step_by(31).count().max(1) as f64;
+        if let (true, Some(prev)) = (self.params.check_histogram, self.prev.as_ref()) {
+            if (mean - prev.mean).abs() > self.params.cfg.illumination_jump {
+                // An abrupt illumination change (a tunnel exit): LK would give garbage; start over.
+                self.features.clear();
+                self.prev = None;
+            }
+        }
+        let before = self.features.len();
+        let lost = self.track(&cur, t, pose.as_ref());
+        let track_ms = t0.elapsed().as_secs_f64() * 1e3;
+        let parallax = self.mean_parallax(pose.as_ref());
+        let kind = self.policy.decide(t, self.last_keyframe.map(|k| k.0), self.last_inserted, parallax);
+        let t1 = Instant::now();
+        let mut new_landmarks = Vec::new();
+        let mut keyframe = None;
+        let new = match kind {
+            FrameKind::Keyframe => {
+                let k = self.next_keyframe;
+                self.next_keyframe += 1;
+                keyframe = Some(k);
+                for f in self.features.iter_mut() {
+                    f.first.get_or_insert(FirstSight { keyframe: k, uv: f.uv, pose });
+                    f.kf_uv = Some(f.uv);
+                }
+                if let Some(p) = pose.as_ref() {
+                    new_landmarks = self.triangulate_at(p);
+                }
+                self.last_keyframe = Some((t, pose));
+                self.last_inserted = Some(t);
+                self.detect(&cur, Some((k, pose)))
+            }
+            FrameKind::Observation => {
+                self.last_inserted = Some(t);
+                self.detect(&cur, None)
+            }
+            // Between keyframes only refill after heavy losses (a blackout, a fast turn).
+            FrameKind::Tracking if self.features.len() * 2 < self.params.max_features => self.detect(&cur, None),
+            FrameKind::Tracking => 0,
+        };
+        let detect_ms = t1.elapsed().as_secs_f64() * 1e3;
+        let observations = if kind == FrameKind::Tracking { Vec::new() } else { self.features() };
+        let stats = FrameStats {
+            features: self.features.len(),
+            tracked: before - lost,
+            lost,
+            new,
+            landmarks: self.features.iter().filter(|f| f.landmark).count(),
+            parallax: parallax.unwrap_or(0.0),
+            track_ms,
+            detect_ms,
+            total_ms: t0.elapsed().as_secs_f64() * 1e3,
+        };
+        self.prev = Some(Previous { image: cur, t, pose, mean });
+        Ok(FrameOutput { t, kind, keyframe, pose, observations, new_landmarks, stats })
+    }
+
+    /// The window's refined landmark positions (better flow predictions).
+    pub fn update_landmarks(&mut self, points: &[(u64, Vec3)]) {
+        for (id, p) in points {
+            if let Some(f) = self.features.iter_mut().find(|f| f.id == *id) {
+                f.p_w = Some(*p);
+            }
+        }
+    }
+
+    /// Landmarks the window culled as outliers: their tracks end.
+    pub fn remove(&mut self, ids: &HashSet<u64>) {
+        self.features.retain(|f| !ids.contains(&f.id));
+    }
+
+    /// Landmarks the window marginalized with their first keyframe: a track still alive goes on under a
+    /// new id, first seen at the next keyframe, so no observation is used twice.
+    pub fn retire(&mut self, ids: &HashSet<u64>) {
+        for f in self.features.iter_mut().filter(|f| ids.contains(&f.id)) {
+            f.id = self.next_id;
+            self.next_id += 1;
+            f.first = None;
+            f.kf_uv = None;
+            f.landmark = false;
+        }
+    }
+}

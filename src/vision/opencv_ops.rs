@@ -1,0 +1,156 @@
+//! The OpenCV adapter: Shi-Tomasi corners per grid cell (`goodFeaturesToTrack`), pyramidal
+//! Lucas-Kanade (`calcOpticalFlowPyrLK` on pyramids built once per frame and reused for the forward and
+//! the backward pass), RANSAC on the fundamental matrix, CLAHE and compressed-image decoding. No OpenCV
+//! type leaves this file.
+use super::{GrayImage, ImageError, Vec2};
+use crate::frontend::ops::{CellRequest, ImageOps};
+use opencv::core::{self, Mat, Point2f, Rect, Scalar, Size, TermCriteria, Vector};
+use opencv::prelude::*;
+use opencv::{calib3d, imgcodecs, imgproc, video};
+
+#[derive(Clone, Debug)]
+pub struct OpenCvOps {
+    /// LK window (px) and pyramid levels above the base (IC-GVINS: 3 levels).
+    pub window: i32,
+    pub levels: i32,
+    /// Shi-Tomasi quality level relative to the cell's best corner.
+    pub quality: f64,
+    /// CLAHE before tracking (dark or low-contrast cameras).
+    pub clahe: bool,
+}
+
+impl Default for OpenCvOps {
+    fn default() -> Self {
+        Self { window: 21, levels: 3, quality: 0.05, clahe: false }
+    }
+}
+
+pub struct Prepared {
+    image: Mat,
+    pyramid: Vector<Mat>,
+}
+
+fn mat_of(img: &GrayImage) -> opencv::Result<Mat> {
+    let m = Mat::new_rows_cols_with_data(img.height as i32, img.width as i32, &img.data)?;
+    m.try_clone()
+}
+
+fn points(v: &[Vec2]) -> Vector<Point2f> {
+    v.iter().map(|p| Point2f::new(p.x as f32, p.y as f32)).collect()
+}
+
+impl OpenCvOps {
+    fn prepare_cv(&self, img: &GrayImage) -> opencv::Result<Prepared> {
+        let mut image = mat_of(img)?;
+        if self.clahe {
+            let mut c = imgproc::create_clahe(3.0, Size::new(8, 8))?;
+            let mut out = Mat::default();
+            c.apply(&image, &mut out)?;
+            image = out;
+        }
+        let mut pyramid = Vector::<Mat>::new();
+        video::build_optical_flow_pyramid(&image, &mut pyramid, Size::new(self.window, self.window), self.levels, false, core::BORDER_REFLECT_101, core::BORDER_CONSTANT, true)?;
+        Ok(Prepared { image, pyramid })
+    }
+
+    fn detect_cell(&self, image: &Mat, mask: &Mat, c: &CellRequest, min_distance: f64) -> opencv::Result<Vec<Vec2>> {
+        if c.count == 0 || c.w < 8 || c.h < 8 {
+            return Ok(Vec::new());
+        }
+        let rect = Rect::new(c.x as i32, c.y as i32, c.w as i32, c.h as i32);
+        let roi = Mat::roi(image, rect)?;
+        let mroi = Mat::roi(mask, rect)?;
+        let mut corners = Vector::<Point2f>::new();
+        imgproc::good_features_to_track(&roi, &mut corners, c.count as i32, self.quality, min_distance, &mroi, 3, false, 0.04)?;
+        Ok(corners.iter().map(|p| Vec2::new(p.x as f64 + c.x as f64, p.y as f64 + c.y as f64)).collect())
+    }
+
+    fn mask(&self, image: &Mat, occupied: &[Vec2], min_distance: f64) -> opencv::Result<Mat> {
+        // Corners closer to the edge than half the LK window cannot be tracked there.
+        let m = self.window / 2 + 1;
+        let mut mask = Mat::new_rows_cols_with_default(image.rows(), image.cols(), core::CV_8UC1, Scalar::all(0.0))?;
+        if image.rows() > 2 * m && image.cols() > 2 * m {
+            let mut inner = Mat::roi_mut(&mut mask, Rect::new(m, m, image.cols() - 2 * m, image.rows() - 2 * m))?;
+            inner.set_to(&Scalar::all(255.0), &core::no_array())?;
+        }
+        let r = min_distance.round().max(1.0) as i32;
+        for p in occupied {
+            imgproc::circle(&mut mask, core::Point::new(p.x.round() as i32, p.y.round() as i32), r, Scalar::all(0.0), -1, imgproc::LINE_8, 0)?;
+        }
+        Ok(mask)
+    }
+
+    fn track_cv(&self, prev: &Prepared, cur: &Prepared, from: &[Vec2], guess: &[Vec2]) -> opencv::Result<Vec<Option<Vec2>>> {
+        let prev_pts = points(from);
+        let mut next = points(guess);
+        let mut status = Vector::<u8>::new();
+        let mut err = Vector::<f32>::new();
+        let criteria = TermCriteria::new(core::TermCriteria_COUNT + core::TermCriteria_EPS, 30, 0.01)?;
+        video::calc_optical_flow_pyr_lk(&prev.pyramid, &cur.pyramid, &prev_pts, &mut next, &mut status, &mut err, Size::new(self.window, self.window), self.levels, criteria, video::OPTFLOW_USE_INITIAL_FLOW, 1e-4)?;
+        Ok(next.iter().zip(status.iter()).map(|(p, s)| (s == 1 && p.x.is_finite() && p.y.is_finite()).then(|| Vec2::new(p.x as f64, p.y as f64))).collect())
+    }
+
+    fn fundamental_cv(&self, a: &[Vec2], b: &[Vec2], threshold: f64) -> opencv::Result<Option<Vec<bool>>> {
+        if a.len() < 8 {
+            return Ok(None);
+        }
+        let mut mask = Vector::<u8>::new();
+        let f = calib3d::find_fundamental_mat(&points(a), &points(b), calib3d::FM_RANSAC, threshold, 0.99, 1000, &mut mask)?;
+        if f.empty() || mask.len() != a.len() {
+            return Ok(None);
+        }
+        Ok(Some(mask.iter().map(|m| m != 0).collect()))
+    }
+}
+
+impl ImageOps for OpenCvOps {
+    type Prepared = Prepared;
+
+    fn prepare(&self, img: &GrayImage) -> Result<Prepared, String> {
+        self.prepare_cv(img).map_err(|e| e.to_string())
+    }
+
+    fn detect(&self, img: &Prepared, cells: &[CellRequest], occupied: &[Vec2], min_distance: f64) -> Vec<Vec<Vec2>> {
+        let Ok(mask) = self.mask(&img.image, occupied, min_distance) else { return vec![Vec::new(); cells.len()] };
+        let workers = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).clamp(1, 8).min(cells.len().max(1));
+        let per = cells.len().div_ceil(workers.max(1)).max(1);
+        let mut out = vec![Vec::new(); cells.len()];
+        std::thread::scope(|sc| {
+            for (chunk_out, chunk) in out.chunks_mut(per).zip(cells.chunks(per)) {
+                let (image, mask) = (&img.image, &mask);
+                sc.spawn(move || {
+                    for (o, c) in chunk_out.iter_mut().zip(chunk) {
+                        *o = self.detect_cell(image, mask, c, min_distance).unwrap_or_default();
+                    }
+                });
+            }
+        });
+        out
+    }
+
+    fn track(&self, prev: &Prepared, cur: &Prepared, from: &[Vec2], guess: &[Vec2]) -> Vec<Option<Vec2>> {
+        if from.is_empty() {
+            return Vec::new();
+        }
+        self.track_cv(prev, cur, from, guess).unwrap_or_else(|_| vec![None; from.len()])
+    }
+
+    fn fundamental_inliers(&self, a: &[Vec2], b: &[Vec2], threshold: f64) -> Option<Vec<bool>> {
+        self.fundamental_cv(a, b, threshold).ok().flatten()
+    }
+}
+
+/// Decodes a `sensor_msgs/CompressedImage` payload (JPEG, PNG) to grey.
+pub fn decode_compressed(data: &[u8]) -> Result<GrayImage, ImageError> {
+    if data.is_empty() {
+        return Err(ImageError::Empty);
+    }
+    let buf = Vector::<u8>::from_slice(data);
+    let m = imgcodecs::imdecode(&buf, imgcodecs::IMREAD_GRAYSCALE).map_err(|e| ImageError::Corrupt(e.to_string()))?;
+    if m.empty() {
+        return Err(ImageError::Corrupt("not a decodable JPEG/PNG".into()));
+    }
+    let (w, h) = (m.cols() as usize, m.rows() as usize);
+    let bytes = m.data_bytes().map_err(|e| ImageError::Corrupt(e.to_string()))?;
+    GrayImage::new(w, h, bytes.to_vec())
+}
