@@ -80,6 +80,12 @@ pub struct Config {
     pub init: InitConfig,
     #[serde(default)]
     pub gnss: GnssConfig,
+    /// The paper's strict visual outlier culling (false: VINS-Mono's, the IC-VINS-O ablation).
+    #[serde(default = "d_true")]
+    pub strict_culling: bool,
+    /// Uncertainty of the `cam0` calibration (the prior of the online estimation).
+    #[serde(default)]
+    pub calibration_std: CalibrationStd,
     /// Front-end thresholds IC-GVINS hard-codes (grid, separation, LK, triangulation, depth range).
     #[serde(default)]
     pub frontend: crate::frontend::FrontendConfig,
@@ -149,6 +155,21 @@ impl Default for InitConfig {
             min_distance: 1.0,
             static_timeout: 10.0,
         }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CalibrationStd {
+    pub extrinsic_m: f64,
+    pub extrinsic_deg: f64,
+    pub td_s: f64,
+}
+
+impl Default for CalibrationStd {
+    /// What a Kalibr calibration typically leaves: a few cm, a degree, a few ms.
+    fn default() -> Self {
+        Self { extrinsic_m: 0.05, extrinsic_deg: 1.0, td_s: 0.01 }
     }
 }
 

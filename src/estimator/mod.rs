@@ -7,4 +7,5 @@ pub mod initialization;
 pub mod marginalization;
 pub mod navigator;
 pub mod state;
+pub mod visual_map;
 pub mod window;

@@ -4,7 +4,10 @@
 //! state is fed back to the INS, re-propagated through the IMU samples buffered since that node.
 use super::factors::LinearPrior;
 use super::initialization::{InitResult, Initializer};
-use super::state::{GnssFix, Key, Node};
+use super::factors::FeatureObs;
+use super::state::{GnssFix, Key, Node, VisualFrame};
+use super::visual_map::{VisualConfig, VisualMap};
+use crate::frontend::{Extrinsic, FrameKind, FrameOutput};
 use super::window::{SlidingWindow, WindowConfig};
 use super::gnss_outliers::GnssTest;
 use super::heading_hypotheses::Rivals;
@@ -16,7 +19,8 @@ use crate::imu::ins::{EarthModel, Ins, NavState};
 use crate::imu::{ImuErrorModel, ImuSample, Preintegration};
 use crate::solver::BlockKind;
 use nalgebra::{DMatrix, DVector};
-use std::collections::VecDeque;
+use std::collections::{BTreeSet, VecDeque};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Nodes closer in time than this are the same epoch (s).
@@ -70,6 +74,21 @@ pub struct Navigator {
     pub first_imu_t: Option<f64>,
     pub init_done_t: Option<f64>,
     pub init_method: Option<&'static str>,
+    /// Landmarks with an observation in each keyframe, after its optimization.
+    pub landmarks_per_keyframe: Vec<usize>,
+    visual: Option<(VisualConfig, Extrinsic, f64)>,
+    /// vins mode: GNSS is used this long after the initialization, then no more.
+    gnss_after_init: Option<f64>,
+    culled: BTreeSet<u64>,
+}
+
+/// What the window tells the front end after a frame: landmarks culled as outliers, landmarks
+/// marginalized (their tracks go on under new ids), and the refined positions of the rest.
+#[derive(Clone, Debug, Default)]
+pub struct FrameFeedback {
+    pub removed: BTreeSet<u64>,
+    pub retired: BTreeSet<u64>,
+    pub points: Vec<(u64, Vec3)>,
 }
 
 impl Navigator {
@@ -109,7 +128,63 @@ impl Navigator {
             first_imu_t: None,
             init_done_t: None,
             init_method: None,
+            landmarks_per_keyframe: Vec::new(),
+            visual: None,
+            gnss_after_init: None,
+            culled: BTreeSet::new(),
         }
+    }
+
+    /// Turns on the visual part of the window (vins and gvins modes).
+    pub fn enable_visual(&mut self, cfg: VisualConfig, ex: Extrinsic, td: f64) {
+        self.visual = Some((cfg, ex, td));
+    }
+
+    /// vins mode: GNSS only for the initialization and `seconds` after it.
+    pub fn gnss_only_for_init(&mut self, seconds: f64) {
+        self.gnss_after_init = Some(seconds);
+    }
+
+    /// The INS state now (the front end's prior at an image time).
+    pub fn ins_state(&self) -> Option<NavState> {
+        self.run.as_ref().map(|r| r.ins.state)
+    }
+
+    /// The camera extrinsic and time offset as currently estimated.
+    pub fn camera_calibration(&self) -> Option<(Extrinsic, f64)> {
+        let v = self.run.as_ref()?.window.visual.as_ref()?;
+        Some((v.extrinsic(), v.td))
+    }
+
+    /// A keyframe or observation frame of the front end, at the current INS time: a node with its
+    /// features, the new landmarks, an optimization; an observation frame leaves the window after it.
+    pub fn add_frame(&mut self, out: &FrameOutput) -> FrameFeedback {
+        let mut fb = FrameFeedback::default();
+        let Some(r) = self.run.as_ref() else { return fb };
+        let Some(td) = r.window.visual.as_ref().map(|v| v.td) else { return fb };
+        if out.kind == FrameKind::Tracking || (r.rivals.is_some() && out.kind == FrameKind::Observation) {
+            return fb;
+        }
+        let frame = VisualFrame { keyframe: out.kind == FrameKind::Keyframe, obs: out.observations.iter().map(|o| (o.id, FeatureObs { uv: o.uv, velocity: o.velocity, td })).collect() };
+        let ids: Vec<u64> = frame.obs.keys().copied().collect();
+        let saved = (r.since_node.clone(), r.prev_at_node, r.last_node_t);
+        self.culled.clear();
+        self.add_node_with(None, Some((frame, &out.new_landmarks)));
+        let Some(r) = self.run.as_mut() else { return fb };
+        if out.kind == FrameKind::Observation {
+            if let Some(pre) = r.window.remove_newest_observation() {
+                r.pre = Arc::try_unwrap(pre).unwrap_or_else(|a| (*a).clone());
+                (r.since_node, r.prev_at_node, r.last_node_t) = saved;
+            }
+        } else if let Some(v) = r.window.visual.as_ref() {
+            self.landmarks_per_keyframe.push(ids.iter().filter(|id| v.landmarks.contains_key(id)).count());
+        }
+        fb.removed = std::mem::take(&mut self.culled);
+        fb.retired = std::mem::take(&mut r.window.retired);
+        if let Some(v) = r.window.visual.as_ref() {
+            fb.points = v.points(r.window.nodes_deque());
+        }
+        fb
     }
 
     pub fn frame(&self) -> Option<&LocalFrame> {
@@ -156,6 +231,16 @@ impl Navigator {
 
     /// Feeds one clean IMU sample; fixes that fall inside it split it.
     pub fn feed_imu(&mut self, s: &ImuSample) {
+        self.feed(s, true);
+    }
+
+    /// Feeds the part of a sample up to an image time: no real-time output for it (the output stays
+    /// at the IMU rate; the rest of the sample gives it).
+    pub fn feed_imu_head(&mut self, s: &ImuSample) {
+        self.feed(s, false);
+    }
+
+    fn feed(&mut self, s: &ImuSample, output: bool) {
         self.first_imu_t.get_or_insert(s.t - s.dt);
         let mut rest = *s;
         while let Some(fix) = self.pending.front().copied() {
@@ -183,7 +268,7 @@ impl Navigator {
         if rest.dt > 0.0 {
             self.step_imu(&rest);
         }
-        if let Some(r) = &self.run {
+        if let (Some(r), true) = (&self.run, output) {
             self.realtime.push(r.ins.state);
         }
     }
@@ -288,6 +373,10 @@ impl Navigator {
             w.trim();
         }
         let rivals = (several && !all.is_empty()).then(|| Rivals::new(all, res.state.t));
+        window.visual = self.visual.as_ref().map(|(c, ex, td)| VisualMap::new(c.clone(), ex, *td));
+        if let Some(s) = self.gnss_after_init {
+            self.gnss_until = Some(res.state.t + s);
+        }
         let newest = window.newest().map(|n| n.nav()).unwrap_or(res.state);
         let pre = self.new_preintegration(&earth, &newest);
         let mut ins = Ins::new(earth, newest);
@@ -299,6 +388,10 @@ impl Navigator {
     }
 
     fn add_node(&mut self, gnss: Option<GnssFix>) {
+        self.add_node_with(gnss, None);
+    }
+
+    fn add_node_with(&mut self, gnss: Option<GnssFix>, visual: Option<(VisualFrame, &[crate::frontend::NewLandmark])>) {
         let Some(earth) = self.earth.clone() else { return };
         let Some(r) = self.run.as_mut() else { return };
         let state = r.ins.state;
@@ -307,11 +400,23 @@ impl Navigator {
             // Nothing to integrate since the newest node (a fix at the time a timeout node was just
             // inserted): the fix joins that node instead of being lost.
             r.pre = pre;
+            let mut attached = false;
             if let Some(fix) = gnss {
                 if r.window.attach_gnss(fix) {
                     self.gnss_used += 1;
-                    self.optimize();
+                    attached = true;
                 }
+            }
+            if let Some((frame, landmarks)) = visual {
+                if r.window.attach_visual(frame) {
+                    for l in landmarks {
+                        r.window.add_landmark(l.id, &l.p_w);
+                    }
+                    attached = true;
+                }
+            }
+            if attached {
+                self.optimize();
             }
             return;
         }
@@ -319,6 +424,12 @@ impl Navigator {
             rv.step(&pre, gnss, self.window_cfg.iterations);
         }
         r.window.push(&state, Some(pre), gnss);
+        if let Some((frame, landmarks)) = visual {
+            r.window.attach_visual(frame);
+            for l in landmarks {
+                r.window.add_landmark(l.id, &l.p_w);
+            }
+        }
         r.since_node.clear();
         r.prev_at_node = self.last_imu;
         r.last_node_t = state.t;
@@ -339,6 +450,7 @@ impl Navigator {
         let Some(r) = self.run.as_mut() else { return };
         let t0 = Instant::now();
         let report = r.window.optimize();
+        self.culled.extend(report.culled.iter().copied());
         r.best_total = r.window.total_cost(&report);
         if let Some(rv) = r.rivals.as_mut() {
             rv.resolve(&mut r.window, &mut r.best_total);

@@ -1,7 +1,9 @@
 //! Window nodes and the keys of their parameter blocks.
 use crate::geometry::{quat_from_xyzw, quat_to_xyzw, vec3, Vec3};
 use crate::imu::NavState;
+use super::factors::FeatureObs;
 use crate::solver::BlockKind;
+use std::collections::BTreeMap;
 
 pub type NodeId = u64;
 
@@ -12,18 +14,26 @@ pub enum Key {
     Pose(NodeId),
     /// `[v_wb, bg, ba]` of a node.
     SpeedBias(NodeId),
+    /// `[t_bc, q_bc]`: the camera-IMU extrinsic.
+    Extrinsic,
+    /// `td` (s): `t_imu = t_cam + td`.
+    TimeOffset,
+    /// Inverse depth of a landmark in its anchor keyframe, by feature id.
+    Landmark(u64),
 }
 
 impl Key {
     pub fn kind(&self) -> BlockKind {
         match self {
-            Key::Pose(_) => BlockKind::Pose,
+            Key::Pose(_) | Key::Extrinsic => BlockKind::Pose,
             Key::SpeedBias(_) => BlockKind::Vector(9),
+            Key::TimeOffset | Key::Landmark(_) => BlockKind::Vector(1),
         }
     }
-    pub fn node(&self) -> NodeId {
+    pub fn node(&self) -> Option<NodeId> {
         match self {
-            Key::Pose(n) | Key::SpeedBias(n) => *n,
+            Key::Pose(n) | Key::SpeedBias(n) => Some(*n),
+            _ => None,
         }
     }
 }
@@ -44,6 +54,14 @@ pub struct GnssObservation {
     pub inflation: f64,
 }
 
+/// The features a keyframe (or an observation frame, used by one optimization only) saw, by id, and
+/// the time offset the node's time was taken with.
+#[derive(Clone, Debug)]
+pub struct VisualFrame {
+    pub keyframe: bool,
+    pub obs: BTreeMap<u64, FeatureObs>,
+}
+
 #[derive(Clone, Debug)]
 pub struct Node {
     pub id: NodeId,
@@ -51,6 +69,7 @@ pub struct Node {
     pub pose: [f64; 7],
     pub sb: [f64; 9],
     pub gnss: Option<GnssObservation>,
+    pub visual: Option<VisualFrame>,
 }
 
 impl Node {
@@ -62,7 +81,7 @@ impl Node {
         sb[..3].copy_from_slice(s.v_wb.as_slice());
         sb[3..6].copy_from_slice(s.bg.as_slice());
         sb[6..].copy_from_slice(s.ba.as_slice());
-        Self { id, t: s.t, pose, sb, gnss: None }
+        Self { id, t: s.t, pose, sb, gnss: None, visual: None }
     }
 
     pub fn nav(&self) -> NavState {

@@ -4,11 +4,12 @@
 use super::factors::{GnssFactor, ImuFactor, LinearPrior};
 use super::gnss_outliers::{inflation_for, GnssTest};
 use super::marginalization::{marginalize, LinearizedFactor};
-use super::state::{GnssFix, GnssObservation, Key, Node, NodeId};
+use super::state::{GnssFix, GnssObservation, Key, Node, NodeId, VisualFrame};
+use super::visual_map::VisualMap;
 use crate::geometry::Vec3;
 use crate::imu::{NavState, Preintegration};
-use crate::solver::{linearize, BlockId, Factor, Loss, Problem, ResidualId, SolverOptions};
-use std::collections::{BTreeMap, VecDeque};
+use crate::solver::{linearize, BlockId, BlockKind, Factor, LinearSolver, Loss, Problem, ResidualId, SolverOptions};
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::sync::Arc;
 
 #[derive(Clone, Debug)]
@@ -30,6 +31,10 @@ pub struct OptimizeReport {
     pub usable: bool,
     /// Cost after the last step (half the sum of squared whitened residuals).
     pub final_cost: f64,
+    pub reprojection_factors: usize,
+    /// Reprojection factors removed by the chi-square test, and landmarks removed by the culling.
+    pub visual_outliers: usize,
+    pub culled: BTreeSet<u64>,
 }
 
 pub struct SlidingWindow {
@@ -44,17 +49,23 @@ pub struct SlidingWindow {
     /// While heading hypotheses compete, GNSS fixes are not reweighted: a wrong heading would lower
     /// its own cost by down-weighting the fixes it disagrees with.
     pub reweight: bool,
+    /// Landmarks, extrinsic and time offset (vins and gvins modes).
+    pub visual: Option<VisualMap>,
+    /// Landmarks marginalized with their anchor since the caller last took them.
+    pub retired: BTreeSet<u64>,
 }
 
 struct Built {
     problem: Problem,
     blocks: BTreeMap<Key, BlockId>,
     gnss: Vec<(usize, ResidualId)>,
+    /// Reprojection residuals: landmark, observing node.
+    visual: Vec<(u64, NodeId, ResidualId)>,
 }
 
 impl SlidingWindow {
     pub fn new(cfg: WindowConfig) -> Self {
-        Self { cfg, nodes: VecDeque::new(), preints: VecDeque::new(), prior: None, next_id: 0, dropped_cost: 0.0, reweight: true }
+        Self { cfg, nodes: VecDeque::new(), preints: VecDeque::new(), prior: None, next_id: 0, dropped_cost: 0.0, reweight: true, visual: None, retired: BTreeSet::new() }
     }
 
     pub fn len(&self) -> usize {
@@ -95,6 +106,49 @@ impl SlidingWindow {
         }
     }
 
+    /// Gives the newest node what the camera saw (a fix's node at the image time gets both).
+    pub fn attach_visual(&mut self, frame: VisualFrame) -> bool {
+        match self.nodes.back_mut() {
+            Some(n) if n.visual.is_none() => {
+                n.visual = Some(frame);
+                true
+            }
+            _ => false,
+        }
+    }
+
+    pub fn nodes_deque(&self) -> &VecDeque<Node> {
+        &self.nodes
+    }
+
+    /// Adds a triangulated landmark to the map (anchored in the oldest keyframe that saw it).
+    pub fn add_landmark(&mut self, id: u64, p_w: &Vec3) -> bool {
+        let nodes = &self.nodes;
+        self.visual.as_mut().map(|v| v.add(id, p_w, nodes)).unwrap_or(false)
+    }
+
+    /// Removes the newest node after its one use (an observation frame) and returns its
+    /// preintegration, which the caller joins to the next one. A node with a fix stays, without its
+    /// visual part.
+    pub fn remove_newest_observation(&mut self) -> Option<Arc<Preintegration>> {
+        let len = self.nodes.len();
+        let n = self.nodes.back_mut()?;
+        if n.visual.as_ref().map(|v| v.keyframe).unwrap_or(true) {
+            return None;
+        }
+        let id = n.id;
+        if n.gnss.is_some() || len < 2 {
+            n.visual = None;
+            return None;
+        }
+        if let Some(v) = self.visual.as_mut() {
+            v.forget_node(id);
+        }
+        self.nodes.pop_back();
+        self.next_id -= 1;
+        self.preints.pop_back()
+    }
+
     /// A prior on blocks of the window (the initialization's first-state prior).
     pub fn add_prior(&mut self, prior: LinearPrior, keys: Vec<Key>) {
         self.prior = Some((prior, keys));
@@ -107,9 +161,12 @@ impl SlidingWindow {
     }
 
     fn value(&self, k: Key) -> Vec<f64> {
-        match (k, self.index(k.node())) {
+        match (k, k.node().and_then(|n| self.index(n))) {
             (Key::Pose(_), Some(i)) => self.nodes[i].pose.to_vec(),
             (Key::SpeedBias(_), Some(i)) => self.nodes[i].sb.to_vec(),
+            (Key::Extrinsic, _) => self.visual.as_ref().map(|v| v.extrinsic.to_vec()).unwrap_or_default(),
+            (Key::TimeOffset, _) => self.visual.as_ref().map(|v| vec![v.td]).unwrap_or_default(),
+            (Key::Landmark(id), _) => self.visual.as_ref().and_then(|v| v.landmarks.get(&id)).map(|l| vec![l.rho]).unwrap_or_default(),
             _ => Vec::new(),
         }
     }
@@ -124,6 +181,28 @@ impl SlidingWindow {
         for n in &self.nodes {
             blocks.insert(Key::Pose(n.id), problem.add_block(Key::Pose(n.id).kind(), &n.pose));
             blocks.insert(Key::SpeedBias(n.id), problem.add_block(Key::SpeedBias(n.id).kind(), &n.sb));
+        }
+        let factors = self.visual.as_ref().map(|v| v.factors(&self.nodes)).unwrap_or_default();
+        let prior_has = |k: Key| self.prior.as_ref().map(|(_, keys)| keys.contains(&k)).unwrap_or(false);
+        if let Some(v) = &self.visual {
+            if !factors.is_empty() || prior_has(Key::Extrinsic) || prior_has(Key::TimeOffset) {
+                let ex = problem.add_block(Key::Extrinsic.kind(), &v.extrinsic);
+                let td = problem.add_block(Key::TimeOffset.kind(), &[v.td]);
+                if !v.cfg.estimate_extrinsic {
+                    problem.set_constant(ex);
+                }
+                if !v.cfg.estimate_td {
+                    problem.set_constant(td);
+                }
+                blocks.insert(Key::Extrinsic, ex);
+                blocks.insert(Key::TimeOffset, td);
+                problem.add_residual(Box::new(v.prior.clone()), &[ex, td], Loss::None);
+            }
+            for f in &factors {
+                if let (false, Some(l)) = (blocks.contains_key(&Key::Landmark(f.id)), v.landmarks.get(&f.id)) {
+                    blocks.insert(Key::Landmark(f.id), problem.add_block(BlockKind::Vector(1), &[l.rho]));
+                }
+            }
         }
         if let Some((prior, keys)) = &self.prior {
             let ids: Vec<BlockId> = keys.iter().filter_map(|k| blocks.get(k).copied()).collect();
@@ -145,7 +224,14 @@ impl SlidingWindow {
                 gnss.push((i, id));
             }
         }
-        Built { problem, blocks, gnss }
+        let mut visual = Vec::new();
+        let huber = self.visual.as_ref().map(|v| v.cfg.huber).unwrap_or(1.0);
+        for f in factors {
+            let ids = [blocks[&Key::Pose(f.anchor)], blocks[&Key::Pose(f.node)], blocks[&Key::Extrinsic], blocks[&Key::Landmark(f.id)], blocks[&Key::TimeOffset]];
+            let rid = problem.add_residual(Box::new(f.factor), &ids, Loss::Huber(huber));
+            visual.push((f.id, f.node, rid));
+        }
+        Built { problem, blocks, gnss, visual }
     }
 
     fn write_back(&mut self, b: &Built) {
@@ -153,12 +239,28 @@ impl SlidingWindow {
             n.pose.copy_from_slice(b.problem.value(b.blocks[&Key::Pose(n.id)]));
             n.sb.copy_from_slice(b.problem.value(b.blocks[&Key::SpeedBias(n.id)]));
         }
+        if let Some(v) = self.visual.as_mut() {
+            if let Some(ex) = b.blocks.get(&Key::Extrinsic) {
+                v.extrinsic.copy_from_slice(b.problem.value(*ex));
+            }
+            if let Some(td) = b.blocks.get(&Key::TimeOffset) {
+                v.td = b.problem.value(*td)[0];
+            }
+            for (id, l) in v.landmarks.iter_mut() {
+                if let Some(blk) = b.blocks.get(&Key::Landmark(*id)) {
+                    l.rho = b.problem.value(*blk)[0];
+                }
+            }
+        }
     }
 
     /// Builds the problem from the window, solves it and takes the solution if usable.
     fn solve_step(&mut self, iterations: usize, report: &mut OptimizeReport) -> Built {
         let mut built = self.build();
-        let s = built.problem.solve(&SolverOptions { max_iterations: iterations, ..SolverOptions::default() });
+        // Landmarks make the normal equations arrow-shaped: eliminate them first (Schur).
+        let linear_solver = if built.visual.is_empty() { LinearSolver::SparseNormalCholesky } else { LinearSolver::DenseSchur };
+        let s = built.problem.solve(&SolverOptions { max_iterations: iterations, linear_solver, ..SolverOptions::default() });
+        report.reprojection_factors = built.visual.len();
         report.iterations += s.iterations as usize;
         report.solver_s += s.time_s;
         report.usable = s.usable;
@@ -186,7 +288,25 @@ impl SlidingWindow {
         // Reweight from the residuals against each fix's own std, so that a fix inflated while the
         // estimate was poor regains its weight once the estimate agrees with it.
         let mut changed = false;
+        // Reprojection factors failing the chi-square test leave the optimizer (their landmark stays).
+        if let Some(v) = self.visual.as_mut() {
+            if v.cfg.strict_culling {
+                for (id, node, rid) in &built.visual {
+                    let Some(r) = built.problem.evaluate_residual(*rid, 2) else { continue };
+                    if r.iter().map(|x| x * x).sum::<f64>() > v.cfg.chi2 {
+                        if let Some(l) = v.landmarks.get_mut(id) {
+                            l.outliers.insert(*node);
+                            report.visual_outliers += 1;
+                        }
+                    }
+                }
+            }
+            changed = !built.visual.is_empty();
+        }
         if !self.reweight {
+            if changed {
+                self.solve_step(iterations.saturating_sub(half).max(1), &mut report);
+            }
             return self.finish_optimize(report);
         }
         for (i, rid) in &built.gnss {
@@ -209,7 +329,11 @@ impl SlidingWindow {
     }
 
     /// Re-integrates the intervals whose bias estimate moved far.
-    fn finish_optimize(&mut self, report: OptimizeReport) -> OptimizeReport {
+    fn finish_optimize(&mut self, mut report: OptimizeReport) -> OptimizeReport {
+        let nodes = &self.nodes;
+        if let Some(v) = self.visual.as_mut() {
+            report.culled = v.cull(nodes);
+        }
         for i in 0..self.preints.len() {
             let (bg, ba) = (self.nodes[i].bg(), self.nodes[i].ba());
             let pre = Arc::make_mut(&mut self.preints[i]);
@@ -254,8 +378,26 @@ impl SlidingWindow {
         if let Some(obs) = &oldest.gnss {
             push(&self.gnss_factor(obs), vec![marg[0]], Loss::None, self);
         }
+        // The landmarks anchored here go with it, with all their reprojection factors.
+        let mut marg: Vec<Key> = marg.to_vec();
+        if let Some(v) = &self.visual {
+            let anchored: BTreeSet<u64> = v.anchored_at(oldest.id).into_iter().collect();
+            for f in v.factors(&self.nodes).into_iter().filter(|f| anchored.contains(&f.id)) {
+                let keys = vec![Key::Pose(f.anchor), Key::Pose(f.node), Key::Extrinsic, Key::Landmark(f.id), Key::TimeOffset];
+                push(&f.factor, keys, Loss::Huber(v.cfg.huber), self);
+            }
+            marg.extend(anchored.iter().map(|&id| Key::Landmark(id)));
+            self.retired.extend(anchored);
+        }
         let prior_touches_marg = self.prior.as_ref().map(|(_, k)| k.iter().any(|k| marg.contains(k))).unwrap_or(false);
         let marginal = marginalize(&factors, &marg, |k| self.value(k));
+        if let Some(v) = self.visual.as_mut() {
+            for k in &marg {
+                if let Key::Landmark(id) = k {
+                    v.landmarks.remove(id);
+                }
+            }
+        }
         if let Some(m) = &marginal {
             self.dropped_cost += m.dropped_cost;
         }

@@ -291,7 +291,11 @@ impl<O: ImageOps> Frontend<O> {
                 self.next_keyframe += 1;
                 keyframe = Some(k);
                 for f in self.features.iter_mut() {
-                    f.first.get_or_insert(FirstSight { keyframe: k, uv: f.uv, pose });
+                    // Seen first before the INS had a pose (before the initialization): start
+                    // again from here, where triangulation has poses to work with.
+                    if f.first.map(|s| s.pose.is_none() && pose.is_some()).unwrap_or(true) {
+                        f.first = Some(FirstSight { keyframe: k, uv: f.uv, pose });
+                    }
                     f.kf_uv = Some(f.uv);
                 }
                 if let Some(p) = pose.as_ref() {

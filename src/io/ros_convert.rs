@@ -26,3 +26,18 @@ pub fn gnss(m: &NavSatFix, anomalies: &mut Anomalies) -> Option<GeodeticFix> {
     };
     Some(GeodeticFix { t: m.header.stamp, pos: Geodetic::from_degrees(m.latitude, m.longitude, m.altitude), std_ned: std })
 }
+
+/// A camera message (`sensor_msgs/Image` or `sensor_msgs/CompressedImage`) to its stamp and a grey
+/// image; a message that cannot be decoded gives the reason.
+pub fn image(msg_type: &str, data: &[u8]) -> Result<(f64, crate::vision::GrayImage), String> {
+    use crate::vision::GrayImage;
+    if msg_type.ends_with("CompressedImage") {
+        let m = super::ros_msgs::CompressedImage::deserialize(data).map_err(|e| e.to_string())?;
+        let img = crate::vision::decode_compressed(&m.data).map_err(|e| e.to_string())?;
+        Ok((m.header.stamp, img))
+    } else {
+        let m = super::ros_msgs::Image::deserialize(data).map_err(|e| e.to_string())?;
+        let img = GrayImage::from_raw(m.width as usize, m.height as usize, m.step as usize, &m.encoding, m.is_bigendian != 0, &m.data).map_err(|e| e.to_string())?;
+        Ok((m.header.stamp, img))
+    }
+}

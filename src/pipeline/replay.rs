@@ -1,7 +1,9 @@
 //! Deterministic replay of recorded IMU and GNSS files: readings go to the navigator in time order,
 //! one thread, so the same input always gives the same files.
 use super::outputs::Outputs;
-use super::summary::{Stat, Summary};
+use super::camera_feed::CameraFeed;
+use super::summary::{MinMean, Stat, Summary};
+use super::visual::VisualRunner;
 use crate::anomaly::Anomalies;
 use crate::config::Config;
 use crate::estimator::navigator::{GeodeticFix, Navigator};
@@ -58,13 +60,14 @@ pub fn run_files(cfg: &Config, imu_path: &Path, gnss_path: &Path, out: &Path, mo
         return Err(format!("{}: no IMU data rows", imu_path.display()));
     }
     let counts = (imu.len() + anomalies.count("imu_malformed_line") as usize, gnss.len() + anomalies.count("gnss_malformed_line") as usize);
-    replay(cfg, &imu, &gnss, counts, out, mode, anomalies, wall)
+    replay(cfg, &imu, &gnss, counts, out, mode, anomalies, wall, None)
 }
 
-/// GNSS/INS from a bag: the config's IMU and GNSS topics (sensor_msgs/Imu, sensor_msgs/NavSatFix).
+/// A bag: the config's IMU and GNSS topics (sensor_msgs/Imu, sensor_msgs/NavSatFix), and for vins and
+/// gvins its image topic (sensor_msgs/Image or CompressedImage), streamed.
 pub fn run_bag(cfg: &Config, bag: &Path, out: &Path, mode: Mode) -> Result<Summary, String> {
     if mode != Mode::Gins {
-        return Err(format!("mode {} needs the visual front end, which is not built yet; use --mode gins", mode.name()));
+        cfg.camera()?;
     }
     let wall = Instant::now();
     let mut anomalies = Anomalies::default();
@@ -94,16 +97,25 @@ pub fn run_bag(cfg: &Config, bag: &Path, out: &Path, mode: Mode) -> Result<Summa
     // Replay in header-stamp order: the record times of a bag are when the recorder got them.
     imu.sort_by(|a, b| a.t().total_cmp(&b.t()));
     gnss.sort_by(|a, b| a.t.total_cmp(&b.t));
-    replay(cfg, &imu, &gnss, (imu_msgs, gnss_msgs), out, mode, anomalies, wall)
+    let camera = (mode != Mode::Gins).then(|| CameraFeed::spawn(bag.to_path_buf(), cfg.image_topic.clone()));
+    replay(cfg, &imu, &gnss, (imu_msgs, gnss_msgs), out, mode, anomalies, wall, camera)
 }
 
 /// Runs the navigator over time-ordered readings and writes the outputs.
 /// `counts` are the IMU and GNSS messages (rows) received, including those that were skipped.
-pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize, usize), out: &Path, mode: Mode, anomalies: Anomalies, wall: Instant) -> Result<Summary, String> {
+#[allow(clippy::too_many_arguments)]
+pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize, usize), out: &Path, mode: Mode, anomalies: Anomalies, wall: Instant, camera: Option<CameraFeed>) -> Result<Summary, String> {
     let mut outputs = Outputs::create(out)?;
     let r_bs = SensorToBody(nalgebra::Matrix3::from_row_slice(&cfg.imu_to_body));
     let mut sanitizer = ImuSanitizer::new(r_bs, cfg.imudatarate);
     let mut nav = Navigator::new(cfg, anomalies);
+    if mode == Mode::Vins {
+        nav.gnss_only_for_init(cfg.initlength);
+    }
+    let mut vis = match camera {
+        Some(c) => Some(VisualRunner::new(cfg, c, &mut nav)?),
+        None => None,
+    };
     let mut gi = 0;
     let mut last_status = String::new();
     for raw in imu {
@@ -112,7 +124,21 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
             gi += 1;
         }
         for s in sanitizer.push(raw, &mut nav.anomalies) {
-            nav.feed_imu(&s);
+            let mut rest = s;
+            // Images inside this sample: the INS is brought to the image time for the prior.
+            if let Some(v) = vis.as_mut() {
+                while let Some(t_img) = v.next_time(&nav) {
+                    if t_img > rest.t {
+                        break;
+                    }
+                    if t_img > rest.t - rest.dt + 1e-9 {
+                        nav.feed_imu_head(&rest.head(t_img));
+                        rest = rest.tail(t_img);
+                    }
+                    v.process_next(&mut nav, t_img);
+                }
+            }
+            nav.feed_imu(&rest);
         }
         if !nav.initialized() && nav.init_status() != last_status {
             last_status = nav.init_status().to_string();
@@ -122,6 +148,12 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
     nav.finish();
     drain(&mut nav, &mut outputs)?;
     outputs.flush()?;
+    let (frames, frontend_ms) = vis.as_ref().map(|v| (v.frames, Stat::of(&v.frontend_ms))).unwrap_or_default();
+    if let Some(v) = vis {
+        if let Some(w) = v.finish()? {
+            nav.anomalies.record("bag_damaged", || w.clone());
+        }
+    }
     if !nav.initialized() {
         eprintln!("warning: the initialization did not complete: {last_status}");
     }
@@ -132,16 +164,16 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
         imu_samples: counts.0,
         gnss_fixes: counts.1,
         gnss_used: nav.gnss_used,
-        frames: 0,
+        frames,
         keyframes: outputs.keyframe_count,
         realtime_poses: outputs.realtime_count,
         init_time_s: nav.init_done_t.zip(nav.first_imu_t).map(|(a, b)| a - b),
         init_method: nav.init_method.map(str::to_string),
         wall_s: wall.elapsed().as_secs_f64(),
         data_s: t_last - t_first,
-        frontend_ms: Stat::default(),
+        frontend_ms,
         fgo_ms: Stat::of(&nav.fgo_ms),
-        landmarks_per_keyframe: Default::default(),
+        landmarks_per_keyframe: MinMean::of(&nav.landmarks_per_keyframe),
         dropped_frames: 0,
         anomalies: nav.anomalies.counts().iter().map(|(k, v)| (k.to_string(), *v)).collect(),
         origin: nav.frame().map(|f| [f.origin.lat.to_degrees(), f.origin.lon.to_degrees(), f.origin.h]),

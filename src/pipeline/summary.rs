@@ -27,6 +27,15 @@ pub struct MinMean {
     pub mean: Option<f64>,
 }
 
+impl MinMean {
+    pub fn of(values: &[usize]) -> Self {
+        if values.is_empty() {
+            return Self::default();
+        }
+        Self { min: values.iter().min().map(|&v| v as f64), mean: Some(values.iter().sum::<usize>() as f64 / values.len() as f64) }
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Default)]
 pub struct Summary {
     pub mode: String,

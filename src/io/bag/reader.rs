@@ -56,18 +56,31 @@ impl BagReader {
     /// All messages on `topics` (all topics when empty), sorted by record time; plus a warning when
     /// the bag is damaged after some point.
     pub fn read(path: &Path, topics: &[&str]) -> Result<(Vec<BagMessage>, Option<String>), String> {
+        let mut out = Vec::new();
+        let warning = Self::stream(path, topics, |m| {
+            out.push(m);
+            true
+        })?;
+        out.sort_by(|a, b| a.time.total_cmp(&b.time));
+        Ok((out, warning))
+    }
+
+    /// Calls `f` with each message of `topics` (all when empty) in the bag's chunk order, without
+    /// holding the bag in memory (a camera bag is gigabytes); `f` returns false to stop. Returns a
+    /// warning when the bag is damaged.
+    pub fn stream(path: &Path, topics: &[&str], mut f: impl FnMut(BagMessage) -> bool) -> Result<Option<String>, String> {
         check_index_pos(path)?;
         let bag = RosBag::new(path).map_err(|e| format!("cannot open bag {}: {e}", path.display()))?;
         let mut conns: HashMap<u32, (String, String)> = HashMap::new();
-        let mut out = Vec::new();
         let mut warning = None;
         let mut damaged = 0;
+        let mut n = 0usize;
         'chunks: for rec in bag.chunk_records() {
             let chunk = match rec {
                 Ok(ChunkRecord::Chunk(c)) => c,
                 Ok(ChunkRecord::IndexData(_)) => continue,
                 Err(e) => {
-                    warning = Some(format!("bag {} is damaged ({e}); read {} messages before it", path.display(), out.len()));
+                    warning = Some(format!("bag {} is damaged ({e}); read {n} messages before it", path.display()));
                     break;
                 }
             };
@@ -79,13 +92,14 @@ impl BagReader {
                     Ok(MessageRecord::MessageData(d)) => {
                         let Some((topic, ty)) = conns.get(&d.conn_id) else { continue };
                         if topics.is_empty() || topics.contains(&topic.as_str()) {
-                            // The crate gives nanoseconds; split before converting so no precision is lost.
                             let time = (d.time / 1_000_000_000) as f64 + (d.time % 1_000_000_000) as f64 * 1e-9;
-                            out.push(BagMessage { topic: topic.clone(), msg_type: ty.clone(), time, data: d.data.to_vec() });
+                            n += 1;
+                            if !f(BagMessage { topic: topic.clone(), msg_type: ty.clone(), time, data: d.data.to_vec() }) {
+                                return Ok(warning);
+                            }
                         }
                     }
                     Err(e) => {
-                        // The chunk's own length framed it: skip the rest of it, keep reading.
                         damaged += 1;
                         warning = Some(format!("bag {}: {damaged} damaged chunk(s) skipped (last: {e})", path.display()));
                         continue 'chunks;
@@ -93,7 +107,6 @@ impl BagReader {
                 }
             }
         }
-        out.sort_by(|a, b| a.time.total_cmp(&b.time));
-        Ok((out, warning))
+        Ok(warning)
     }
 }
