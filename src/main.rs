@@ -51,10 +51,16 @@ enum Cmd {
         gnss: Option<PathBuf>,
         #[arg(long)]
         out: PathBuf,
-        #[arg(long, value_enum, default_value = "gins")]
-        mode: ModeArg,
+        /// gvins (camera, IMU, GNSS), vins (GNSS only to initialize), gins (no camera). Default:
+        /// gvins when the config has a `cam0`, else gins.
+        #[arg(long, value_enum)]
+        mode: Option<ModeArg>,
+        /// Process at the data's pace, dropping (and counting) frames the front end cannot keep up
+        /// with; the default is as fast as possible and deterministic.
+        #[arg(long)]
+        realtime: bool,
     },
-    /// Simulate a sequence: sequence.bag, groundtruth.tum, config.yaml (camera images: not yet).
+    /// Simulate a sequence: sequence.bag (IMU, GNSS, rendered camera images), groundtruth.tum, config.yaml.
     Sim {
         /// A built-in scenario: urban or robot.
         #[arg(long, conflicts_with = "spec", required_unless_present = "spec")]
@@ -112,15 +118,17 @@ enum Cmd {
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.cmd {
-        Cmd::Run { config, bag, imu, gnss, out, mode } => {
+        Cmd::Run { config, bag, imu, gnss, out, mode, realtime } => {
             let cfg = Config::load(&config)?;
             let mode = match mode {
-                ModeArg::Gvins => Mode::Gvins,
-                ModeArg::Vins => Mode::Vins,
-                ModeArg::Gins => Mode::Gins,
+                Some(ModeArg::Gvins) => Mode::Gvins,
+                Some(ModeArg::Vins) => Mode::Vins,
+                Some(ModeArg::Gins) => Mode::Gins,
+                None if cfg.cam0.is_some() && bag.is_some() => Mode::Gvins,
+                None => Mode::Gins,
             };
             let s = match (bag, imu, gnss) {
-                (Some(bag), _, _) => replay::run_bag(&cfg, &bag, &out, mode)?,
+                (Some(bag), _, _) => replay::run_bag(&cfg, &bag, &out, mode, realtime)?,
                 (None, Some(imu), Some(gnss)) => replay::run_files(&cfg, &imu, &gnss, &out, mode)?,
                 _ => return Err("give --bag, or --imu and --gnss".into()),
             };

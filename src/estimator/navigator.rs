@@ -156,21 +156,70 @@ impl Navigator {
         Some((v.extrinsic(), v.td))
     }
 
-    /// A keyframe or observation frame of the front end, at the current INS time: a node with its
-    /// features, the new landmarks, an optimization; an observation frame leaves the window after it.
-    pub fn add_frame(&mut self, out: &FrameOutput) -> FrameFeedback {
-        let mut fb = FrameFeedback::default();
-        let Some(r) = self.run.as_ref() else { return fb };
-        let Some(td) = r.window.visual.as_ref().map(|v| v.td) else { return fb };
-        if out.kind == FrameKind::Tracking || (r.rivals.is_some() && out.kind == FrameKind::Observation) {
-            return fb;
+    /// Whether feeding the IMU up to `t` would insert a node (a queued fix or a timeout node).
+    pub fn node_due_by(&self, t: f64) -> bool {
+        let Some(r) = self.run.as_ref() else { return self.pending.front().map(|f| f.t <= t).unwrap_or(false) };
+        self.pending.front().map(|f| f.t <= t).unwrap_or(false) || t - r.last_node_t >= self.node_max_interval
+    }
+
+    /// Brings the INS back to `t` (after the newest node, before now) so that a node can be inserted
+    /// there; returns the samples after `t` to replay, or None when `t` is not after the newest node.
+    fn rewind_to(&mut self, t: f64) -> Option<Vec<ImuSample>> {
+        let earth = self.earth.clone()?;
+        let noise = self.noise;
+        let r = self.run.as_mut()?;
+        if t >= r.ins.state.t - SAME_TIME_S {
+            return Some(Vec::new());
         }
+        if t <= r.last_node_t + SAME_TIME_S {
+            return None;
+        }
+        let (mut head, mut tail) = (Vec::new(), Vec::new());
+        for s in &r.since_node {
+            if s.t <= t + 1e-12 {
+                head.push(*s);
+            } else if s.t - s.dt < t {
+                head.push(s.head(t));
+                tail.push(s.tail(t));
+            } else {
+                tail.push(*s);
+            }
+        }
+        let node = r.window.newest()?.nav();
+        let mut pre = Preintegration::new(node.t, node.bg, node.ba, earth.gravity(&node.p_wb), earth.earth_rate(), noise, r.prev_at_node);
+        r.ins.state = node;
+        r.ins.prev = r.prev_at_node;
+        for s in &head {
+            r.ins.propagate(s);
+            pre.add(s);
+        }
+        r.pre = pre;
+        r.since_node = head;
+        Some(tail)
+    }
+
+    /// A keyframe or observation frame of the front end at its time `out.t` (at most the current INS
+    /// time, after the newest node): a node with its features, the new landmarks, an optimization; an
+    /// observation frame leaves the window after it. None when the frame came too late (a node was
+    /// inserted after its time): it is dropped.
+    pub fn add_frame(&mut self, out: &FrameOutput) -> Option<FrameFeedback> {
+        let mut fb = FrameFeedback::default();
+        let Some(r) = self.run.as_ref() else { return Some(fb) };
+        let Some(td) = r.window.visual.as_ref().map(|v| v.td) else { return Some(fb) };
+        if out.kind == FrameKind::Tracking || (r.rivals.is_some() && out.kind == FrameKind::Observation) {
+            return Some(fb);
+        }
+        let tail = self.rewind_to(out.t)?;
+        let Some(r) = self.run.as_ref() else { return Some(fb) };
         let frame = VisualFrame { keyframe: out.kind == FrameKind::Keyframe, obs: out.observations.iter().map(|o| (o.id, FeatureObs { uv: o.uv, velocity: o.velocity, td })).collect() };
         let ids: Vec<u64> = frame.obs.keys().copied().collect();
         let saved = (r.since_node.clone(), r.prev_at_node, r.last_node_t);
         self.culled.clear();
         self.add_node_with(None, Some((frame, &out.new_landmarks)));
-        let Some(r) = self.run.as_mut() else { return fb };
+        let earth = self.earth.clone()?;
+        let noise = self.noise;
+        let Some(r) = self.run.as_mut() else { return Some(fb) };
+        let head_last = saved.0.last().copied().or(saved.1);
         if out.kind == FrameKind::Observation {
             if let Some(pre) = r.window.remove_newest_observation() {
                 r.pre = Arc::try_unwrap(pre).unwrap_or_else(|a| (*a).clone());
@@ -179,12 +228,27 @@ impl Navigator {
         } else if let Some(v) = r.window.visual.as_ref() {
             self.landmarks_per_keyframe.push(ids.iter().filter(|id| v.landmarks.contains_key(id)).count());
         }
+        if !tail.is_empty() {
+            // Replay what the IMU gave after the frame's time.
+            if r.last_node_t >= out.t - SAME_TIME_S {
+                if let Some(n) = r.window.newest().map(|n| n.nav()) {
+                    r.pre = Preintegration::new(n.t, n.bg, n.ba, earth.gravity(&n.p_wb), earth.earth_rate(), noise, head_last);
+                    r.prev_at_node = head_last;
+                }
+            }
+            r.ins.prev = head_last;
+            for s in &tail {
+                r.ins.propagate(s);
+                r.pre.add(s);
+                r.since_node.push(*s);
+            }
+        }
         fb.removed = std::mem::take(&mut self.culled);
         fb.retired = std::mem::take(&mut r.window.retired);
         if let Some(v) = r.window.visual.as_ref() {
             fb.points = v.points(r.window.nodes_deque());
         }
-        fb
+        Some(fb)
     }
 
     pub fn frame(&self) -> Option<&LocalFrame> {
@@ -460,8 +524,12 @@ impl Navigator {
                 r.window.reweight = true;
             }
         }
+        let t_opt = t0.elapsed().as_secs_f64() * 1e3;
         let done = r.window.trim();
         self.fgo_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        if std::env::var("ICGVINS_DEBUG_FGO").is_ok() {
+            eprintln!("fgo: total {:.1} ms, optimize {:.1} ms (solver {:.1} ms, {} it, {} reproj), marg {:.1} ms", t0.elapsed().as_secs_f64() * 1e3, t_opt, report.solver_s * 1e3, report.iterations, report.reprojection_factors, t0.elapsed().as_secs_f64() * 1e3 - t_opt);
+        }
         if !report.usable {
             self.anomalies.record("fgo_unusable", || "the window optimization returned an unusable solution; INS continues".into());
         }

@@ -200,7 +200,9 @@ impl SlidingWindow {
             }
             for f in &factors {
                 if let (false, Some(l)) = (blocks.contains_key(&Key::Landmark(f.id)), v.landmarks.get(&f.id)) {
-                    blocks.insert(Key::Landmark(f.id), problem.add_block(BlockKind::Vector(1), &[l.rho]));
+                    let b = problem.add_block(BlockKind::Vector(1), &[l.rho]);
+                    problem.set_elimination_group(b, 0);
+                    blocks.insert(Key::Landmark(f.id), b);
                 }
             }
         }
@@ -258,11 +260,19 @@ impl SlidingWindow {
     fn solve_step(&mut self, iterations: usize, report: &mut OptimizeReport) -> Built {
         let mut built = self.build();
         // Landmarks make the normal equations arrow-shaped: eliminate them first (Schur).
-        let linear_solver = if built.visual.is_empty() { LinearSolver::SparseNormalCholesky } else { LinearSolver::DenseSchur };
+        let mut linear_solver = if built.visual.is_empty() { LinearSolver::SparseNormalCholesky } else { LinearSolver::DenseSchur };
+        if let Ok(v) = std::env::var("ICGVINS_SOLVER") {
+            if !built.visual.is_empty() {
+                linear_solver = match v.as_str() { "dq" => LinearSolver::DenseQr, "dnc" => LinearSolver::DenseNormalCholesky, "snc" => LinearSolver::SparseNormalCholesky, "ss" => LinearSolver::SparseSchur, _ => LinearSolver::DenseSchur };
+            }
+        }
         let s = built.problem.solve(&SolverOptions { max_iterations: iterations, linear_solver, ..SolverOptions::default() });
         report.reprojection_factors = built.visual.len();
         report.iterations += s.iterations as usize;
         report.solver_s += s.time_s;
+        if std::env::var("ICGVINS_CERES_FULL").is_ok() && !built.visual.is_empty() {
+            eprintln!("{}", s.report);
+        }
         report.usable = s.usable;
         report.final_cost = s.final_cost;
         if s.usable {

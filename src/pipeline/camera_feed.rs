@@ -17,7 +17,7 @@ pub struct CameraMsg {
 }
 
 pub struct CameraFeed {
-    pub rx: Receiver<CameraMsg>,
+    pub rx: Option<Receiver<CameraMsg>>,
     reader: Option<JoinHandle<Result<Option<String>, String>>>,
 }
 
@@ -37,12 +37,17 @@ impl CameraFeed {
                 })
             })
             .ok();
-        Self { rx, reader }
+        Self { rx: Some(rx), reader }
     }
 
-    /// Waits for the reader; its warning (a damaged bag) or error.
-    pub fn finish(mut self) -> Result<Option<String>, String> {
-        drop(self.rx);
+    /// The next camera message in bag order; None at the end.
+    pub fn recv(&self) -> Option<CameraMsg> {
+        self.rx.as_ref().and_then(|rx| rx.recv().ok())
+    }
+
+    /// Stops the reader and waits for it; its warning (a damaged bag) or error.
+    pub fn finish(&mut self) -> Result<Option<String>, String> {
+        self.rx = None;
         match self.reader.take().map(|h| h.join()) {
             Some(Ok(r)) => r,
             Some(Err(_)) => Err("the camera reader thread panicked".into()),

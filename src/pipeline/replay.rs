@@ -60,12 +60,12 @@ pub fn run_files(cfg: &Config, imu_path: &Path, gnss_path: &Path, out: &Path, mo
         return Err(format!("{}: no IMU data rows", imu_path.display()));
     }
     let counts = (imu.len() + anomalies.count("imu_malformed_line") as usize, gnss.len() + anomalies.count("gnss_malformed_line") as usize);
-    replay(cfg, &imu, &gnss, counts, out, mode, anomalies, wall, None)
+    replay(cfg, &imu, &gnss, counts, out, mode, anomalies, wall, None, false)
 }
 
 /// A bag: the config's IMU and GNSS topics (sensor_msgs/Imu, sensor_msgs/NavSatFix), and for vins and
 /// gvins its image topic (sensor_msgs/Image or CompressedImage), streamed.
-pub fn run_bag(cfg: &Config, bag: &Path, out: &Path, mode: Mode) -> Result<Summary, String> {
+pub fn run_bag(cfg: &Config, bag: &Path, out: &Path, mode: Mode, realtime: bool) -> Result<Summary, String> {
     if mode != Mode::Gins {
         cfg.camera()?;
     }
@@ -98,13 +98,13 @@ pub fn run_bag(cfg: &Config, bag: &Path, out: &Path, mode: Mode) -> Result<Summa
     imu.sort_by(|a, b| a.t().total_cmp(&b.t()));
     gnss.sort_by(|a, b| a.t.total_cmp(&b.t));
     let camera = (mode != Mode::Gins).then(|| CameraFeed::spawn(bag.to_path_buf(), cfg.image_topic.clone()));
-    replay(cfg, &imu, &gnss, (imu_msgs, gnss_msgs), out, mode, anomalies, wall, camera)
+    replay(cfg, &imu, &gnss, (imu_msgs, gnss_msgs), out, mode, anomalies, wall, camera, realtime)
 }
 
 /// Runs the navigator over time-ordered readings and writes the outputs.
 /// `counts` are the IMU and GNSS messages (rows) received, including those that were skipped.
 #[allow(clippy::too_many_arguments)]
-pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize, usize), out: &Path, mode: Mode, anomalies: Anomalies, wall: Instant, camera: Option<CameraFeed>) -> Result<Summary, String> {
+pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize, usize), out: &Path, mode: Mode, anomalies: Anomalies, wall: Instant, camera: Option<CameraFeed>, realtime: bool) -> Result<Summary, String> {
     let mut outputs = Outputs::create(out)?;
     let r_bs = SensorToBody(nalgebra::Matrix3::from_row_slice(&cfg.imu_to_body));
     let mut sanitizer = ImuSanitizer::new(r_bs, cfg.imudatarate);
@@ -113,12 +113,21 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
         nav.gnss_only_for_init(cfg.initlength);
     }
     let mut vis = match camera {
-        Some(c) => Some(VisualRunner::new(cfg, c, &mut nav)?),
+        Some(c) => Some(VisualRunner::new(cfg, c, &mut nav, realtime)?),
         None => None,
     };
     let mut gi = 0;
     let mut last_status = String::new();
+    let t0 = imu.iter().map(|r| r.t()).find(|t| t.is_finite()).unwrap_or(0.0);
+    let pace = Instant::now();
     for raw in imu {
+        if realtime {
+            // At the data's pace: wait until the wall clock reaches this sample's time.
+            let ahead = (raw.t() - t0) - pace.elapsed().as_secs_f64();
+            if ahead > 0.0 && ahead.is_finite() {
+                std::thread::sleep(std::time::Duration::from_secs_f64(ahead.min(1.0)));
+            }
+        }
         while gi < gnss.len() && gnss[gi].t <= raw.t() {
             nav.feed_gnss(&gnss[gi]);
             gi += 1;
@@ -132,11 +141,14 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
                         break;
                     }
                     if t_img > rest.t - rest.dt + 1e-9 {
-                        nav.feed_imu_head(&rest.head(t_img));
+                        let head = rest.head(t_img);
+                        v.before_imu(&mut nav, head.t);
+                        nav.feed_imu_head(&head);
                         rest = rest.tail(t_img);
                     }
-                    v.process_next(&mut nav, t_img);
+                    v.on_image(&mut nav, t_img);
                 }
+                v.before_imu(&mut nav, rest.t);
             }
             nav.feed_imu(&rest);
         }
@@ -145,15 +157,15 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
         }
         drain(&mut nav, &mut outputs)?;
     }
-    nav.finish();
-    drain(&mut nav, &mut outputs)?;
-    outputs.flush()?;
-    let (frames, frontend_ms) = vis.as_ref().map(|v| (v.frames, Stat::of(&v.frontend_ms))).unwrap_or_default();
-    if let Some(v) = vis {
-        if let Some(w) = v.finish()? {
+    if let Some(v) = vis.as_mut() {
+        if let Some(w) = v.finish(&mut nav)? {
             nav.anomalies.record("bag_damaged", || w.clone());
         }
     }
+    nav.finish();
+    drain(&mut nav, &mut outputs)?;
+    outputs.flush()?;
+    let (frames, frontend_ms, dropped) = vis.as_ref().map(|v| (v.frames, Stat::of(&v.frontend_ms), v.dropped)).unwrap_or_default();
     if !nav.initialized() {
         eprintln!("warning: the initialization did not complete: {last_status}");
     }
@@ -174,7 +186,7 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
         frontend_ms,
         fgo_ms: Stat::of(&nav.fgo_ms),
         landmarks_per_keyframe: MinMean::of(&nav.landmarks_per_keyframe),
-        dropped_frames: 0,
+        dropped_frames: dropped,
         anomalies: nav.anomalies.counts().iter().map(|(k, v)| (k.to_string(), *v)).collect(),
         origin: nav.frame().map(|f| [f.origin.lat.to_degrees(), f.origin.lon.to_degrees(), f.origin.h]),
     };

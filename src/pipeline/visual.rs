@@ -1,30 +1,30 @@
-//! The camera side of a replay: the front end fed with each image and the INS prior at its time, its
-//! keyframes given to the navigator, and the window's verdicts (culled, marginalized and refined
-//! landmarks) given back to the front end.
+//! The camera side of a replay. The front end runs on its own thread: each image goes to it with the
+//! INS prior at its time, and its keyframes come back to the navigator, which inserts them as nodes
+//! at their own time (the IMU went on meanwhile) and optimizes while the front end works on the next
+//! image. The window's verdicts (culled, marginalized and refined landmarks) go back with the next
+//! job.
+//!
+//! Deterministic (the default): the result of frame k is always taken before frame k+1 is sent and
+//! before any later node, and frame k+1 gets the verdicts of frame k-1; so the files are the same on
+//! every run while the front end and the optimizer overlap. Real time (`--realtime`): a frame that
+//! arrives while the front end is still busy is dropped and counted, and results are taken when they
+//! are ready.
 use super::camera_feed::{CameraFeed, CameraMsg};
 use crate::config::Config;
-use crate::estimator::navigator::Navigator;
+use crate::estimator::navigator::{FrameFeedback, Navigator};
 use crate::estimator::visual_map::VisualConfig;
-use crate::frontend::{FrameKind, Frontend};
-use crate::vision::OpenCvOps;
+use crate::frontend::{Extrinsic, FrameKind, FrameOutput, Frontend};
+use crate::geometry::{Quat, Vec3};
+use crate::vision::{GrayImage, ImageError, OpenCvOps};
+use crossbeam_channel::{bounded, Receiver, Sender, TryRecvError};
 use std::collections::HashSet;
+use std::thread::JoinHandle;
 
 /// Chi-square threshold (2 dof, 95 %) for reprojection factors after the first step (IC-GVINS).
 const REPROJECTION_CHI2: f64 = 5.991;
 /// Observation and landmark culling thresholds of III.D.5, px.
 const MAX_OBS_ERR_PX: f64 = 4.5;
 const MAX_MEAN_ERR_PX: f64 = 1.5;
-
-pub struct VisualRunner {
-    fe: Frontend<OpenCvOps>,
-    feed: CameraFeed,
-    next: Option<CameraMsg>,
-    td0: f64,
-    last_t: Option<f64>,
-    pub frames: usize,
-    pub keyframes: usize,
-    pub frontend_ms: Vec<f64>,
-}
 
 pub fn visual_config(cfg: &Config, focal_px: f64) -> VisualConfig {
     VisualConfig {
@@ -43,33 +43,144 @@ pub fn visual_config(cfg: &Config, focal_px: f64) -> VisualConfig {
     }
 }
 
+struct Job {
+    t: f64,
+    img: GrayImage,
+    prior: Option<(Quat, Vec3)>,
+    extrinsic: Option<Extrinsic>,
+    feedback: Option<FrameFeedback>,
+}
+
+type JobResult = (f64, Result<FrameOutput, ImageError>);
+
+fn front_end_thread(mut fe: Frontend<OpenCvOps>, jobs: Receiver<Job>, results: Sender<JobResult>) {
+    for job in jobs {
+        if let Some(fb) = job.feedback {
+            fe.remove(&fb.removed.iter().copied().collect::<HashSet<u64>>());
+            fe.retire(&fb.retired.iter().copied().collect::<HashSet<u64>>());
+            fe.update_landmarks(&fb.points);
+        }
+        if let Some(ex) = job.extrinsic {
+            fe.extrinsic = ex;
+        }
+        let out = fe.process(job.t, &job.img, job.prior);
+        if results.send((job.t, out)).is_err() {
+            return;
+        }
+    }
+}
+
+pub struct VisualRunner {
+    feed: CameraFeed,
+    next: Option<CameraMsg>,
+    jobs: Option<Sender<Job>>,
+    results: Receiver<JobResult>,
+    worker: Option<JoinHandle<()>>,
+    in_flight: bool,
+    pending: Option<FrameFeedback>,
+    realtime: bool,
+    td0: f64,
+    last_t: Option<f64>,
+    pub frames: usize,
+    pub keyframes: usize,
+    pub dropped: usize,
+    pub frontend_ms: Vec<f64>,
+}
+
+fn merge(a: Option<FrameFeedback>, b: FrameFeedback) -> FrameFeedback {
+    match a {
+        None => b,
+        Some(mut a) => {
+            a.removed.extend(b.removed);
+            a.retired.extend(b.retired);
+            a.points = b.points;
+            a
+        }
+    }
+}
+
 impl VisualRunner {
-    /// Sets up the front end and turns on the navigator's visual window.
-    pub fn new(cfg: &Config, feed: CameraFeed, nav: &mut Navigator) -> Result<Self, String> {
+    /// Starts the front-end thread and turns on the navigator's visual window.
+    pub fn new(cfg: &Config, feed: CameraFeed, nav: &mut Navigator, realtime: bool) -> Result<Self, String> {
         let (camera, ex) = cfg.camera()?;
         let td0 = cfg.cam0.as_ref().map(|c| c.td_b_c).unwrap_or(0.0);
         nav.enable_visual(visual_config(cfg, camera.fx), ex, td0);
         let ops = OpenCvOps { clahe: cfg.frontend.clahe, window: cfg.frontend.lk_window, levels: cfg.frontend.lk_levels, ..OpenCvOps::default() };
         let fe = Frontend::new(ops, camera, ex, cfg.tracking());
-        Ok(Self { fe, feed, next: None, td0, last_t: None, frames: 0, keyframes: 0, frontend_ms: Vec::new() })
+        let (jobs, job_rx) = bounded::<Job>(1);
+        let (res_tx, results) = bounded::<JobResult>(1);
+        let worker = std::thread::Builder::new().name("front-end".into()).spawn(move || front_end_thread(fe, job_rx, res_tx)).map_err(|e| format!("cannot start the front-end thread: {e}"))?;
+        Ok(Self { feed, next: None, jobs: Some(jobs), results, worker: Some(worker), in_flight: false, pending: None, realtime, td0, last_t: None, frames: 0, keyframes: 0, dropped: 0, frontend_ms: Vec::new() })
     }
 
     /// IMU-clock time of the next image (`t_cam + td`, td as estimated now), waiting for the reader.
     pub fn next_time(&mut self, nav: &Navigator) -> Option<f64> {
         if self.next.is_none() {
-            self.next = self.feed.rx.recv().ok();
+            self.next = self.feed.recv();
         }
         let td = nav.camera_calibration().map(|c| c.1).unwrap_or(self.td0);
         self.next.as_ref().map(|m| m.t + td)
     }
 
-    /// Stops the reader (images after the last IMU sample have no INS to go with); its warning.
-    pub fn finish(self) -> Result<Option<String>, String> {
-        self.feed.finish()
+    /// The front end's result, if one is out (waiting for it when `block`).
+    fn take_result(&mut self, block: bool) -> Option<JobResult> {
+        if !self.in_flight {
+            return None;
+        }
+        let r = if block {
+            self.results.recv().ok()
+        } else {
+            match self.results.try_recv() {
+                Ok(r) => Some(r),
+                Err(TryRecvError::Empty) => return None,
+                Err(TryRecvError::Disconnected) => None,
+            }
+        };
+        self.in_flight = false;
+        r
     }
 
-    /// Processes the next image at the navigator's current time.
-    pub fn process_next(&mut self, nav: &mut Navigator, t: f64) {
+    /// Inserts a front-end result as a node (the optimization runs here).
+    fn insert(&mut self, nav: &mut Navigator, (t, res): JobResult) {
+        let out = match res {
+            Ok(o) => o,
+            Err(e) => {
+                nav.anomalies.record("image_unusable", || format!("image at t={t:.3}: {e}; skipped"));
+                return;
+            }
+        };
+        self.frames += 1;
+        self.frontend_ms.push(out.stats.total_ms);
+        if out.kind == FrameKind::Keyframe {
+            self.keyframes += 1;
+        }
+        match nav.add_frame(&out) {
+            Some(fb) => self.pending = Some(merge(self.pending.take(), fb)),
+            None => {
+                self.dropped += 1;
+                nav.anomalies.record("frame_late", || format!("frame at t={t:.3} came after a later node; dropped"));
+            }
+        }
+    }
+
+    fn collect(&mut self, nav: &mut Navigator, block: bool) {
+        if let Some(r) = self.take_result(block) {
+            self.insert(nav, r);
+        }
+    }
+
+    /// Before the IMU is fed up to `t`: a frame still at the front end is inserted first if a node
+    /// would come after it (deterministic mode), or taken if ready (real time).
+    pub fn before_imu(&mut self, nav: &mut Navigator, t: f64) {
+        if self.realtime {
+            self.collect(nav, false);
+        } else if self.in_flight && nav.node_due_by(t) {
+            self.collect(nav, true);
+        }
+    }
+
+    /// The next image, at the navigator's current time `t` (its IMU-clock time).
+    pub fn on_image(&mut self, nav: &mut Navigator, t: f64) {
         let Some(msg) = self.next.take() else { return };
         let img = match msg.image {
             Ok(i) => i,
@@ -82,26 +193,32 @@ impl VisualRunner {
             nav.anomalies.record("image_time_backwards", || format!("image at t={:.3} is not after the previous one; skipped", msg.t));
             return;
         }
-        if let Some((ex, _)) = nav.camera_calibration() {
-            self.fe.extrinsic = ex;
-        }
-        let prior = nav.ins_state().map(|s| (s.q_wb, s.p_wb));
-        let out = match self.fe.process(t, &img, prior) {
-            Ok(o) => o,
-            Err(e) => {
-                nav.anomalies.record("image_unusable", || format!("image at t={:.3}: {e}; skipped", msg.t));
-                return;
-            }
-        };
         self.last_t = Some(t);
-        self.frames += 1;
-        self.frontend_ms.push(out.stats.total_ms);
-        if out.kind == FrameKind::Keyframe {
-            self.keyframes += 1;
+        let prior = nav.ins_state().map(|s| (s.q_wb, s.p_wb));
+        let extrinsic = nav.camera_calibration().map(|c| c.0);
+        let previous = self.take_result(!self.realtime);
+        if self.in_flight {
+            // Real time and the front end is still busy: this frame is dropped.
+            self.dropped += 1;
+            return;
         }
-        let fb = nav.add_frame(&out);
-        self.fe.remove(&fb.removed.iter().copied().collect::<HashSet<u64>>());
-        self.fe.retire(&fb.retired.iter().copied().collect::<HashSet<u64>>());
-        self.fe.update_landmarks(&fb.points);
+        let job = Job { t, img, prior, extrinsic, feedback: self.pending.take() };
+        if let Some(tx) = &self.jobs {
+            self.in_flight = tx.send(job).is_ok();
+        }
+        // The previous frame's optimization runs while the front end works on this one.
+        if let Some(r) = previous {
+            self.insert(nav, r);
+        }
+    }
+
+    /// Takes the last frame, stops the threads; the camera reader's warning (a damaged bag).
+    pub fn finish(&mut self, nav: &mut Navigator) -> Result<Option<String>, String> {
+        self.collect(nav, true);
+        self.jobs = None;
+        if let Some(w) = self.worker.take() {
+            w.join().map_err(|_| "the front-end thread panicked".to_string())?;
+        }
+        self.feed.finish()
     }
 }

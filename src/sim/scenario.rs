@@ -71,6 +71,13 @@ pub struct CameraSpec {
     pub exposure_swing: f64,
     #[serde(default = "d_period")]
     pub exposure_period: f64,
+    /// The feature budget written into config.yaml (the paper: 120 for the robot, 200 for KAIST).
+    #[serde(default = "d_features")]
+    pub max_features: usize,
+}
+
+fn d_features() -> usize {
+    150
 }
 
 fn d_noise() -> f64 {

@@ -119,7 +119,8 @@ fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile) -> Str
     let cam = s.camera.as_ref().map(|c| {
         let list = |v: &[f64]| v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", ");
         format!(
-            "cam0:\n  intrinsic: [{}]\n  distortion: [{}]\n  resolution: [{}, {}]\n  q_b_c: [{}]\n  t_b_c: [{}]\n  td_b_c: 0.0\n",
+            "track_max_features: {}\ncam0:\n  intrinsic: [{}]\n  distortion: [{}]\n  resolution: [{}, {}]\n  q_b_c: [{}]\n  t_b_c: [{}]\n  td_b_c: 0.0\n",
+            c.max_features,
             list(&c.intrinsic),
             list(&c.distortion),
             c.resolution[0],

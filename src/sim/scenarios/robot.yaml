@@ -22,6 +22,7 @@ camera:
   t_b_c: [0.074, -0.030, 0.128]
   td_b_c: 0.005
   textures: euroc_v101/mav0/cam0/data
+  max_features: 120
 world:
   imu_height: 0.5
   facade_offset: [5.0, 14.0]

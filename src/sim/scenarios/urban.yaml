@@ -23,6 +23,7 @@ camera:
   t_b_c: [1.6, 0.3, -0.3]
   td_b_c: 0.0
   textures: euroc_v101/mav0/cam0/data
+  max_features: 200
 world:
   imu_height: 1.6
   facade_offset: [9.0, 20.0]

@@ -1,0 +1,51 @@
+//! IC-GVINS end to end on a rendered `robot` sequence: gvins and vins runs against the exact truth,
+//! the summary's figures, and two runs giving the same files. (Full-length sequences and timing are
+//! in scripts/bench.sh; this keeps CI short.)
+mod common;
+
+use common::{bin, data_file, out_dir};
+use std::path::Path;
+use std::process::Command;
+
+fn run(dir: &Path, mode: &str, out: &str) -> serde_json::Value {
+    let o = Command::new(bin()).args(["run", "--mode", mode, "--config"]).arg(dir.join("config.yaml")).arg("--bag").arg(dir.join("sequence.bag")).arg("--out").arg(dir.join(out)).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_str(&std::fs::read_to_string(dir.join(out).join("summary.json")).unwrap()).unwrap()
+}
+
+fn ate(dir: &Path, out: &str) -> icgvins::eval::Metrics {
+    let gt = icgvins::eval::read_trajectory(&dir.join("groundtruth.tum")).unwrap();
+    let est = icgvins::eval::read_trajectory(&dir.join(out).join("trajectory.tum")).unwrap();
+    icgvins::eval::evaluate(&gt, &est, icgvins::eval::Alignment::Se3).unwrap()
+}
+
+#[test]
+fn robot_gvins_and_vins_track_the_truth_deterministically() {
+    if data_file("euroc_v101/mav0/cam0/data").is_none() {
+        return;
+    }
+    let dir = out_dir("gvins_robot");
+    let o = Command::new(bin()).args(["sim", "--scenario", "robot", "--duration", "60", "--seed", "3", "--out"]).arg(&dir).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = run(&dir, "gvins", "gvins");
+    let m = ate(&dir, "gvins");
+    println!("robot 60 s gvins: ATE {:.4} m, ARE {:.3} deg; summary {s}", m.ate_m, m.are_deg);
+    assert!(s["frames"].as_u64().unwrap() > 1000);
+    assert!(s["keyframes"].as_u64().unwrap() > 100);
+    assert!(s["landmarks_per_keyframe"]["mean"].as_f64().unwrap() > 30.0);
+    assert!(s["frontend_ms"]["median"].as_f64().is_some() && s["fgo_ms"]["p95"].as_f64().is_some());
+    assert_eq!(s["dropped_frames"].as_u64(), Some(0));
+    assert!(m.ate_m <= 0.10, "gvins ATE {} m", m.ate_m);
+    // The same bag again: the same files.
+    run(&dir, "gvins", "gvins_again");
+    for f in ["trajectory.tum", "keyframes.tum", "gvins.nav"] {
+        assert_eq!(std::fs::read(dir.join("gvins").join(f)).unwrap(), std::fs::read(dir.join("gvins_again").join(f)).unwrap(), "{f} differs between two runs");
+    }
+    // vins: GNSS for the initialization only, then camera and IMU; the drift over the distance.
+    run(&dir, "vins", "vins");
+    let m = ate(&dir, "vins");
+    let gt = icgvins::eval::read_trajectory(&dir.join("groundtruth.tum")).unwrap();
+    let dist: f64 = gt.windows(2).map(|w| (w[1].1 - w[0].1).norm()).sum();
+    println!("robot 60 s vins: ATE {:.4} m over {dist:.0} m ({:.2} %)", m.ate_m, 100.0 * m.ate_m / dist);
+    assert!(m.ate_m <= 0.005 * dist, "vins ATE {} m over {dist} m", m.ate_m);
+}
