@@ -1,4 +1,3 @@
-#include <cstdlib>
 #include <algorithm>
 #include "icgvins/ffi/ceres_bridge.h"
 
@@ -182,7 +181,7 @@ SolveSummary Problem::solve(const SolverOptions& options) {
   out.iterations = static_cast<int32_t>(s.iterations.size());
   out.usable = s.IsSolutionUsable();
   out.time_s = s.total_time_in_seconds;
-  out.report = rust::String(std::getenv("ICGVINS_CERES_FULL") ? s.FullReport() : s.BriefReport());
+  out.report = rust::String(s.BriefReport());
   return out;
 }
 

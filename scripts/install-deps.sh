@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # Installs the Debian packages icgvins-rs builds and tests against. Idempotent: packages already present
 # are not fetched again, and apt-get update runs only when something is missing.
-#   scripts/install-deps.sh [GROUP ...]   groups: core (Ceres, Eigen, glog; the default), ros (Debian's
-#                                         ROS 1 tools and messages), vision (OpenCV), all
+#   scripts/install-deps.sh [GROUP ...]   groups: core (Ceres, Eigen, glog, OpenCV and the clang the
+#                                         opencv crate's bindings need; the default), ros (Debian's
+#                                         ROS 1 tools and messages), all
 set -euo pipefail
 groups=("${@:-core}")
-core=(pkg-config g++ libceres-dev libeigen3-dev libgoogle-glog-dev libgflags-dev)
-vision=(clang libclang-dev libopencv-dev)
+core=(pkg-config g++ libceres-dev libeigen3-dev libgoogle-glog-dev libgflags-dev clang libclang-dev libopencv-dev)
 ros=(ros-std-msgs ros-sensor-msgs ros-geometry-msgs ros-nav-msgs python3-rosmaster python3-roslaunch
      python3-rosbag python3-rostopic python3-rospy rosbash python3-sensor-msgs python3-geometry-msgs
      python3-nav-msgs)
@@ -15,9 +15,8 @@ for group in "${groups[@]}"; do
   case "$group" in
     core) want+=("${core[@]}") ;;
     ros) want+=("${ros[@]}") ;;
-    vision) want+=("${vision[@]}") ;;
-    all) want+=("${core[@]}" "${vision[@]}" "${ros[@]}") ;;
-    *) echo "install-deps.sh: unknown group '$group' (use core, ros, vision or all)" >&2; exit 2 ;;
+    all) want+=("${core[@]}" "${ros[@]}") ;;
+    *) echo "install-deps.sh: unknown group '$group' (use core, ros or all)" >&2; exit 2 ;;
   esac
 done
 missing=()

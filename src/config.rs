@@ -141,6 +141,11 @@ pub struct InitConfig {
     /// Without a stationary period this long after the first fix (s), level on the mean specific
     /// force instead (moving starts).
     pub static_timeout: f64,
+    /// Prior std of the biases at the start, deg/h and mGal (IC-GVINS hard-codes 7200 and 20000): a
+    /// turn-on bias is far larger than the in-run `imumodel` figures. The gyro bias of a static start
+    /// is measured by the zero-velocity detection instead.
+    pub gyro_bias_prior: f64,
+    pub accel_bias_prior: f64,
 }
 
 impl Default for InitConfig {
@@ -154,6 +159,8 @@ impl Default for InitConfig {
             yaw_std_deg: 1.0,
             min_distance: 1.0,
             static_timeout: 10.0,
+            gyro_bias_prior: 7200.0,
+            accel_bias_prior: 20000.0,
         }
     }
 }

@@ -269,10 +269,11 @@ impl Initializer {
         let state = aligned(&s);
         let g = normal_gravity(earth.frame.origin.lat, earth.frame.origin.h);
         // Tilt after levelling is the horizontal accelerometer bias over g (not a fixed 0.5 deg).
-        let tilt = (self.noise.ab_std / g).max(1e-4);
+        let std_ba = self.noise.ab_std.max(self.cfg.accel_bias_prior * 1e-5);
+        let tilt = (std_ba / g).max(1e-4);
         let std_bg = match a.gyro_mean {
             Some(_) => (self.noise.arw / a.static_time.max(1e-3).sqrt()).max(crate::geo::wgs84::OMEGA_E * 0.1),
-            None => self.noise.gb_std,
+            None => self.noise.gb_std.max(self.cfg.gyro_bias_prior.to_radians() / 3600.0),
         };
         Some(InitResult {
             state,
@@ -282,7 +283,7 @@ impl Initializer {
             std_att_w: Vec3::new(tilt, tilt, std_yaw.max(tilt)),
             std_v: a.std_v0,
             std_bg,
-            std_ba: self.noise.ab_std,
+            std_ba,
             method,
             hypotheses: if self.cfg.heading == HeadingSource::Alignment { YAW_HYPOTHESES } else { 1 },
         })

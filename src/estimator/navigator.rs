@@ -80,6 +80,10 @@ pub struct Navigator {
     /// vins mode: GNSS is used this long after the initialization, then no more.
     gnss_after_init: Option<f64>,
     culled: BTreeSet<u64>,
+    /// After each visual optimization: time, extrinsic, time offset (extrinsic.txt).
+    pub calibration: Vec<(f64, Extrinsic, f64)>,
+    /// Final positions of the landmarks that left the window (landmarks.txt).
+    pub map_points: Vec<(u64, Vec3)>,
 }
 
 /// What the window tells the front end after a frame: landmarks culled as outliers, landmarks
@@ -132,12 +136,18 @@ impl Navigator {
             visual: None,
             gnss_after_init: None,
             culled: BTreeSet::new(),
+            calibration: Vec::new(),
+            map_points: Vec::new(),
         }
     }
 
     /// Turns on the visual part of the window (vins and gvins modes).
     pub fn enable_visual(&mut self, cfg: VisualConfig, ex: Extrinsic, td: f64) {
         self.visual = Some((cfg, ex, td));
+    }
+
+    fn new_visual_map(&self) -> Option<VisualMap> {
+        self.visual.as_ref().map(|(c, ex, td)| VisualMap::new(c.clone(), ex, *td))
     }
 
     /// vins mode: GNSS only for the initialization and `seconds` after it.
@@ -209,9 +219,34 @@ impl Navigator {
         if out.kind == FrameKind::Tracking || (r.rivals.is_some() && out.kind == FrameKind::Observation) {
             return Some(fb);
         }
+        let frame = VisualFrame { keyframe: out.kind == FrameKind::Keyframe, obs: out.observations.iter().map(|o| (o.id, FeatureObs { uv: o.uv, velocity: o.velocity, td })).collect() };
+        // The newest node is at this very time (a fix or a timeout node at the image time): the frame
+        // joins it, whatever the IMU did since.
+        let same_epoch = r.window.newest().map(|n| (n.t - out.t).abs() <= SAME_TIME_S && n.visual.is_none()).unwrap_or(false);
+        if same_epoch && out.kind == FrameKind::Observation {
+            return Some(fb);
+        }
+        if same_epoch {
+            let ids: Vec<u64> = frame.obs.keys().copied().collect();
+            self.culled.clear();
+            if let Some(r) = self.run.as_mut() {
+                r.window.attach_visual(frame);
+                for l in &out.new_landmarks {
+                    r.window.add_landmark(l.id, &l.p_w);
+                }
+            }
+            self.optimize();
+            let r = self.run.as_mut()?;
+            if let Some(v) = r.window.visual.as_ref() {
+                self.landmarks_per_keyframe.push(ids.iter().filter(|id| v.landmarks.contains_key(id)).count());
+                fb.points = v.points(r.window.nodes_deque());
+            }
+            fb.removed = std::mem::take(&mut self.culled);
+            fb.retired = std::mem::take(&mut r.window.retired);
+            return Some(fb);
+        }
         let tail = self.rewind_to(out.t)?;
         let Some(r) = self.run.as_ref() else { return Some(fb) };
-        let frame = VisualFrame { keyframe: out.kind == FrameKind::Keyframe, obs: out.observations.iter().map(|o| (o.id, FeatureObs { uv: o.uv, velocity: o.velocity, td })).collect() };
         let ids: Vec<u64> = frame.obs.keys().copied().collect();
         let saved = (r.since_node.clone(), r.prev_at_node, r.last_node_t);
         self.culled.clear();
@@ -437,7 +472,10 @@ impl Navigator {
             w.trim();
         }
         let rivals = (several && !all.is_empty()).then(|| Rivals::new(all, res.state.t));
-        window.visual = self.visual.as_ref().map(|(c, ex, td)| VisualMap::new(c.clone(), ex, *td));
+        // While heading hypotheses compete their costs must compare: vision joins the winner.
+        if rivals.is_none() {
+            window.visual = self.new_visual_map();
+        }
         if let Some(s) = self.gnss_after_init {
             self.gnss_until = Some(res.state.t + s);
         }
@@ -522,14 +560,15 @@ impl Navigator {
                 eprintln!("heading hypotheses decided at t={:.3} ({} left)", r.last_node_t, rv.len() + 1);
                 r.rivals = None;
                 r.window.reweight = true;
+                r.window.visual = self.visual.as_ref().map(|(c, ex, td)| VisualMap::new(c.clone(), ex, *td));
             }
         }
-        let t_opt = t0.elapsed().as_secs_f64() * 1e3;
         let done = r.window.trim();
         self.fgo_ms.push(t0.elapsed().as_secs_f64() * 1e3);
-        if std::env::var("ICGVINS_DEBUG_FGO").is_ok() {
-            eprintln!("fgo: total {:.1} ms, optimize {:.1} ms (solver {:.1} ms, {} it, {} reproj), marg {:.1} ms", t0.elapsed().as_secs_f64() * 1e3, t_opt, report.solver_s * 1e3, report.iterations, report.reprojection_factors, t0.elapsed().as_secs_f64() * 1e3 - t_opt);
+        if let Some(v) = r.window.visual.as_ref().filter(|_| report.reprojection_factors > 0) {
+            self.calibration.push((r.last_node_t, v.extrinsic(), v.td));
         }
+        self.map_points.append(&mut r.window.retired_points);
         if !report.usable {
             self.anomalies.record("fgo_unusable", || "the window optimization returned an unusable solution; INS continues".into());
         }
@@ -551,6 +590,9 @@ impl Navigator {
     /// Ends the run: the nodes still in the window are final now.
     pub fn finish(&mut self) {
         if let Some(r) = self.run.as_mut() {
+            if let Some(v) = r.window.visual.as_ref() {
+                self.map_points.extend(v.points(r.window.nodes_deque()));
+            }
             let nodes: Vec<Node> = r.window.nodes().cloned().collect();
             self.finished.extend(nodes);
             r.window = SlidingWindow::new(self.window_cfg.clone());

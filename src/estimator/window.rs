@@ -53,6 +53,8 @@ pub struct SlidingWindow {
     pub visual: Option<VisualMap>,
     /// Landmarks marginalized with their anchor since the caller last took them.
     pub retired: BTreeSet<u64>,
+    /// Their final world positions (the map, `landmarks.txt`).
+    pub retired_points: Vec<(u64, Vec3)>,
 }
 
 struct Built {
@@ -65,7 +67,7 @@ struct Built {
 
 impl SlidingWindow {
     pub fn new(cfg: WindowConfig) -> Self {
-        Self { cfg, nodes: VecDeque::new(), preints: VecDeque::new(), prior: None, next_id: 0, dropped_cost: 0.0, reweight: true, visual: None, retired: BTreeSet::new() }
+        Self { cfg, nodes: VecDeque::new(), preints: VecDeque::new(), prior: None, next_id: 0, dropped_cost: 0.0, reweight: true, visual: None, retired: BTreeSet::new(), retired_points: Vec::new() }
     }
 
     pub fn len(&self) -> usize {
@@ -260,19 +262,11 @@ impl SlidingWindow {
     fn solve_step(&mut self, iterations: usize, report: &mut OptimizeReport) -> Built {
         let mut built = self.build();
         // Landmarks make the normal equations arrow-shaped: eliminate them first (Schur).
-        let mut linear_solver = if built.visual.is_empty() { LinearSolver::SparseNormalCholesky } else { LinearSolver::DenseSchur };
-        if let Ok(v) = std::env::var("ICGVINS_SOLVER") {
-            if !built.visual.is_empty() {
-                linear_solver = match v.as_str() { "dq" => LinearSolver::DenseQr, "dnc" => LinearSolver::DenseNormalCholesky, "snc" => LinearSolver::SparseNormalCholesky, "ss" => LinearSolver::SparseSchur, _ => LinearSolver::DenseSchur };
-            }
-        }
+        let linear_solver = if built.visual.is_empty() { LinearSolver::SparseNormalCholesky } else { LinearSolver::DenseSchur };
         let s = built.problem.solve(&SolverOptions { max_iterations: iterations, linear_solver, ..SolverOptions::default() });
         report.reprojection_factors = built.visual.len();
         report.iterations += s.iterations as usize;
         report.solver_s += s.time_s;
-        if std::env::var("ICGVINS_CERES_FULL").is_ok() && !built.visual.is_empty() {
-            eprintln!("{}", s.report);
-        }
         report.usable = s.usable;
         report.final_cost = s.final_cost;
         if s.usable {
@@ -392,11 +386,14 @@ impl SlidingWindow {
         let mut marg: Vec<Key> = marg.to_vec();
         if let Some(v) = &self.visual {
             let anchored: BTreeSet<u64> = v.anchored_at(oldest.id).into_iter().collect();
-            for f in v.factors(&self.nodes).into_iter().filter(|f| anchored.contains(&f.id)) {
+            // An observation frame is used once and removed: its factors are not kept in the prior.
+            let once: BTreeSet<NodeId> = self.nodes.iter().filter(|n| n.visual.as_ref().map(|v| !v.keyframe).unwrap_or(false)).map(|n| n.id).collect();
+            for f in v.factors(&self.nodes).into_iter().filter(|f| anchored.contains(&f.id) && !once.contains(&f.node)) {
                 let keys = vec![Key::Pose(f.anchor), Key::Pose(f.node), Key::Extrinsic, Key::Landmark(f.id), Key::TimeOffset];
                 push(&f.factor, keys, Loss::Huber(v.cfg.huber), self);
             }
             marg.extend(anchored.iter().map(|&id| Key::Landmark(id)));
+            self.retired_points.extend(anchored.iter().filter_map(|&id| v.point_w(id, &self.nodes).map(|p| (id, p))));
             self.retired.extend(anchored);
         }
         let prior_touches_marg = self.prior.as_ref().map(|(_, k)| k.iter().any(|k| marg.contains(k))).unwrap_or(false);

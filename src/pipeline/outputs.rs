@@ -47,6 +47,27 @@ impl Outputs {
         Ok(())
     }
 
+    /// `extrinsic.txt` as IC-GVINS writes it (`t tx ty tz roll pitch yaw[deg] td`) and
+    /// `landmarks.txt` (`id x y z`, world frame): the calibration over time and the final map.
+    pub fn visual(dir: &Path, calibration: &[(f64, crate::frontend::Extrinsic, f64)], points: &[(u64, crate::geometry::Vec3)]) -> Result<(), String> {
+        let mut e = create(dir, "extrinsic.txt")?;
+        let mut l = create(dir, "landmarks.txt")?;
+        let mut put = || -> std::io::Result<()> {
+            writeln!(e, "# t tx ty tz [m] roll pitch yaw [deg] td [s]: camera in the body frame (P_b = R_bc P_c + t_bc)")?;
+            for (t, ex, td) in calibration {
+                let a = crate::geometry::euler_zyx(&ex.q_bc);
+                writeln!(e, "{t:.6} {:.5} {:.5} {:.5} {:.4} {:.4} {:.4} {td:.6}", ex.t_bc.x, ex.t_bc.y, ex.t_bc.z, a.x.to_degrees(), a.y.to_degrees(), a.z.to_degrees())?;
+            }
+            writeln!(l, "# id x y z [m]: landmarks in the world frame (local NED at the origin)")?;
+            for (id, p) in points {
+                writeln!(l, "{id} {:.4} {:.4} {:.4}", p.x, p.y, p.z)?;
+            }
+            e.flush()?;
+            l.flush()
+        };
+        put().map_err(|e| format!("cannot write extrinsic.txt / landmarks.txt: {e}"))
+    }
+
     pub fn flush(&mut self) -> Result<(), String> {
         for w in [&mut self.trajectory, &mut self.keyframes, &mut self.nav] {
             w.flush().map_err(|e| e.to_string())?;

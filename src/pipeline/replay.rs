@@ -161,10 +161,14 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
         if let Some(w) = v.finish(&mut nav)? {
             nav.anomalies.record("bag_damaged", || w.clone());
         }
+        v.write_log(&out.join("frontend.csv"))?;
     }
     nav.finish();
     drain(&mut nav, &mut outputs)?;
     outputs.flush()?;
+    if vis.is_some() {
+        Outputs::visual(out, &nav.calibration, &nav.map_points)?;
+    }
     let (frames, frontend_ms, dropped) = vis.as_ref().map(|v| (v.frames, Stat::of(&v.frontend_ms), v.dropped)).unwrap_or_default();
     if !nav.initialized() {
         eprintln!("warning: the initialization did not complete: {last_status}");

@@ -13,7 +13,7 @@ use super::camera_feed::{CameraFeed, CameraMsg};
 use crate::config::Config;
 use crate::estimator::navigator::{FrameFeedback, Navigator};
 use crate::estimator::visual_map::VisualConfig;
-use crate::frontend::{Extrinsic, FrameKind, FrameOutput, Frontend};
+use crate::frontend::{Extrinsic, FrameKind, FrameOutput, FrameStats, Frontend};
 use crate::geometry::{Quat, Vec3};
 use crate::vision::{GrayImage, ImageError, OpenCvOps};
 use crossbeam_channel::{bounded, Receiver, Sender, TryRecvError};
@@ -85,6 +85,8 @@ pub struct VisualRunner {
     pub keyframes: usize,
     pub dropped: usize,
     pub frontend_ms: Vec<f64>,
+    /// Per-frame statistics (written to frontend.csv).
+    pub log: Vec<(f64, FrameKind, FrameStats)>,
 }
 
 fn merge(a: Option<FrameFeedback>, b: FrameFeedback) -> FrameFeedback {
@@ -110,7 +112,7 @@ impl VisualRunner {
         let (jobs, job_rx) = bounded::<Job>(1);
         let (res_tx, results) = bounded::<JobResult>(1);
         let worker = std::thread::Builder::new().name("front-end".into()).spawn(move || front_end_thread(fe, job_rx, res_tx)).map_err(|e| format!("cannot start the front-end thread: {e}"))?;
-        Ok(Self { feed, next: None, jobs: Some(jobs), results, worker: Some(worker), in_flight: false, pending: None, realtime, td0, last_t: None, frames: 0, keyframes: 0, dropped: 0, frontend_ms: Vec::new() })
+        Ok(Self { feed, next: None, jobs: Some(jobs), results, worker: Some(worker), in_flight: false, pending: None, realtime, td0, last_t: None, frames: 0, keyframes: 0, dropped: 0, frontend_ms: Vec::new(), log: Vec::new() })
     }
 
     /// IMU-clock time of the next image (`t_cam + td`, td as estimated now), waiting for the reader.
@@ -151,6 +153,7 @@ impl VisualRunner {
         };
         self.frames += 1;
         self.frontend_ms.push(out.stats.total_ms);
+        self.log.push((out.t, out.kind, out.stats));
         if out.kind == FrameKind::Keyframe {
             self.keyframes += 1;
         }
@@ -210,6 +213,26 @@ impl VisualRunner {
         if let Some(r) = previous {
             self.insert(nav, r);
         }
+    }
+
+    /// `frontend.csv`: one line per processed frame.
+    pub fn write_log(&self, path: &std::path::Path) -> Result<(), String> {
+        use std::io::Write;
+        let f = std::fs::File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+        let mut w = std::io::BufWriter::new(f);
+        let mut put = || -> std::io::Result<()> {
+            writeln!(w, "t,kind,features,tracked,lost,new,landmarks,parallax_px,track_ms,detect_ms,total_ms")?;
+            for (t, k, s) in &self.log {
+                let kind = match k {
+                    FrameKind::Keyframe => "keyframe",
+                    FrameKind::Observation => "observation",
+                    FrameKind::Tracking => "tracking",
+                };
+                writeln!(w, "{t:.6},{kind},{},{},{},{},{},{:.2},{:.3},{:.3},{:.3}", s.features, s.tracked, s.lost, s.new, s.landmarks, s.parallax, s.track_ms, s.detect_ms, s.total_ms)?;
+            }
+            w.flush()
+        };
+        put().map_err(|e| format!("cannot write {}: {e}", path.display()))
     }
 
     /// Takes the last frame, stops the threads; the camera reader's warning (a damaged bag).

@@ -43,6 +43,14 @@ pub struct GnssModel {
     pub outlier_rate: f64,
     #[serde(default)]
     pub zones: Vec<Zone>,
+    /// Share of the fixed-solution variance that varies slowly (multipath, correlation time 30 s);
+    /// 0 gives white noise, as a position sensor simulated from truth (the seed 002 EuRoC set-up).
+    #[serde(default = "d_multipath")]
+    pub multipath_share: f64,
+}
+
+fn d_multipath() -> f64 {
+    0.5
 }
 
 fn d_rate() -> f64 {
@@ -60,12 +68,11 @@ fn d_outliers() -> f64 {
 
 impl Default for GnssModel {
     fn default() -> Self {
-        Self { rate_hz: d_rate(), std_h: d_h(), std_v: d_v(), outlier_rate: d_outliers(), zones: Vec::new() }
+        Self { rate_hz: d_rate(), std_h: d_h(), std_v: d_v(), outlier_rate: d_outliers(), zones: Vec::new(), multipath_share: d_multipath() }
     }
 }
 
-/// Share of the fixed-solution variance that is slowly varying (multipath), correlation time 30 s.
-const MULTIPATH_SHARE: f64 = 0.5;
+/// Correlation time of the multipath part of a fixed solution's error, s.
 const MULTIPATH_TAU: f64 = 30.0;
 
 impl GnssModel {
@@ -80,9 +87,10 @@ impl GnssModel {
     /// The fixes over the motion, and for each whether it is an outlier (for evaluation only).
     pub fn generate(&self, motion: &dyn Motion, frame: &LocalFrame, lever_b: &Vec3, seed: u64) -> Vec<(GeodeticFix, bool)> {
         let mut noise = Noise::new(seed);
-        let white = |s: f64| s * (1.0 - MULTIPATH_SHARE).sqrt();
-        let mut mp_h = GaussMarkov::new(self.std_h * MULTIPATH_SHARE.sqrt(), MULTIPATH_TAU, &mut noise);
-        let mut mp_v = GaussMarkov::new(self.std_v * MULTIPATH_SHARE.sqrt(), MULTIPATH_TAU, &mut noise);
+        let share = self.multipath_share.clamp(0.0, 1.0);
+        let white = |s: f64| s * (1.0 - share).sqrt();
+        let mut mp_h = GaussMarkov::new(self.std_h * share.sqrt(), MULTIPATH_TAU, &mut noise);
+        let mut mp_v = GaussMarkov::new(self.std_v * share.sqrt(), MULTIPATH_TAU, &mut noise);
         let dt = 1.0 / self.rate_hz;
         let n = ((motion.end() - motion.start()) / dt).floor() as usize;
         let mut out = Vec::with_capacity(n + 1);

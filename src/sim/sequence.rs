@@ -116,6 +116,7 @@ fn stamp(t: f64) -> f64 {
 }
 
 fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile) -> String {
+    let free_body = matches!(&s.track, Some(t) if t.format == super::track::TrackFormat::Poses);
     let cam = s.camera.as_ref().map(|c| {
         let list = |v: &[f64]| v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", ");
         format!(
@@ -142,20 +143,27 @@ fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile) -> Str
          imu_topic: /imu0\n\
          gnss_topic: /gnss0\n\
          image_topic: /cam0\n\
-         init:\n  heading: {heading}\n",
+         init:\n  heading: {heading}\n{align}",
         rate = s.imu_rate_hz,
         l0 = s.lever_arm[0],
         l1 = s.lever_arm[1],
         l2 = s.lever_arm[2],
         arw = p.arw,
         vrw = p.vrw,
-        gb = p.gb_std.max(p.gb_turn_on),
-        ab = p.ab_std.max(p.ab_turn_on),
+        gb = p.gb_std,
+        ab = p.ab_std,
         ct = p.corr_time_h,
         // A free-moving body has no forward axis to trust: align positions instead.
-        heading = match &s.track {
-            Some(t) if t.format == super::track::TrackFormat::Poses => "alignment",
-            _ => "velocity",
+        heading = if free_body { "alignment" } else { "velocity" },
+        // Its zero-velocity thresholds from the sensor's own noise (3 sigma per sample), and the
+        // alignment accepted at a few degrees (the window keeps refining the yaw).
+        align = if free_body {
+            let rate = s.imu_rate_hz.sqrt();
+            let gyro = 3.0 * p.arw.to_radians() / 60.0 * rate;
+            let accel = 3.0 * p.vrw / 60.0 * rate;
+            format!("  zupt_gyro_std: {:.4}\n  zupt_accel_std: {:.4}\n  yaw_std_deg: 4.0\n  min_distance: 0.5\n", gyro.max(0.002), accel.max(0.1))
+        } else {
+            String::new()
         },
     );
     // The time offset is left at 0 for the estimator to find (the truth's td is not a calibration).

@@ -9,6 +9,8 @@ gnss:
   rate_hz: 10
   std_h: 0.2
   std_v: 0.2
+  # White, as the paper simulates it from truth (and as ../shared/data's fixes are).
+  multipath_share: 0.0
 # cam0 of the VI-Sensor (mav0/cam0/sensor.yaml), T_BS as q_b_c / t_b_c.
 camera:
   rate_hz: 20

@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Benchmarks (figures, not tests): full-length simulated sequences in gvins and vins mode with ATE/ARE
+# against the exact truth and the timing of summary.json, and the front end alone at 1280x1024 and
+# 1280x560. Release build, this machine. Usage: scripts/bench.sh [out-dir] [seed]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/install-deps.sh core
+cargo build --release --locked
+out=${1:-out/bench}
+seed=${2:-1}
+bin=./target/release/icgvins
+mkdir -p "$out"
+echo "== front end alone (truth priors) =="
+$bin bench frontend --scenario robot --from 12 --to 72 --measure-from 17
+$bin bench frontend --scenario urban --from 0 --to 60 --measure-from 5
+for s in robot urban euroc; do
+  [[ -f $out/$s/sequence.bag ]] || $bin sim --scenario "$s" --duration 300 --seed "$seed" --out "$out/$s"
+  for m in gvins vins; do
+    $bin run --config "$out/$s/config.yaml" --bag "$out/$s/sequence.bag" --mode $m --out "$out/$s/$m" 2>/dev/null
+    python3 - "$out/$s/$m/summary.json" "$s" "$m" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+print(f"== {sys.argv[2]} {sys.argv[3]}: {s['data_s']:.0f} s of data in {s['wall_s']:.1f} s ({s['data_s']/s['wall_s']:.1f}x real time); "
+      f"front end {s['frontend_ms']['median']:.2f}/{s['frontend_ms']['p95']:.2f} ms, FGO {s['fgo_ms']['median']:.2f}/{s['fgo_ms']['p95']:.2f} ms (median/p95); "
+      f"landmarks/keyframe {s['landmarks_per_keyframe']['mean']:.1f}; dropped {s['dropped_frames']}; anomalies {s['anomalies']}")
+PY
+    $bin eval --gt "$out/$s/groundtruth.tum" --est "$out/$s/$m/trajectory.tum"
+  done
+done
