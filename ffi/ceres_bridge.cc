@@ -1,4 +1,3 @@
-#include <algorithm>
 #include "icgvins/ffi/ceres_bridge.h"
 
 #include <ceres/ceres.h>
@@ -127,10 +126,6 @@ int32_t Problem::add_parameter_block(double* values, int32_t size, int32_t manif
 
 void Problem::set_constant(int32_t block) { problem_->SetParameterBlockConstant(blocks_.at(block)); }
 
-void Problem::set_elimination_group(int32_t block, int32_t group) {
-  if (groups_.size() < blocks_.size()) groups_.resize(blocks_.size(), -1);
-  groups_.at(block) = group;
-}
 
 int32_t Problem::add_residual_block(rust::Box<RustCost> cost, int32_t num_residuals,
                                     rust::Slice<const int32_t> blocks, int32_t loss,
@@ -162,17 +157,6 @@ SolveSummary Problem::solve(const SolverOptions& options) {
   o.parameter_tolerance = options.parameter_tolerance;
   o.minimizer_progress_to_stdout = false;
   o.logging_type = ceres::SILENT;
-  if (!groups_.empty()) {
-    // An explicit ordering spares Ceres its search for an independent set on every solve.
-    int32_t last = 0;
-    for (int32_t g : groups_) last = std::max(last, g);
-    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-    for (size_t i = 0; i < blocks_.size(); ++i) {
-      int32_t g = i < groups_.size() && groups_[i] >= 0 ? groups_[i] : last + 1;
-      ordering->AddElementToGroup(blocks_[i], g);
-    }
-    o.linear_solver_ordering = ordering;
-  }
   ceres::Solver::Summary s;
   ceres::Solve(o, problem_.get(), &s);
   SolveSummary out;

@@ -26,8 +26,6 @@ class Problem {
   // manifold: 0 = Euclidean, 1 = pose [p(3), q(4)] with a 6-dof tangent.
   int32_t add_parameter_block(double* values, int32_t size, int32_t manifold);
   void set_constant(int32_t block);
-  // Elimination group for the Schur solvers (0 is eliminated first); blocks not given one go last.
-  void set_elimination_group(int32_t block, int32_t group);
   // loss: 0 = none, 1 = Huber(scale), 2 = Cauchy(scale).
   int32_t add_residual_block(rust::Box<RustCost> cost, int32_t num_residuals,
                              rust::Slice<const int32_t> blocks, int32_t loss, double loss_scale);
@@ -42,7 +40,6 @@ class Problem {
   std::vector<int> ambient_;
   std::vector<int> tangent_;
   std::vector<void*> residual_ids_;
-  std::vector<int32_t> groups_;
 };
 
 std::unique_ptr<Problem> new_problem();

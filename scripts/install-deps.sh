@@ -6,10 +6,11 @@
 #                                         ROS 1 tools and messages), all
 set -euo pipefail
 groups=("${@:-core}")
-core=(pkg-config g++ libceres-dev libeigen3-dev libgoogle-glog-dev libgflags-dev clang libclang-dev libopencv-dev)
+core=(pkg-config g++ libceres-dev libeigen3-dev libgoogle-glog-dev libgflags-dev clang libclang-dev libopencv-dev
+      ros-std-msgs ros-sensor-msgs ros-geometry-msgs ros-nav-msgs ros-tf2-msgs)
 ros=(ros-std-msgs ros-sensor-msgs ros-geometry-msgs ros-nav-msgs python3-rosmaster python3-roslaunch
      python3-rosbag python3-rostopic python3-rospy rosbash python3-sensor-msgs python3-geometry-msgs
-     python3-nav-msgs)
+     python3-nav-msgs python3-tf2-msgs)
 want=()
 for group in "${groups[@]}"; do
   case "$group" in

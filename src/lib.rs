@@ -12,6 +12,7 @@ pub mod geometry;
 pub mod imu;
 pub mod io;
 pub mod pipeline;
+pub mod ros;
 pub mod sim;
 pub mod vision;
 pub mod solver;

@@ -79,6 +79,18 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// The live ROS 1 node: subscribes the config's IMU, GNSS and image topics, publishes
+    /// ~odometry (every IMU sample), ~path, ~landmarks and /tf, and writes the output files into
+    /// --out (complete on SIGINT). Under roslaunch: `args="ros --config $(arg config)"`.
+    Ros {
+        #[arg(long)]
+        config: PathBuf,
+        /// Output directory (default: the config's `outputpath`, else ./icgvins_output).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long, value_enum)]
+        mode: Option<ModeArg>,
+    },
     /// Benchmarks that print figures (release build): `frontend` runs the visual front end on a
     /// rendered scenario with truth priors, INS-aided and not, and prints per-frame times and tracking.
     Bench {
@@ -174,6 +186,23 @@ fn run(cli: Cli) -> Result<(), String> {
             );
             Ok(())
         }
+        Cmd::Ros { config, out, mode } => {
+            let cfg = Config::load(&config)?;
+            let mode = match mode {
+                Some(ModeArg::Gvins) => Mode::Gvins,
+                Some(ModeArg::Vins) => Mode::Vins,
+                Some(ModeArg::Gins) => Mode::Gins,
+                None if cfg.cam0.is_some() => Mode::Gvins,
+                None => Mode::Gins,
+            };
+            if mode != Mode::Gins {
+                cfg.camera()?;
+            }
+            let out = out.unwrap_or_else(|| if cfg.outputpath.is_empty() { PathBuf::from("icgvins_output") } else { PathBuf::from(&cfg.outputpath) });
+            let s = icgvins::ros::node::run(&cfg, &out, mode)?;
+            println!("{} IMU samples, {} GNSS fixes, {} frames ({} dropped), {} nodes; outputs in {}", s.imu_samples, s.gnss_fixes, s.frames, s.dropped_frames, s.keyframes, out.display());
+            Ok(())
+        }
         Cmd::Bench { what: BenchArg::Frontend, scenario, seed, from, to, measure_from, features, json } => {
             let s = Scenario::builtin(&scenario).ok_or_else(|| format!("unknown scenario `{scenario}` (built in: {})", Scenario::BUILTINS.join(", ")))?;
             let n = features.unwrap_or(if scenario == "urban" { 200 } else { 120 });
@@ -217,7 +246,10 @@ fn run(cli: Cli) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
+    // roslaunch and rosrun append remappings (`__name:=...`, `__log:=...`); rosrust reads them from
+    // the environment's argv itself, the command line here ignores them.
+    let args = std::env::args().filter(|a| !a.contains(":="));
+    match run(Cli::parse_from(args)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("icgvins: {e}");

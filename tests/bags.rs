@@ -104,31 +104,21 @@ fn rosbag_play_delivers_a_simulated_sequence() {
     let sim = Command::new(common::bin()).args(["sim", "--scenario", "robot", "--duration", "3", "--out"]).arg(&out).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
     assert!(sim.status.success(), "{}", String::from_utf8_lossy(&sim.stderr));
     let port = 11000 + (std::process::id() % 500) as u16;
-    let master = format!("http://127.0.0.1:{port}");
-    let env = [("ROS_MASTER_URI", master.as_str()), ("ROS_HOME", out.to_str().unwrap()), ("ROS_IP", "127.0.0.1")];
-    let mut core = Command::new("roscore").args(["-p", &port.to_string()]).envs(env).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
-    // Wait for the master.
-    let up = (0..100).any(|_| {
-        std::thread::sleep(std::time::Duration::from_millis(100));
-        Command::new("rostopic").arg("list").envs(env).stdin(Stdio::null()).output().map(|o| o.status.success()).unwrap_or(false)
-    });
+    let master = common::RosMaster::start(&out, port);
+    let env = master.env.clone();
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ros/count_messages.py");
     let result = (|| {
-        assert!(up, "roscore did not come up on port {port}");
-        let mut sub = Command::new("/usr/bin/python3").arg(&script).arg("25").envs(env).stdin(Stdio::null()).stdout(Stdio::piped()).spawn().unwrap();
+        let mut sub = Command::new("/usr/bin/python3").arg(&script).arg("25").envs(env.clone()).stdin(Stdio::null()).stdout(Stdio::piped()).spawn().unwrap();
         let mut lines = BufReader::new(sub.stdout.take().unwrap()).lines();
         assert_eq!(lines.next().and_then(|l| l.ok()).as_deref(), Some("ready"));
         std::thread::sleep(std::time::Duration::from_secs(2));
-        let play = Command::new("rosbag").args(["play", "-q"]).arg(out.join("sequence.bag")).envs(env).stdin(Stdio::null()).output().unwrap();
+        let play = Command::new("rosbag").args(["play", "-q"]).arg(out.join("sequence.bag")).envs(env.clone()).stdin(Stdio::null()).output().unwrap();
         assert!(play.status.success(), "{}", String::from_utf8_lossy(&play.stderr));
         let last = lines.filter_map(|l| l.ok()).last();
         let _ = sub.wait();
         last
     })();
-    let _ = core.kill();
-    let _ = core.wait();
-    // roscore's children (rosmaster, rosout) log under this test's ROS_HOME: end them by that path.
-    let _ = Command::new("pkill").args(["-KILL", "-f"]).arg(out.join("log")).status();
+    drop(master);
     let counts = result.expect("the subscriber reported");
     println!("subscriber: {counts}");
     // 3 s of robot: 200 Hz IMU, 20 Hz camera, 1 Hz GNSS; everything the bag holds arrives.

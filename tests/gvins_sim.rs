@@ -39,7 +39,8 @@ fn robot_gvins_and_vins_track_the_truth_deterministically() {
     // The same bag again: the same files.
     run(&dir, "gvins", "gvins_again");
     for f in ["trajectory.tum", "keyframes.tum", "gvins.nav"] {
-        assert_eq!(std::fs::read(dir.join("gvins").join(f)).unwrap(), std::fs::read(dir.join("gvins_again").join(f)).unwrap(), "{f} differs between two runs");
+        let same = std::fs::read(dir.join("gvins").join(f)).unwrap() == std::fs::read(dir.join("gvins_again").join(f)).unwrap();
+        assert!(same, "{f} differs between two runs");
     }
     // vins: GNSS for the initialization only, then camera and IMU; the drift over the distance.
     run(&dir, "vins", "vins");

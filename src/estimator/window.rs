@@ -202,9 +202,7 @@ impl SlidingWindow {
             }
             for f in &factors {
                 if let (false, Some(l)) = (blocks.contains_key(&Key::Landmark(f.id)), v.landmarks.get(&f.id)) {
-                    let b = problem.add_block(BlockKind::Vector(1), &[l.rho]);
-                    problem.set_elimination_group(b, 0);
-                    blocks.insert(Key::Landmark(f.id), b);
+                    blocks.insert(Key::Landmark(f.id), problem.add_block(BlockKind::Vector(1), &[l.rho]));
                 }
             }
         }

@@ -19,6 +19,8 @@ pub struct CameraMsg {
 pub struct CameraFeed {
     pub rx: Option<Receiver<CameraMsg>>,
     reader: Option<JoinHandle<Result<Option<String>, String>>>,
+    /// Live (a ROS subscriber feeds the channel): never wait for an image.
+    live: bool,
 }
 
 impl CameraFeed {
@@ -37,12 +39,22 @@ impl CameraFeed {
                 })
             })
             .ok();
-        Self { rx: Some(rx), reader }
+        Self { rx: Some(rx), reader, live: false }
+    }
+
+    /// Images pushed by someone else (the ROS node's subscriber); `recv` does not wait.
+    pub fn live(rx: Receiver<CameraMsg>) -> Self {
+        Self { rx: Some(rx), reader: None, live: true }
     }
 
     /// The next camera message in bag order; None at the end.
     pub fn recv(&self) -> Option<CameraMsg> {
-        self.rx.as_ref().and_then(|rx| rx.recv().ok())
+        let rx = self.rx.as_ref()?;
+        if self.live {
+            rx.try_recv().ok()
+        } else {
+            rx.recv().ok()
+        }
     }
 
     /// Stops the reader and waits for it; its warning (a damaged bag) or error.
@@ -51,6 +63,7 @@ impl CameraFeed {
         match self.reader.take().map(|h| h.join()) {
             Some(Ok(r)) => r,
             Some(Err(_)) => Err("the camera reader thread panicked".into()),
+            None if self.live => Ok(None),
             None => Err("the camera reader thread could not be started".into()),
         }
     }

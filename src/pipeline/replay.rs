@@ -133,24 +133,10 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
             gi += 1;
         }
         for s in sanitizer.push(raw, &mut nav.anomalies) {
-            let mut rest = s;
-            // Images inside this sample: the INS is brought to the image time for the prior.
-            if let Some(v) = vis.as_mut() {
-                while let Some(t_img) = v.next_time(&nav) {
-                    if t_img > rest.t {
-                        break;
-                    }
-                    if t_img > rest.t - rest.dt + 1e-9 {
-                        let head = rest.head(t_img);
-                        v.before_imu(&mut nav, head.t);
-                        nav.feed_imu_head(&head);
-                        rest = rest.tail(t_img);
-                    }
-                    v.on_image(&mut nav, t_img);
-                }
-                v.before_imu(&mut nav, rest.t);
+            match vis.as_mut() {
+                Some(v) => v.feed_imu(&mut nav, &s),
+                None => nav.feed_imu(&s),
             }
-            nav.feed_imu(&rest);
         }
         if !nav.initialized() && nav.init_status() != last_status {
             last_status = nav.init_status().to_string();
@@ -194,19 +180,26 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
         anomalies: nav.anomalies.counts().iter().map(|(k, v)| (k.to_string(), *v)).collect(),
         origin: nav.frame().map(|f| [f.origin.lat.to_degrees(), f.origin.lon.to_degrees(), f.origin.h]),
     };
-    let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
-    std::fs::write(out.join("summary.json"), json + "\n").map_err(|e| format!("cannot write summary.json: {e}"))?;
+    summary.write(out)?;
     Ok(summary)
 }
 
-fn drain(nav: &mut Navigator, outputs: &mut Outputs) -> Result<(), String> {
+pub(crate) fn drain(nav: &mut Navigator, outputs: &mut Outputs) -> Result<(), String> {
+    drain_with(nav, outputs, |_| {}).map(|_| ())
+}
+
+/// Writes what the navigator produced (real-time states, final nodes), handing each state to a
+/// listener too, and returns the nodes (the ROS node publishes them).
+pub(crate) fn drain_with(nav: &mut Navigator, outputs: &mut Outputs, mut on_state: impl FnMut(&crate::imu::NavState)) -> Result<Vec<crate::estimator::state::Node>, String> {
     if let Some(frame) = nav.frame().cloned() {
         for s in nav.realtime.drain(..) {
             outputs.realtime(&frame, &s)?;
+            on_state(&s);
         }
     }
-    for n in nav.finished.drain(..) {
-        outputs.keyframe(&n)?;
+    let nodes: Vec<_> = nav.finished.drain(..).collect();
+    for n in &nodes {
+        outputs.keyframe(n)?;
     }
-    Ok(())
+    Ok(nodes)
 }

@@ -57,3 +57,11 @@ pub struct Summary {
     pub anomalies: BTreeMap<String, u64>,
     pub origin: Option<[f64; 3]>,
 }
+
+impl Summary {
+    /// `DIR/summary.json`.
+    pub fn write(&self, dir: &std::path::Path) -> Result<(), String> {
+        let json = serde_json::to_string_pretty(self).map_err(|e| e.to_string())?;
+        std::fs::write(dir.join("summary.json"), json + "\n").map_err(|e| format!("cannot write summary.json: {e}"))
+    }
+}

@@ -235,6 +235,26 @@ impl VisualRunner {
         put().map_err(|e| format!("cannot write {}: {e}", path.display()))
     }
 
+    /// One clean IMU sample with the images inside it: the INS is brought to each image time for its
+    /// prior, and a frame still at the front end is inserted before a later node.
+    pub fn feed_imu(&mut self, nav: &mut Navigator, s: &crate::imu::ImuSample) {
+        let mut rest = *s;
+        while let Some(t_img) = self.next_time(nav) {
+            if t_img > rest.t {
+                break;
+            }
+            if t_img > rest.t - rest.dt + 1e-9 {
+                let head = rest.head(t_img);
+                self.before_imu(nav, head.t);
+                nav.feed_imu_head(&head);
+                rest = rest.tail(t_img);
+            }
+            self.on_image(nav, t_img);
+        }
+        self.before_imu(nav, rest.t);
+        nav.feed_imu(&rest);
+    }
+
     /// Takes the last frame, stops the threads; the camera reader's warning (a damaged bag).
     pub fn finish(&mut self, nav: &mut Navigator) -> Result<Option<String>, String> {
         self.collect(nav, true);

@@ -55,7 +55,6 @@ pub(crate) mod ffi {
             manifold: i32,
         ) -> i32;
         fn set_constant(self: Pin<&mut Problem>, block: i32);
-        fn set_elimination_group(self: Pin<&mut Problem>, block: i32, group: i32);
         fn add_residual_block(
             self: Pin<&mut Problem>,
             cost: Box<RustCost>,

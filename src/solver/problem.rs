@@ -77,11 +77,6 @@ impl Problem {
         self.inner.pin_mut().set_constant(b.0 as i32);
     }
 
-    /// Puts a block in an elimination group of the Schur solvers (0 first: landmarks).
-    pub fn set_elimination_group(&mut self, b: BlockId, group: i32) {
-        self.inner.pin_mut().set_elimination_group(b.0 as i32, group);
-    }
-
     pub fn add_residual(&mut self, factor: Box<dyn Factor>, blocks: &[BlockId], loss: Loss) -> ResidualId {
         assert_eq!(factor.blocks().len(), blocks.len(), "factor block count");
         for (k, b) in factor.blocks().iter().zip(blocks) {

@@ -42,3 +42,34 @@ pub fn tool_available(cmd: &str, arg: &str) -> bool {
     println!("skipped: `{cmd}` is not installed");
     false
 }
+
+/// Debian's roscore on a private port, for one test; stopped (with rosmaster and rosout) on drop.
+pub struct RosMaster {
+    core: std::process::Child,
+    home: PathBuf,
+    pub env: Vec<(String, String)>,
+}
+
+impl RosMaster {
+    pub fn start(home: &std::path::Path, port: u16) -> RosMaster {
+        use std::process::{Command, Stdio};
+        let env = vec![("ROS_MASTER_URI".to_string(), format!("http://127.0.0.1:{port}")), ("ROS_HOME".to_string(), home.display().to_string()), ("ROS_IP".to_string(), "127.0.0.1".to_string())];
+        let core = Command::new("roscore").args(["-p", &port.to_string()]).envs(env.clone()).stdout(Stdio::null()).stderr(Stdio::null()).spawn().expect("roscore starts");
+        let up = (0..100).any(|_| {
+            std::thread::sleep(std::time::Duration::from_millis(100));
+            Command::new("rostopic").arg("list").envs(env.clone()).stdin(Stdio::null()).output().map(|o| o.status.success()).unwrap_or(false)
+        });
+        let m = RosMaster { core, home: home.to_path_buf(), env };
+        assert!(up, "roscore did not come up on port {port}");
+        m
+    }
+}
+
+impl Drop for RosMaster {
+    fn drop(&mut self) {
+        let _ = self.core.kill();
+        let _ = self.core.wait();
+        // roscore's children (rosmaster, rosout) log under this ROS_HOME: end them by that path.
+        let _ = std::process::Command::new("pkill").args(["-KILL", "-f"]).arg(self.home.join("log")).status();
+    }
+}

@@ -1,0 +1,265 @@
+//! `icgvins ros`: the live ROS 1 node. Subscribers convert `sensor_msgs/Imu`, `NavSatFix`, `Image`
+//! and `CompressedImage` at the edge and hand them over through bounded channels; one estimator loop
+//! runs the same navigator and front end as a replay (real time: frames the front end cannot keep up
+//! with are dropped and counted). It publishes `nav_msgs/Odometry` for every IMU sample, the window's
+//! path, the landmarks and the world -> body transform, and writes the replay's output files, flushed
+//! completely when the node is stopped (SIGINT).
+use super::msgs::{geometry_msgs, nav_msgs, sensor_msgs, std_msgs, tf2_msgs};
+use crate::anomaly::Anomalies;
+use crate::config::Config;
+use crate::estimator::navigator::{GeodeticFix, Navigator};
+use crate::estimator::state::Node;
+use crate::imu::sample::SensorToBody;
+use crate::imu::sanitize::{ImuSanitizer, RawImu};
+use crate::imu::NavState;
+use crate::pipeline::camera_feed::{CameraFeed, CameraMsg};
+use crate::pipeline::outputs::Outputs;
+use crate::pipeline::replay::{drain_with, Mode};
+use crate::pipeline::summary::{MinMean, Stat, Summary};
+use crate::pipeline::visual::VisualRunner;
+use crossbeam_channel::{bounded, Receiver, RecvTimeoutError};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// Readings buffered between the subscribers and the estimator (about 10 s of 200 Hz IMU).
+const QUEUE: usize = 2048;
+const CAMERA_QUEUE: usize = 4;
+/// Poses kept in the published path.
+const PATH_LENGTH: usize = 5000;
+
+enum Input {
+    Imu(RawImu),
+    Gnss(Option<GeodeticFix>),
+}
+
+fn stamp(t: &rosrust::Time) -> f64 {
+    t.sec as f64 + t.nsec as f64 * 1e-9
+}
+
+fn ros_time(t: f64) -> rosrust::Time {
+    let t = t.max(0.0);
+    rosrust::Time { sec: t.floor() as u32, nsec: ((t - t.floor()) * 1e9).round().min(999_999_999.0) as u32 }
+}
+
+fn header(t: f64, frame: &str) -> std_msgs::Header {
+    std_msgs::Header { seq: 0, stamp: ros_time(t), frame_id: frame.into() }
+}
+
+fn pose_msg(s: &NavState) -> geometry_msgs::Pose {
+    let q = s.q_wb.quaternion();
+    geometry_msgs::Pose {
+        position: geometry_msgs::Point { x: s.p_wb.x, y: s.p_wb.y, z: s.p_wb.z },
+        orientation: geometry_msgs::Quaternion { x: q.i, y: q.j, z: q.k, w: q.w },
+    }
+}
+
+fn odometry(s: &NavState) -> nav_msgs::Odometry {
+    // The twist is in the child (body) frame, as nav_msgs/Odometry defines it.
+    let v_b = s.q_wb.inverse() * s.v_wb;
+    let mut o = nav_msgs::Odometry { header: header(s.t, "world"), child_frame_id: "body".into(), ..Default::default() };
+    o.pose.pose = pose_msg(s);
+    o.twist.twist.linear = geometry_msgs::Vector3 { x: v_b.x, y: v_b.y, z: v_b.z };
+    o
+}
+
+fn transform(s: &NavState) -> tf2_msgs::TFMessage {
+    let q = s.q_wb.quaternion();
+    let t = geometry_msgs::TransformStamped {
+        header: header(s.t, "world"),
+        child_frame_id: "body".into(),
+        transform: geometry_msgs::Transform {
+            translation: geometry_msgs::Vector3 { x: s.p_wb.x, y: s.p_wb.y, z: s.p_wb.z },
+            rotation: geometry_msgs::Quaternion { x: q.i, y: q.j, z: q.k, w: q.w },
+        },
+    };
+    tf2_msgs::TFMessage { transforms: vec![t] }
+}
+
+struct Publishers {
+    odometry: rosrust::Publisher<nav_msgs::Odometry>,
+    path: rosrust::Publisher<nav_msgs::Path>,
+    landmarks: rosrust::Publisher<sensor_msgs::PointCloud>,
+    tf: rosrust::Publisher<tf2_msgs::TFMessage>,
+    path_msg: nav_msgs::Path,
+    published_points: usize,
+}
+
+impl Publishers {
+    fn new() -> Result<Self, String> {
+        let e = |e: rosrust::error::Error| format!("cannot advertise: {e}");
+        Ok(Self {
+            odometry: rosrust::publish("~odometry", 1000).map_err(e)?,
+            path: rosrust::publish("~path", 10).map_err(e)?,
+            landmarks: rosrust::publish("~landmarks", 10).map_err(e)?,
+            tf: rosrust::publish("/tf", 1000).map_err(e)?,
+            path_msg: nav_msgs::Path { header: header(0.0, "world"), poses: Vec::new() },
+            published_points: 0,
+        })
+    }
+
+    fn realtime(&mut self, s: &NavState) {
+        // A subscriber that went away is not an error of the estimator.
+        let _ = self.odometry.send(odometry(s));
+        let _ = self.tf.send(transform(s));
+    }
+
+    fn nodes(&mut self, nodes: &[Node]) {
+        if nodes.is_empty() {
+            return;
+        }
+        for n in nodes {
+            let s = n.nav();
+            self.path_msg.poses.push(geometry_msgs::PoseStamped { header: header(s.t, "world"), pose: pose_msg(&s) });
+        }
+        let excess = self.path_msg.poses.len().saturating_sub(PATH_LENGTH);
+        self.path_msg.poses.drain(..excess);
+        self.path_msg.header.stamp = ros_time(nodes[nodes.len() - 1].t);
+        let _ = self.path.send(self.path_msg.clone());
+    }
+
+    fn landmarks(&mut self, nav: &Navigator, t: f64) {
+        if nav.map_points.len() == self.published_points {
+            return;
+        }
+        self.published_points = nav.map_points.len();
+        let points = nav.map_points.iter().map(|(_, p)| geometry_msgs::Point32 { x: p.x as f32, y: p.y as f32, z: p.z as f32 }).collect();
+        let _ = self.landmarks.send(sensor_msgs::PointCloud { header: header(t, "world"), points, channels: Vec::new() });
+    }
+}
+
+fn image_of(m: &sensor_msgs::Image) -> CameraMsg {
+    let image = crate::vision::GrayImage::from_raw(m.width as usize, m.height as usize, m.step as usize, &m.encoding, m.is_bigendian != 0, &m.data).map_err(|e| e.to_string());
+    CameraMsg { t: stamp(&m.header.stamp), image }
+}
+
+fn compressed_of(m: &sensor_msgs::CompressedImage) -> CameraMsg {
+    CameraMsg { t: stamp(&m.header.stamp), image: crate::vision::decode_compressed(&m.data).map_err(|e| e.to_string()) }
+}
+
+/// Runs the node until ROS shuts it down (SIGINT, `rosnode kill`, the master gone).
+pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, String> {
+    let wall = Instant::now();
+    rosrust::try_init_with_options("icgvins", true).map_err(|e| format!("cannot reach the ROS master (is roscore running, ROS_MASTER_URI set?): {e}"))?;
+    let (tx, rx) = bounded::<Input>(QUEUE);
+    let (cam_tx, cam_rx) = bounded::<CameraMsg>(CAMERA_QUEUE);
+    let sub_err = |topic: &str| {
+        let topic = topic.to_string();
+        move |e: rosrust::error::Error| format!("cannot subscribe to {topic}: {e}")
+    };
+    let imu_tx = tx.clone();
+    let _imu = rosrust::subscribe(&cfg.imu_topic, QUEUE, move |m: sensor_msgs::Imu| {
+        let (w, a) = (m.angular_velocity, m.linear_acceleration);
+        let raw = RawImu::Rate { t: stamp(&m.header.stamp), gyro: crate::geometry::Vec3::new(w.x, w.y, w.z), accel: crate::geometry::Vec3::new(a.x, a.y, a.z) };
+        let _ = imu_tx.send(Input::Imu(raw));
+    })
+    .map_err(sub_err(&cfg.imu_topic))?;
+    let gnss_tx = tx.clone();
+    let _gnss = rosrust::subscribe(&cfg.gnss_topic, 100, move |m: sensor_msgs::NavSatFix| {
+        let fix = crate::io::navsatfix::std_ned(&m.position_covariance).filter(|_| m.status.status >= 0).map(|std| GeodeticFix { t: stamp(&m.header.stamp), pos: crate::geo::Geodetic::from_degrees(m.latitude, m.longitude, m.altitude), std_ned: std });
+        let _ = gnss_tx.send(Input::Gnss(fix));
+    })
+    .map_err(sub_err(&cfg.gnss_topic))?;
+    drop(tx);
+    let visual = mode != Mode::Gins;
+    let (_img, _cimg) = if visual {
+        let t1 = cam_tx.clone();
+        // A full queue means the estimator is behind: the image is dropped here (real time).
+        let img = rosrust::subscribe(&cfg.image_topic, 2, move |m: sensor_msgs::Image| {
+            let _ = t1.try_send(image_of(&m));
+        })
+        .map_err(sub_err(&cfg.image_topic))?;
+        let compressed_topic = format!("{}/compressed", cfg.image_topic);
+        let t2 = cam_tx.clone();
+        let cimg = rosrust::subscribe(&compressed_topic, 2, move |m: sensor_msgs::CompressedImage| {
+            let _ = t2.try_send(compressed_of(&m));
+        })
+        .map_err(sub_err(&compressed_topic))?;
+        (Some(img), Some(cimg))
+    } else {
+        (None, None)
+    };
+    drop(cam_tx);
+    let mut pubs = Publishers::new()?;
+    eprintln!("icgvins: {} mode, listening on {} {} {}; writing to {}", mode.name(), cfg.imu_topic, cfg.gnss_topic, if visual { cfg.image_topic.as_str() } else { "(no camera)" }, out.display());
+    estimate(cfg, out, mode, rx, visual.then(|| CameraFeed::live(cam_rx)), &mut pubs, wall)
+}
+
+fn estimate(cfg: &Config, out: &Path, mode: Mode, rx: Receiver<Input>, camera: Option<CameraFeed>, pubs: &mut Publishers, wall: Instant) -> Result<Summary, String> {
+    let mut outputs = Outputs::create(out)?;
+    let r_bs = SensorToBody(nalgebra::Matrix3::from_row_slice(&cfg.imu_to_body));
+    let mut sanitizer = ImuSanitizer::new(r_bs, cfg.imudatarate);
+    let mut nav = Navigator::new(cfg, Anomalies::default());
+    if mode == Mode::Vins {
+        nav.gnss_only_for_init(cfg.initlength);
+    }
+    let mut vis = match camera {
+        Some(c) => Some(VisualRunner::new(cfg, c, &mut nav, true)?),
+        None => None,
+    };
+    let (mut imu_n, mut gnss_n) = (0usize, 0usize);
+    let (mut t_first, mut t_last) = (None, 0.0);
+    while rosrust::is_ok() {
+        let input = match rx.recv_timeout(Duration::from_millis(100)) {
+            Ok(i) => i,
+            Err(RecvTimeoutError::Timeout) => continue,
+            Err(RecvTimeoutError::Disconnected) => break,
+        };
+        match input {
+            Input::Gnss(fix) => {
+                gnss_n += 1;
+                match fix {
+                    Some(f) => nav.feed_gnss(&f),
+                    None => nav.anomalies.record("gnss_no_fix", || "NavSatFix without a solution or with an invalid covariance; skipped".into()),
+                }
+            }
+            Input::Imu(raw) => {
+                imu_n += 1;
+                t_first.get_or_insert(raw.t());
+                t_last = raw.t();
+                for s in sanitizer.push(&raw, &mut nav.anomalies) {
+                    match vis.as_mut() {
+                        Some(v) => v.feed_imu(&mut nav, &s),
+                        None => nav.feed_imu(&s),
+                    }
+                }
+            }
+        }
+        let t = nav.ins_state().map(|s| s.t).unwrap_or(t_last);
+        let nodes = drain_with(&mut nav, &mut outputs, |s| pubs.realtime(s))?;
+        pubs.nodes(&nodes);
+        pubs.landmarks(&nav, t);
+    }
+    eprintln!("icgvins: shutting down; writing the outputs");
+    let (frames, frontend_ms, dropped) = vis.as_ref().map(|v| (v.frames, Stat::of(&v.frontend_ms), v.dropped)).unwrap_or_default();
+    if let Some(v) = vis.as_mut() {
+        v.finish(&mut nav)?;
+        v.write_log(&out.join("frontend.csv"))?;
+    }
+    nav.finish();
+    drain_with(&mut nav, &mut outputs, |_| {})?;
+    outputs.flush()?;
+    if vis.is_some() {
+        Outputs::visual(out, &nav.calibration, &nav.map_points)?;
+    }
+    let summary = Summary {
+        mode: mode.name().into(),
+        imu_samples: imu_n,
+        gnss_fixes: gnss_n,
+        gnss_used: nav.gnss_used,
+        frames,
+        keyframes: outputs.keyframe_count,
+        realtime_poses: outputs.realtime_count,
+        init_time_s: nav.init_done_t.zip(nav.first_imu_t).map(|(a, b)| a - b),
+        init_method: nav.init_method.map(str::to_string),
+        wall_s: wall.elapsed().as_secs_f64(),
+        data_s: t_first.map(|f| t_last - f).unwrap_or(0.0),
+        frontend_ms,
+        fgo_ms: Stat::of(&nav.fgo_ms),
+        landmarks_per_keyframe: MinMean::of(&nav.landmarks_per_keyframe),
+        dropped_frames: dropped,
+        anomalies: nav.anomalies.counts().iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+        origin: nav.frame().map(|f| [f.origin.lat.to_degrees(), f.origin.lon.to_degrees(), f.origin.h]),
+    };
+    summary.write(out)?;
+    Ok(summary)
+}

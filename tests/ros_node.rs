@@ -1,0 +1,106 @@
+//! The live node against Debian's real ROS 1 tools: roscore on a private port, `icgvins ros`
+//! started, `rosbag play` of a simulated sequence, the odometry recorded by `rostopic echo`; then
+//! SIGINT, after which every output file is complete. The live estimate must be within 2x of the
+//! deterministic replay's accuracy on the same bag, and the odometry at the IMU rate. `roslaunch`
+//! starts the node from launch/icgvins.launch with the repository on ROS_PACKAGE_PATH.
+mod common;
+
+use common::{bin, out_dir, RosMaster};
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+fn ate(gt: &Path, est: &Path) -> f64 {
+    let gt = icgvins::eval::read_trajectory(gt).unwrap();
+    let est = icgvins::eval::read_trajectory(est).unwrap();
+    icgvins::eval::evaluate(&gt, &est, icgvins::eval::Alignment::None).unwrap().ate_m
+}
+
+fn sigint(child: &std::process::Child) {
+    let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
+}
+
+fn wait_for(child: &mut std::process::Child, secs: u64) -> Option<std::process::ExitStatus> {
+    for _ in 0..secs * 10 {
+        if let Ok(Some(s)) = child.try_wait() {
+            return Some(s);
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let _ = child.kill();
+    None
+}
+
+#[test]
+fn live_node_follows_rosbag_play_and_shuts_down_cleanly() {
+    if !common::tool_available("roscore", "--help") {
+        return;
+    }
+    let dir = out_dir("ros_live");
+    let o = Command::new(bin()).args(["sim", "--scenario", "robot", "--duration", "40", "--seed", "2", "--no-camera", "--out"]).arg(&dir).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (cfg, bag) = (dir.join("config.yaml"), dir.join("sequence.bag"));
+    let o = Command::new(bin()).args(["run", "--mode", "gins", "--config"]).arg(&cfg).arg("--bag").arg(&bag).arg("--out").arg(dir.join("replay")).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let replay_ate = ate(&dir.join("groundtruth.tum"), &dir.join("replay/trajectory.tum"));
+
+    let master = RosMaster::start(&dir, 11500 + (std::process::id() % 400) as u16);
+    let env = master.env.clone();
+    let live = dir.join("live");
+    let mut node = Command::new(bin()).args(["ros", "--mode", "gins", "--config"]).arg(&cfg).arg("--out").arg(&live).envs(env.clone()).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
+    let odom_csv = std::fs::File::create(dir.join("odometry.csv")).unwrap();
+    let mut echo = Command::new("rostopic").args(["echo", "-p", "/icgvins/odometry"]).envs(env.clone()).stdin(Stdio::null()).stdout(odom_csv).stderr(Stdio::null()).spawn().unwrap();
+    // The node and the recorder register with the master before the data starts.
+    std::thread::sleep(Duration::from_secs(3));
+    let play = Command::new("rosbag").args(["play", "-q"]).arg(&bag).envs(env.clone()).stdin(Stdio::null()).output().unwrap();
+    assert!(play.status.success(), "{}", String::from_utf8_lossy(&play.stderr));
+    std::thread::sleep(Duration::from_secs(2));
+    sigint(&node);
+    let status = wait_for(&mut node, 20);
+    sigint(&echo);
+    wait_for(&mut echo, 10);
+    let mut err = String::new();
+    use std::io::Read;
+    let _ = node.stderr.take().map(|mut e| e.read_to_string(&mut err));
+    drop(master);
+    assert!(status.map(|s| s.success()).unwrap_or(false), "the node did not stop cleanly on SIGINT: {status:?}\n{err}");
+
+    // Every output file is complete: the summary counts every message of the bag.
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(live.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["imu_samples"].as_u64(), Some(40 * 200 + 1), "{s}");
+    assert_eq!(s["gnss_fixes"].as_u64(), Some(41), "{s}");
+    let traj = std::fs::read_to_string(live.join("trajectory.tum")).unwrap();
+    assert!(traj.ends_with('\n'));
+    let poses = traj.lines().filter(|l| !l.starts_with('#')).count();
+    let live_ate = ate(&dir.join("groundtruth.tum"), &live.join("trajectory.tum"));
+    // Odometry at the IMU rate: one message per real-time pose.
+    let odom = std::fs::read_to_string(dir.join("odometry.csv")).unwrap();
+    let odom_n = odom.lines().skip(1).count();
+    println!("replay ATE {replay_ate:.4} m, live ATE {live_ate:.4} m; {poses} real-time poses, {odom_n} odometry messages");
+    assert!(live_ate <= 2.0 * replay_ate.max(0.01), "live ATE {live_ate} vs replay {replay_ate}");
+    assert!(odom_n as f64 >= 0.95 * poses as f64 && poses > 5000, "{odom_n} odometry messages for {poses} poses");
+}
+
+#[test]
+fn roslaunch_starts_the_node_with_a_config() {
+    if !common::tool_available("roslaunch", "--help") {
+        return;
+    }
+    let dir = out_dir("ros_launch");
+    let master = RosMaster::start(&dir, 11950 + (std::process::id() % 40) as u16);
+    let mut env = master.env.clone();
+    let repo = env!("CARGO_MANIFEST_DIR");
+    env.push(("ROS_PACKAGE_PATH".into(), format!("{repo}:/usr/share")));
+    let cfg = Path::new(repo).join("config/husky.yaml");
+    let out = dir.join("out");
+    let mut launch = Command::new("roslaunch").args(["icgvins", "icgvins.launch"]).arg(format!("config:={}", cfg.display())).arg(format!("out:={}", out.display())).arg("mode:=gins").envs(env.clone()).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    let up = (0..100).any(|_| {
+        std::thread::sleep(Duration::from_millis(200));
+        Command::new("rosnode").arg("list").envs(env.clone()).output().map(|o| String::from_utf8_lossy(&o.stdout).contains("/icgvins")).unwrap_or(false)
+    });
+    sigint(&launch);
+    wait_for(&mut launch, 20);
+    drop(master);
+    assert!(up, "roslaunch did not start /icgvins");
+    assert!(out.join("summary.json").exists(), "the node wrote no summary on shutdown");
+}
