@@ -104,7 +104,7 @@ fn rosbag_play_delivers_a_simulated_sequence() {
     let sim = Command::new(common::bin()).args(["sim", "--scenario", "robot", "--duration", "3", "--out"]).arg(&out).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
     assert!(sim.status.success(), "{}", String::from_utf8_lossy(&sim.stderr));
     let port = 11000 + (std::process::id() % 500) as u16;
-    let master = common::RosMaster::start(&out, port);
+    let master = common::RosMaster::start(port);
     let env = master.env.clone();
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ros/count_messages.py");
     let result = (|| {

@@ -2,7 +2,7 @@
 //! started, `rosbag play` of a simulated sequence, the odometry recorded by `rostopic echo`; then
 //! SIGINT, after which every output file is complete. The live estimate must be within 2x of the
 //! deterministic replay's accuracy on the same bag, and the odometry at the IMU rate. `roslaunch`
-//! starts the node from launch/icgvins.launch with the repository on ROS_PACKAGE_PATH.
+//! starts the node from launch/icgvins.launch with launch/ (the ROS package) on ROS_PACKAGE_PATH.
 mod common;
 
 use common::{bin, out_dir, RosMaster};
@@ -44,7 +44,7 @@ fn live_node_follows_rosbag_play_and_shuts_down_cleanly() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let replay_ate = ate(&dir.join("groundtruth.tum"), &dir.join("replay/trajectory.tum"));
 
-    let master = RosMaster::start(&dir, 11500 + (std::process::id() % 400) as u16);
+    let master = RosMaster::start(11500 + (std::process::id() % 400) as u16);
     let env = master.env.clone();
     let live = dir.join("live");
     let mut node = Command::new(bin()).args(["ros", "--mode", "gins", "--config"]).arg(&cfg).arg("--out").arg(&live).envs(env.clone()).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
@@ -87,16 +87,16 @@ fn roslaunch_starts_the_node_with_a_config() {
         return;
     }
     let dir = out_dir("ros_launch");
-    let master = RosMaster::start(&dir, 11950 + (std::process::id() % 40) as u16);
+    let master = RosMaster::start(11950 + (std::process::id() % 40) as u16);
     let mut env = master.env.clone();
     let repo = env!("CARGO_MANIFEST_DIR");
-    env.push(("ROS_PACKAGE_PATH".into(), format!("{repo}:/usr/share")));
+    env.push(("ROS_PACKAGE_PATH".into(), format!("{repo}/launch:/usr/share")));
     let cfg = Path::new(repo).join("config/husky.yaml");
     let out = dir.join("out");
     let mut launch = Command::new("roslaunch").args(["icgvins", "icgvins.launch"]).arg(format!("config:={}", cfg.display())).arg(format!("out:={}", out.display())).arg("mode:=gins").envs(env.clone()).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
     let up = (0..100).any(|_| {
         std::thread::sleep(Duration::from_millis(200));
-        Command::new("rosnode").arg("list").envs(env.clone()).output().map(|o| String::from_utf8_lossy(&o.stdout).contains("/icgvins")).unwrap_or(false)
+        Command::new("rostopic").arg("list").envs(env.clone()).output().map(|o| String::from_utf8_lossy(&o.stdout).contains("/icgvins/odometry")).unwrap_or(false)
     });
     sigint(&launch);
     wait_for(&mut launch, 20);

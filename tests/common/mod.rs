@@ -44,6 +44,8 @@ pub fn tool_available(cmd: &str, arg: &str) -> bool {
 }
 
 /// Debian's roscore on a private port, for one test; stopped (with rosmaster and rosout) on drop.
+/// Its ROS_HOME (logs, with a `latest` symlink) is outside the repository: roslaunch walks the
+/// package directory following links.
 pub struct RosMaster {
     core: std::process::Child,
     home: PathBuf,
@@ -51,15 +53,17 @@ pub struct RosMaster {
 }
 
 impl RosMaster {
-    pub fn start(home: &std::path::Path, port: u16) -> RosMaster {
+    pub fn start(port: u16) -> RosMaster {
         use std::process::{Command, Stdio};
+        let home = std::env::temp_dir().join(format!("icgvins-ros-{}-{port}", std::process::id()));
+        let _ = std::fs::create_dir_all(&home);
         let env = vec![("ROS_MASTER_URI".to_string(), format!("http://127.0.0.1:{port}")), ("ROS_HOME".to_string(), home.display().to_string()), ("ROS_IP".to_string(), "127.0.0.1".to_string())];
         let core = Command::new("roscore").args(["-p", &port.to_string()]).envs(env.clone()).stdout(Stdio::null()).stderr(Stdio::null()).spawn().expect("roscore starts");
         let up = (0..100).any(|_| {
             std::thread::sleep(std::time::Duration::from_millis(100));
             Command::new("rostopic").arg("list").envs(env.clone()).stdin(Stdio::null()).output().map(|o| o.status.success()).unwrap_or(false)
         });
-        let m = RosMaster { core, home: home.to_path_buf(), env };
+        let m = RosMaster { core, home, env };
         assert!(up, "roscore did not come up on port {port}");
         m
     }
@@ -71,5 +75,6 @@ impl Drop for RosMaster {
         let _ = self.core.wait();
         // roscore's children (rosmaster, rosout) log under this ROS_HOME: end them by that path.
         let _ = std::process::Command::new("pkill").args(["-KILL", "-f"]).arg(self.home.join("log")).status();
+        let _ = std::fs::remove_dir_all(&self.home);
     }
 }

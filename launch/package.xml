@@ -1,7 +1,9 @@
 <?xml version="1.0"?>
-<!-- The ROS package face of icgvins-rs: with the repository on ROS_PACKAGE_PATH, `rosrun icgvins
-     icgvins ros --config ...` and `roslaunch icgvins icgvins.launch config:=...` find the release
-     binary (cargo build --release puts it in target/release). -->
+<!-- The ROS package face of icgvins-rs is this directory: with it on ROS_PACKAGE_PATH
+     (export ROS_PACKAGE_PATH=$PWD/launch:$ROS_PACKAGE_PATH), rosrun runs ./icgvins, which starts
+     the release binary in ../target/release, and roslaunch finds icgvins.launch. (Not the
+     repository root: roslaunch walks the package directory following links, and the build tree
+     links back to the repository.) -->
 <package format="2">
   <name>icgvins</name>
   <version>0.1.0</version>
