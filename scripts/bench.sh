@@ -27,3 +27,21 @@ PY
     $bin eval --gt "$out/$s/groundtruth.tum" --est "$out/$s/$m/trajectory.tum"
   done
 done
+# Ablations on `robot` with 30 features, as the paper's Tables III and IV (vins and gvins): the full
+# system, without Earth-rotation compensation (-E), without INS aiding of the tracking (-I) and
+# without the strict outlier culling (-O).
+r=$out/robot
+for m in vins gvins; do
+  for v in full E I O; do
+    c=$r/ablation_$v.yaml
+    { grep -v '^track_max_features' "$r/config.yaml"; echo "track_max_features: 30"; } > "$c"
+    case $v in
+      E) sed -i 's/^iswithearth: true/iswithearth: false/' "$c" ;;
+      I) printf 'frontend:\n  ins_aided: false\n' >> "$c" ;;
+      O) echo "strict_culling: false" >> "$c" ;;
+    esac
+    $bin run --config "$c" --bag "$r/sequence.bag" --mode $m --out "$r/ablation_${m}_$v" 2>/dev/null >/dev/null
+    printf '== robot %s, 30 features, %s: ' "$m" "$v"
+    $bin eval --gt "$r/groundtruth.tum" --est "$r/ablation_${m}_$v/trajectory.tum"
+  done
+done
