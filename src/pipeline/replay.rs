@@ -2,7 +2,7 @@
 //! one thread, so the same input always gives the same files.
 use super::outputs::Outputs;
 use super::camera_feed::CameraFeed;
-use super::summary::{MinMean, Stat, Summary};
+use super::summary::{Stat, Summary};
 use super::visual::VisualRunner;
 use crate::anomaly::Anomalies;
 use crate::config::Config;
@@ -143,45 +143,36 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
         }
         drain(&mut nav, &mut outputs)?;
     }
-    if let Some(v) = vis.as_mut() {
-        if let Some(w) = v.finish(&mut nav)? {
-            nav.anomalies.record("bag_damaged", || w.clone());
-        }
-        v.write_log(&out.join("frontend.csv"))?;
-    }
-    nav.finish();
-    drain(&mut nav, &mut outputs)?;
-    outputs.flush()?;
-    if vis.is_some() {
-        Outputs::visual(out, &nav.calibration, &nav.map_points)?;
-    }
-    let (frames, frontend_ms, dropped) = vis.as_ref().map(|v| (v.frames, Stat::of(&v.frontend_ms), v.dropped)).unwrap_or_default();
+    let (frames, frontend_ms, dropped) = finish_run(&mut nav, vis, &mut outputs, out)?;
     if !nav.initialized() {
         eprintln!("warning: the initialization did not complete: {last_status}");
     }
     let t_first = imu.iter().map(|r| r.t()).find(|t| t.is_finite()).unwrap_or(0.0);
     let t_last = imu.iter().rev().map(|r| r.t()).find(|t| t.is_finite()).unwrap_or(0.0);
-    let summary = Summary {
-        mode: mode.name().into(),
-        imu_samples: counts.0,
-        gnss_fixes: counts.1,
-        gnss_used: nav.gnss_used,
-        frames,
-        keyframes: outputs.keyframe_count,
-        realtime_poses: outputs.realtime_count,
-        init_time_s: nav.init_done_t.zip(nav.first_imu_t).map(|(a, b)| a - b),
-        init_method: nav.init_method.map(str::to_string),
-        wall_s: wall.elapsed().as_secs_f64(),
-        data_s: t_last - t_first,
-        frontend_ms,
-        fgo_ms: Stat::of(&nav.fgo_ms),
-        landmarks_per_keyframe: MinMean::of(&nav.landmarks_per_keyframe),
-        dropped_frames: dropped,
-        anomalies: nav.anomalies.counts().iter().map(|(k, v)| (k.to_string(), *v)).collect(),
-        origin: nav.frame().map(|f| [f.origin.lat.to_degrees(), f.origin.lon.to_degrees(), f.origin.h]),
-    };
+    let summary = Summary::of_run(&nav, &outputs, mode.name(), counts, (frames, frontend_ms, dropped), wall.elapsed().as_secs_f64(), t_last - t_first);
     summary.write(out)?;
     Ok(summary)
+}
+
+/// Ends a run: the last frame, the window's last nodes, every file flushed; the front end's counts
+/// (frames, time per frame, dropped frames).
+pub(crate) fn finish_run(nav: &mut Navigator, vis: Option<VisualRunner>, outputs: &mut Outputs, out: &Path) -> Result<(usize, Stat, usize), String> {
+    let mut stats = (0, Stat::default(), 0);
+    let visual = vis.is_some();
+    if let Some(mut v) = vis {
+        if let Some(w) = v.finish(nav)? {
+            nav.anomalies.record("bag_damaged", || w.clone());
+        }
+        v.write_log(&out.join("frontend.csv"))?;
+        stats = (v.frames, Stat::of(&v.frontend_ms), v.dropped);
+    }
+    nav.finish();
+    drain(nav, outputs)?;
+    outputs.flush()?;
+    if visual {
+        Outputs::visual(out, &nav.calibration, &nav.map_points)?;
+    }
+    Ok(stats)
 }
 
 pub(crate) fn drain(nav: &mut Navigator, outputs: &mut Outputs) -> Result<(), String> {

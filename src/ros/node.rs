@@ -14,8 +14,8 @@ use crate::imu::sanitize::{ImuSanitizer, RawImu};
 use crate::imu::NavState;
 use crate::pipeline::camera_feed::{CameraFeed, CameraMsg};
 use crate::pipeline::outputs::Outputs;
-use crate::pipeline::replay::{drain_with, Mode};
-use crate::pipeline::summary::{MinMean, Stat, Summary};
+use crate::pipeline::replay::{drain_with, finish_run, Mode};
+use crate::pipeline::summary::Summary;
 use crate::pipeline::visual::VisualRunner;
 use crossbeam_channel::{bounded, Receiver, RecvTimeoutError};
 use std::path::Path;
@@ -230,36 +230,8 @@ fn estimate(cfg: &Config, out: &Path, mode: Mode, rx: Receiver<Input>, camera: O
         pubs.landmarks(&nav, t);
     }
     eprintln!("icgvins: shutting down; writing the outputs");
-    let (frames, frontend_ms, dropped) = vis.as_ref().map(|v| (v.frames, Stat::of(&v.frontend_ms), v.dropped)).unwrap_or_default();
-    if let Some(v) = vis.as_mut() {
-        v.finish(&mut nav)?;
-        v.write_log(&out.join("frontend.csv"))?;
-    }
-    nav.finish();
-    drain_with(&mut nav, &mut outputs, |_| {})?;
-    outputs.flush()?;
-    if vis.is_some() {
-        Outputs::visual(out, &nav.calibration, &nav.map_points)?;
-    }
-    let summary = Summary {
-        mode: mode.name().into(),
-        imu_samples: imu_n,
-        gnss_fixes: gnss_n,
-        gnss_used: nav.gnss_used,
-        frames,
-        keyframes: outputs.keyframe_count,
-        realtime_poses: outputs.realtime_count,
-        init_time_s: nav.init_done_t.zip(nav.first_imu_t).map(|(a, b)| a - b),
-        init_method: nav.init_method.map(str::to_string),
-        wall_s: wall.elapsed().as_secs_f64(),
-        data_s: t_first.map(|f| t_last - f).unwrap_or(0.0),
-        frontend_ms,
-        fgo_ms: Stat::of(&nav.fgo_ms),
-        landmarks_per_keyframe: MinMean::of(&nav.landmarks_per_keyframe),
-        dropped_frames: dropped,
-        anomalies: nav.anomalies.counts().iter().map(|(k, v)| (k.to_string(), *v)).collect(),
-        origin: nav.frame().map(|f| [f.origin.lat.to_degrees(), f.origin.lon.to_degrees(), f.origin.h]),
-    };
+    let frames = finish_run(&mut nav, vis, &mut outputs, out)?;
+    let summary = Summary::of_run(&nav, &outputs, mode.name(), (imu_n, gnss_n), frames, wall.elapsed().as_secs_f64(), t_first.map(|f| t_last - f).unwrap_or(0.0));
     summary.write(out)?;
     Ok(summary)
 }
