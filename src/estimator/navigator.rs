@@ -476,7 +476,9 @@ impl Navigator {
         if rivals.is_none() {
             window.visual = self.new_visual_map();
         }
-        if let Some(s) = self.gnss_after_init {
+        // vins: GNSS a little longer than the initialization; while heading hypotheses still compete
+        // it stays until they are decided (without it they cannot be, and vision waits for them).
+        if let (Some(s), None) = (self.gnss_after_init, rivals.as_ref()) {
             self.gnss_until = Some(res.state.t + s);
         }
         let newest = window.newest().map(|n| n.nav()).unwrap_or(res.state);
@@ -561,6 +563,9 @@ impl Navigator {
                 r.rivals = None;
                 r.window.reweight = true;
                 r.window.visual = self.visual.as_ref().map(|(c, ex, td)| VisualMap::new(c.clone(), ex, *td));
+                if let Some(s) = self.gnss_after_init {
+                    self.gnss_until = Some(r.last_node_t + s);
+                }
             }
         }
         let done = r.window.trim();
