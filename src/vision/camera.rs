@@ -92,6 +92,22 @@ impl Camera {
         Some(Vec2::new(self.fx * d.x + self.cx, self.fy * d.y + self.cy))
     }
 
+    /// Pixel of a point in the camera frame and its 2x3 Jacobian with respect to the point; None behind
+    /// the camera. The distortion's own 2x2 Jacobian is taken by central differences (exact to
+    /// ~1e-9 relative: it is a smooth polynomial).
+    pub fn project_with_jacobian(&self, p_c: &Vec3) -> Option<(Vec2, nalgebra::Matrix2x3<f64>)> {
+        let px = self.project(p_c)?;
+        let x = Vec2::new(p_c.x / p_c.z, p_c.y / p_c.z);
+        let h = 1e-6;
+        let dx = (self.distort(&(x + Vec2::new(h, 0.0))) - self.distort(&(x - Vec2::new(h, 0.0)))) / (2.0 * h);
+        let dy = (self.distort(&(x + Vec2::new(0.0, h))) - self.distort(&(x - Vec2::new(0.0, h)))) / (2.0 * h);
+        let d = nalgebra::Matrix2::from_columns(&[dx, dy]);
+        let iz = 1.0 / p_c.z;
+        let dn = nalgebra::Matrix2x3::new(iz, 0.0, -p_c.x * iz * iz, 0.0, iz, -p_c.y * iz * iz);
+        let f = nalgebra::Matrix2::new(self.fx, 0.0, 0.0, self.fy);
+        Some((px, f * d * dn))
+    }
+
     /// Unit ray in the camera frame through a pixel.
     pub fn ray(&self, px: &Vec2) -> Option<Vec3> {
         let xd = Vec2::new((px.x - self.cx) / self.fx, (px.y - self.cy) / self.fy);
@@ -123,5 +139,18 @@ mod tests {
             }
         }
         assert!(euroc().project(&Vec3::new(0.0, 0.0, -1.0)).is_none());
+    }
+
+    #[test]
+    fn projection_jacobian_matches_differences() {
+        let cam = euroc();
+        let p = Vec3::new(0.7, -0.4, 3.0);
+        let (_, j) = cam.project_with_jacobian(&p).unwrap();
+        for k in 0..3 {
+            let mut e = Vec3::zeros();
+            e[k] = 1e-5;
+            let num = (cam.project(&(p + e)).unwrap() - cam.project(&(p - e)).unwrap()) / 2e-5;
+            assert!((num - j.column(k)).norm() < 1e-4 * num.norm().max(1.0), "column {k}: {num} vs {}", j.column(k));
+        }
     }
 }
