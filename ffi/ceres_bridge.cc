@@ -157,7 +157,6 @@ SolveSummary Problem::solve(const SolverOptions& options) {
   o.parameter_tolerance = options.parameter_tolerance;
   o.minimizer_progress_to_stdout = false;
   o.logging_type = ceres::SILENT;
-  o.initial_trust_region_radius = options.initial_trust_region_radius;
   ceres::Solver::Summary s;
   ceres::Solve(o, problem_.get(), &s);
   SolveSummary out;

@@ -261,13 +261,7 @@ impl SlidingWindow {
         let mut built = self.build();
         // Landmarks make the normal equations arrow-shaped: eliminate them first (Schur).
         let linear_solver = if built.visual.is_empty() { LinearSolver::SparseNormalCholesky } else { LinearSolver::DenseSchur };
-        // With landmarks the window starts next to its optimum (the last solution, triangulated
-        // depths, the INS prediction): a Gauss-Newton-sized first step. Ceres' default radius damps
-        // it so hard that 4 solves in 10 ran out of iterations creeping toward the optimum, and the
-        // chi-square tests then saw unconverged residuals. (GNSS/INS windows keep the default: their
-        // heading hypotheses and reweighting are tuned and tested with it.)
-        let initial_trust_region_radius = if built.visual.is_empty() { SolverOptions::default().initial_trust_region_radius } else { 1e8 };
-        let s = built.problem.solve(&SolverOptions { max_iterations: iterations, linear_solver, initial_trust_region_radius, ..SolverOptions::default() });
+        let s = built.problem.solve(&SolverOptions { max_iterations: iterations, linear_solver, ..SolverOptions::default() });
         report.reprojection_factors = built.visual.len();
         report.iterations += s.iterations as usize;
         report.solver_s += s.time_s;

@@ -33,13 +33,11 @@ pub struct SolverOptions {
     pub max_time_s: f64,
     pub linear_solver: LinearSolver,
     pub num_threads: usize,
-    /// Levenberg-Marquardt's first trust region (Ceres' default 1e4).
-    pub initial_trust_region_radius: f64,
 }
 
 impl Default for SolverOptions {
     fn default() -> Self {
-        Self { max_iterations: 10, max_time_s: 1e3, linear_solver: LinearSolver::SparseNormalCholesky, num_threads: 1, initial_trust_region_radius: 1e4 }
+        Self { max_iterations: 10, max_time_s: 1e3, linear_solver: LinearSolver::SparseNormalCholesky, num_threads: 1 }
     }
 }
 
@@ -104,7 +102,6 @@ impl Problem {
             function_tolerance: 1e-6,
             gradient_tolerance: 1e-10,
             parameter_tolerance: 1e-8,
-            initial_trust_region_radius: o.initial_trust_region_radius,
         };
         self.inner.pin_mut().solve(&opts)
     }
