@@ -280,11 +280,11 @@ impl Config {
     pub fn camera(&self) -> Result<(crate::vision::Camera, crate::frontend::Extrinsic), String> {
         let c = self.cam0.as_ref().ok_or("the config has no `cam0` section (needed for vins and gvins modes)")?;
         let cam = crate::vision::Camera::pinhole_radtan(c.resolution, &c.intrinsic, &c.distortion).map_err(|e| format!("cam0: {e}"))?;
-        let q = nalgebra::Quaternion::new(c.q_b_c[3], c.q_b_c[0], c.q_b_c[1], c.q_b_c[2]);
-        if (q.norm() - 1.0).abs() > 1e-3 {
-            return Err(format!("field `cam0.q_b_c` must be a unit quaternion [x y z w], its norm is {:.4}", q.norm()));
+        let norm = c.q_b_c.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if !((norm - 1.0).abs() <= 1e-3) || !c.t_b_c.iter().all(|x| x.is_finite()) {
+            return Err(format!("field `cam0.q_b_c` must be a unit quaternion [x y z w] (norm {norm:.4}) and `cam0.t_b_c` finite"));
         }
-        let ex = crate::frontend::Extrinsic { q_bc: nalgebra::UnitQuaternion::from_quaternion(q), t_bc: crate::geometry::Vec3::from(c.t_b_c) };
+        let ex = crate::frontend::Extrinsic { q_bc: crate::geometry::quat_from_xyzw(&c.q_b_c), t_bc: crate::geometry::Vec3::from(c.t_b_c) };
         Ok((cam, ex))
     }
 

@@ -128,17 +128,22 @@ enum Cmd {
     },
 }
 
+/// The mode asked for, else gvins when there is a camera to use, else gins.
+fn mode_of(arg: Option<ModeArg>, camera: bool) -> Mode {
+    match arg {
+        Some(ModeArg::Gvins) => Mode::Gvins,
+        Some(ModeArg::Vins) => Mode::Vins,
+        Some(ModeArg::Gins) => Mode::Gins,
+        None if camera => Mode::Gvins,
+        None => Mode::Gins,
+    }
+}
+
 fn run(cli: Cli) -> Result<(), String> {
     match cli.cmd {
         Cmd::Run { config, bag, imu, gnss, out, mode, realtime } => {
             let cfg = Config::load(&config)?;
-            let mode = match mode {
-                Some(ModeArg::Gvins) => Mode::Gvins,
-                Some(ModeArg::Vins) => Mode::Vins,
-                Some(ModeArg::Gins) => Mode::Gins,
-                None if cfg.cam0.is_some() && bag.is_some() => Mode::Gvins,
-                None => Mode::Gins,
-            };
+            let mode = mode_of(mode, cfg.cam0.is_some() && bag.is_some());
             let s = match (bag, imu, gnss) {
                 (Some(bag), _, _) => replay::run_bag(&cfg, &bag, &out, mode, realtime)?,
                 (None, Some(imu), Some(gnss)) => replay::run_files(&cfg, &imu, &gnss, &out, mode)?,
@@ -188,13 +193,7 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Cmd::Ros { config, out, mode } => {
             let cfg = Config::load(&config)?;
-            let mode = match mode {
-                Some(ModeArg::Gvins) => Mode::Gvins,
-                Some(ModeArg::Vins) => Mode::Vins,
-                Some(ModeArg::Gins) => Mode::Gins,
-                None if cfg.cam0.is_some() => Mode::Gvins,
-                None => Mode::Gins,
-            };
+            let mode = mode_of(mode, cfg.cam0.is_some());
             if mode != Mode::Gins {
                 cfg.camera()?;
             }

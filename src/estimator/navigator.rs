@@ -146,10 +146,6 @@ impl Navigator {
         self.visual = Some((cfg, ex, td));
     }
 
-    fn new_visual_map(&self) -> Option<VisualMap> {
-        self.visual.as_ref().map(|(c, ex, td)| VisualMap::new(c.clone(), ex, *td))
-    }
-
     /// vins mode: GNSS only for the initialization and `seconds` after it.
     pub fn gnss_only_for_init(&mut self, seconds: f64) {
         self.gnss_after_init = Some(seconds);
@@ -474,7 +470,7 @@ impl Navigator {
         let rivals = (several && !all.is_empty()).then(|| Rivals::new(all, res.state.t));
         // While heading hypotheses compete their costs must compare: vision joins the winner.
         if rivals.is_none() {
-            window.visual = self.new_visual_map();
+            window.visual = visual_map(&self.visual);
         }
         // vins: GNSS a little longer than the initialization; while heading hypotheses still compete
         // it stays until they are decided (without it they cannot be, and vision waits for them).
@@ -562,7 +558,7 @@ impl Navigator {
                 eprintln!("heading hypotheses decided at t={:.3} ({} left)", r.last_node_t, rv.len() + 1);
                 r.rivals = None;
                 r.window.reweight = true;
-                r.window.visual = self.visual.as_ref().map(|(c, ex, td)| VisualMap::new(c.clone(), ex, *td));
+                r.window.visual = visual_map(&self.visual);
                 if let Some(s) = self.gnss_after_init {
                     self.gnss_until = Some(r.last_node_t + s);
                 }
@@ -603,6 +599,11 @@ impl Navigator {
             r.window = SlidingWindow::new(self.window_cfg.clone());
         }
     }
+}
+
+/// A fresh landmark map when vision is on.
+fn visual_map(v: &Option<(VisualConfig, Extrinsic, f64)>) -> Option<VisualMap> {
+    v.as_ref().map(|(c, ex, td)| VisualMap::new(c.clone(), ex, *td))
 }
 
 /// The first node's prior: position, world-frame attitude (tilt and yaw), velocity and biases.

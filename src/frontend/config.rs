@@ -18,6 +18,13 @@ pub struct FrontendConfig {
     pub ransac_px: f64,
     /// Minimum parallax since its first keyframe for a feature to be triangulated, px.
     pub triangulation_parallax: f64,
+    /// A triangulation reprojecting worse than this in either view is rejected, px.
+    pub triangulation_max_error_px: f64,
+    /// A feature whose triangulation is rejected with this multiple of `triangulation_parallax` is an
+    /// outlier track (a moving object) and ends; below it, it keeps tracking.
+    pub outlier_parallax_factor: f64,
+    /// Shi-Tomasi quality level relative to the best corner of its cell.
+    pub corner_quality: f64,
     /// Depths outside this range are triangulation failures, m.
     pub min_depth: f64,
     pub max_depth: f64,
@@ -44,6 +51,9 @@ impl Default for FrontendConfig {
             fb_threshold: 0.5,
             ransac_px: 1.0,
             triangulation_parallax: 10.0,
+            triangulation_max_error_px: 3.0,
+            outlier_parallax_factor: 3.0,
+            corner_quality: 0.05,
             min_depth: 1.0,
             max_depth: 100.0,
             min_keyframe_interval: 0.08,

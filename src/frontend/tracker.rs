@@ -106,11 +106,6 @@ pub struct Frontend<O: ImageOps> {
     last_inserted: Option<f64>,
 }
 
-/// Triangulations with a larger normalized reprojection error than this many pixels are rejected.
-const TRIANGULATION_MAX_ERR_PX: f64 = 3.0;
-/// A feature whose triangulation fails with this multiple of the parallax threshold is an outlier.
-const REJECT_PARALLAX_FACTOR: f64 = 3.0;
-
 impl<O: ImageOps> Frontend<O> {
     pub fn new(ops: O, camera: Camera, extrinsic: Extrinsic, params: TrackingParams) -> Self {
         let grid = Grid::new(camera.width as usize, camera.height as usize, params.cfg.grid_px);
@@ -209,7 +204,7 @@ impl<O: ImageOps> Frontend<O> {
     /// Triangulates the features with enough parallax since their first keyframe.
     fn triangulate_at(&mut self, pose: &CameraPose) -> Vec<NewLandmark> {
         let cfg = &self.params.cfg;
-        let (range, max_err) = ((cfg.min_depth, cfg.max_depth), TRIANGULATION_MAX_ERR_PX / self.camera.fx);
+        let (range, max_err) = ((cfg.min_depth, cfg.max_depth), cfg.triangulation_max_error_px / self.camera.fx);
         let mut out = Vec::new();
         let mut outliers = HashSet::new();
         for f in self.features.iter_mut().filter(|f| !f.landmark) {
@@ -225,7 +220,7 @@ impl<O: ImageOps> Frontend<O> {
                     f.landmark = true;
                     out.push(NewLandmark { id: f.id, p_w, anchor: first.keyframe, anchor_uv: first.uv, depth });
                 }
-                Triangulated::Rejected if parallax > REJECT_PARALLAX_FACTOR * cfg.triangulation_parallax => {
+                Triangulated::Rejected if parallax > cfg.outlier_parallax_factor * cfg.triangulation_parallax => {
                     outliers.insert(f.id);
                 }
                 Triangulated::Rejected => {}

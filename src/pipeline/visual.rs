@@ -107,7 +107,7 @@ impl VisualRunner {
         let (camera, ex) = cfg.camera()?;
         let td0 = cfg.cam0.as_ref().map(|c| c.td_b_c).unwrap_or(0.0);
         nav.enable_visual(visual_config(cfg, camera.fx), ex, td0);
-        let ops = OpenCvOps { clahe: cfg.frontend.clahe, window: cfg.frontend.lk_window, levels: cfg.frontend.lk_levels, ..OpenCvOps::default() };
+        let ops = OpenCvOps::from_config(&cfg.frontend);
         let fe = Frontend::new(ops, camera, ex, cfg.tracking());
         let (jobs, job_rx) = bounded::<Job>(1);
         let (res_tx, results) = bounded::<JobResult>(1);
@@ -185,6 +185,10 @@ impl VisualRunner {
     /// The next image, at the navigator's current time `t` (its IMU-clock time).
     pub fn on_image(&mut self, nav: &mut Navigator, t: f64) {
         let Some(msg) = self.next.take() else { return };
+        if !t.is_finite() {
+            nav.anomalies.record("image_bad_stamp", || format!("image stamp {} is not a number; skipped", msg.t));
+            return;
+        }
         let img = match msg.image {
             Ok(i) => i,
             Err(e) => {

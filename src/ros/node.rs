@@ -7,7 +7,7 @@
 use super::msgs::{geometry_msgs, nav_msgs, sensor_msgs, std_msgs, tf2_msgs};
 use crate::anomaly::Anomalies;
 use crate::config::Config;
-use crate::estimator::navigator::{GeodeticFix, Navigator};
+use crate::estimator::navigator::Navigator;
 use crate::estimator::state::Node;
 use crate::imu::sample::SensorToBody;
 use crate::imu::sanitize::{ImuSanitizer, RawImu};
@@ -29,7 +29,7 @@ const PATH_LENGTH: usize = 5000;
 
 enum Input {
     Imu(RawImu),
-    Gnss(Option<GeodeticFix>),
+    Gnss(crate::io::ros_msgs::NavSatFix),
 }
 
 fn stamp(t: &rosrust::Time) -> f64 {
@@ -155,7 +155,17 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, String> {
     .map_err(sub_err(&cfg.imu_topic))?;
     let gnss_tx = tx.clone();
     let _gnss = rosrust::subscribe(&cfg.gnss_topic, 100, move |m: sensor_msgs::NavSatFix| {
-        let fix = crate::io::navsatfix::std_ned(&m.position_covariance).filter(|_| m.status.status >= 0).map(|std| GeodeticFix { t: stamp(&m.header.stamp), pos: crate::geo::Geodetic::from_degrees(m.latitude, m.longitude, m.altitude), std_ned: std });
+        // Into the bag reader's message type, so that one conversion (ros_convert::gnss) serves both.
+        let fix = crate::io::ros_msgs::NavSatFix {
+            header: crate::io::ros_msgs::Header { seq: m.header.seq, stamp: stamp(&m.header.stamp), frame_id: m.header.frame_id },
+            status: m.status.status,
+            service: m.status.service,
+            latitude: m.latitude,
+            longitude: m.longitude,
+            altitude: m.altitude,
+            position_covariance: m.position_covariance,
+            position_covariance_type: m.position_covariance_type,
+        };
         let _ = gnss_tx.send(Input::Gnss(fix));
     })
     .map_err(sub_err(&cfg.gnss_topic))?;
@@ -205,11 +215,10 @@ fn estimate(cfg: &Config, out: &Path, mode: Mode, rx: Receiver<Input>, camera: O
             Err(RecvTimeoutError::Disconnected) => break,
         };
         match input {
-            Input::Gnss(fix) => {
+            Input::Gnss(m) => {
                 gnss_n += 1;
-                match fix {
-                    Some(f) => nav.feed_gnss(&f),
-                    None => nav.anomalies.record("gnss_no_fix", || "NavSatFix without a solution or with an invalid covariance; skipped".into()),
+                if let Some(f) = crate::io::ros_convert::gnss(&m, &mut nav.anomalies) {
+                    nav.feed_gnss(&f);
                 }
             }
             Input::Imu(raw) => {

@@ -40,7 +40,7 @@ impl GrayImage {
         if width == 0 || height == 0 || data.is_empty() {
             return Err(ImageError::Empty);
         }
-        if data.len() != width * height {
+        if width.checked_mul(height) != Some(data.len()) {
             return Err(ImageError::Corrupt(format!("{} bytes for {width}x{height}", data.len())));
         }
         Ok(Self { width, height, data })
@@ -59,8 +59,12 @@ impl GrayImage {
             "bgra8" | "rgba8" | "8UC4" => 4,
             other => return Err(ImageError::Unsupported(other.to_string())),
         };
-        if step < width * bpp || data.len() < step * (height - 1) + width * bpp {
-            return Err(ImageError::Corrupt(format!("{} bytes with step {step} for {width}x{height} {encoding}", data.len())));
+        // Sizes come from the message: checked, so a corrupt header is an error, not an overflow.
+        let row = width.checked_mul(bpp);
+        let need = step.checked_mul(height - 1).zip(row).and_then(|(a, r)| a.checked_add(r));
+        match (row, need) {
+            (Some(r), Some(n)) if step >= r && data.len() >= n => {}
+            _ => return Err(ImageError::Corrupt(format!("{} bytes with step {step} for {width}x{height} {encoding}", data.len()))),
         }
         let mut out = Vec::with_capacity(width * height);
         for row in 0..height {
@@ -95,10 +99,6 @@ impl GrayImage {
         }
         Ok(())
     }
-
-    pub fn at(&self, x: usize, y: usize) -> u8 {
-        self.data[y * self.width + x]
-    }
 }
 
 fn grey(b: u8, g: u8, r: u8) -> u8 {
@@ -122,6 +122,8 @@ mod tests {
         assert_eq!(GrayImage::from_raw(0, 0, 0, "mono8", false, &[]), Err(ImageError::Empty));
         assert!(matches!(GrayImage::from_raw(2, 2, 2, "yuv422", false, &[0; 8]), Err(ImageError::Unsupported(_))));
         assert!(matches!(GrayImage::from_raw(4, 4, 4, "mono8", false, &[0; 10]), Err(ImageError::Corrupt(_))));
+        // A header claiming an absurd size is an error, not an overflow.
+        assert!(matches!(GrayImage::from_raw(usize::MAX / 2, 3, usize::MAX / 2, "bgr8", false, &[0; 10]), Err(ImageError::Corrupt(_))));
         let black = GrayImage::new(64, 64, vec![0; 4096]).unwrap();
         assert!(matches!(black.check_usable((64, 64)), Err(ImageError::Blank { .. })));
         assert!(matches!(black.check_usable((32, 64)), Err(ImageError::WrongSize { .. })));

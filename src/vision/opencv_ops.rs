@@ -21,7 +21,13 @@ pub struct OpenCvOps {
 
 impl Default for OpenCvOps {
     fn default() -> Self {
-        Self { window: 21, levels: 3, quality: 0.05, clahe: false }
+        Self::from_config(&crate::frontend::FrontendConfig::default())
+    }
+}
+
+impl OpenCvOps {
+    pub fn from_config(c: &crate::frontend::FrontendConfig) -> Self {
+        Self { window: c.lk_window, levels: c.lk_levels, quality: c.corner_quality, clahe: c.clahe }
     }
 }
 
