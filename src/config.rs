@@ -314,6 +314,23 @@ mod tests {
     const IC_GVINS: &str = "outputpath: \"\"\nis_make_outputdir: true\ninitlength: 1\nimudatarate: 200\niswithearth: true\nantlever: [-0.37, 0.008, 0.353]\nimumodel:\n    arw: 0.1\n    vrw: 0.1\n    gbstd: 50.0\n    abstd: 50.0\n    corrtime: 1.0\nisusegnssoutage: false\ngnssoutagetime: 0\ngnssthreshold: 20\nis_use_visualization: true\ntrack_check_histogram: false\ntrack_min_parallax: 20\ntrack_max_interval: 0.5\ntrack_max_features: 200\nreprojection_error_std: 1.5\noptimize_windows_size: 10\noptimize_num_iterations: 20\noptimize_estimate_extrinsic: true\noptimize_estimate_td: true\ncam0:\n    intrinsic: [787.16, 787.39, 664.40, 519.51]\n    distortion: [-0.0917, 0.0813, 0.00017, 0.00016]\n    resolution: [1278, 1022]\n    q_b_c: [0.497766, 0.502679, 0.501396, 0.498141]\n    t_b_c: [0.074, -0.030, 0.128]\n    td_b_c: 0.0\n";
 
     #[test]
+    fn every_shipped_config_loads_with_its_camera() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("config");
+        let mut n = 0;
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let path = e.unwrap().path();
+            if path.extension().map(|x| x == "yaml").unwrap_or(false) {
+                let cfg = Config::load(&path).unwrap_or_else(|e| panic!("{e}"));
+                if cfg.cam0.is_some() {
+                    cfg.camera().unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                }
+                n += 1;
+            }
+        }
+        assert!(n >= 4, "{n} configs");
+    }
+
+    #[test]
     fn an_ic_gvins_config_loads() {
         let c = Config::from_yaml(IC_GVINS).unwrap();
         assert_eq!(c.optimize_windows_size, 10);

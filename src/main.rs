@@ -79,6 +79,25 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Convert a KAIST Complex Urban sequence (its own folder layout: sensor_data/, image/,
+    /// calibration/, global_pose.csv) into kaist.bag (/imu0, /gnss0, /cam0), groundtruth.tum and
+    /// config.yaml in --out.
+    Kaist {
+        /// The sequence's folder (the one holding sensor_data/ and calibration/).
+        #[arg(long)]
+        root: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Seconds after the first IMU sample to start from.
+        #[arg(long, default_value_t = 0.0)]
+        start: f64,
+        /// Seconds to convert (all when absent).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// IMU and GPS only.
+        #[arg(long)]
+        no_images: bool,
+    },
     /// The live ROS 1 node: subscribes the config's IMU, GNSS and image topics, publishes
     /// ~odometry (every IMU sample), ~path, ~landmarks and /tf, and writes the output files into
     /// --out (complete on SIGINT). Under roslaunch: `args="ros --config $(arg config)"`.
@@ -191,6 +210,14 @@ fn run(cli: Cli) -> Result<(), String> {
             );
             Ok(())
         }
+        Cmd::Kaist { root, out, start, duration, no_images } => {
+            let r = icgvins::io::kaist::convert(&root, &out, &icgvins::io::kaist::Options { start, duration, images: !no_images })?;
+            println!("{:.0} s: {} IMU samples, {} GPS fixes, {} images, {} truth poses in {}", r.duration, r.imu, r.fixes, r.images, r.truth, out.display());
+            if !r.anomalies.counts().is_empty() {
+                println!("skipped: {:?}", r.anomalies.counts());
+            }
+            Ok(())
+        }
         Cmd::Ros { config, out, mode } => {
             let cfg = Config::load(&config)?;
             let mode = mode_of(mode, cfg.cam0.is_some());
@@ -232,6 +259,9 @@ fn run(cli: Cli) -> Result<(), String> {
             };
             let m = eval::evaluate(&reference, &estimate, alignment)?;
             println!("ATE {:.4} m  ARE {:.4} deg  ({} pairs, alignment {}, max {:.4} m)", m.ate_m, m.are_deg, m.pairs, m.alignment, m.ate_max_m);
+            if let Some(w) = &m.warning {
+                eprintln!("warning: {w}");
+            }
             if let Some(j) = json {
                 std::fs::write(&j, serde_json::to_string_pretty(&m).map_err(|e| e.to_string())?).map_err(|e| format!("cannot write {}: {e}", j.display()))?;
             }

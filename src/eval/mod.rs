@@ -26,6 +26,23 @@ pub struct Metrics {
     pub ate_max_m: f64,
     pub are_deg: f64,
     pub alignment: String,
+    /// Set when the SE3 alignment cannot fix the rotation about the trajectory's main axis (a nearly
+    /// straight track): its ARE then says more about the alignment than the estimate.
+    pub warning: Option<String>,
+}
+
+/// The track must spread across its main axis by this many times the position error for an SE3
+/// alignment to fix the rotation about that axis.
+const MIN_LATERAL_SPREAD_PER_ATE: f64 = 3.0;
+
+/// The RMS spread (m) of points across their main axis.
+fn lateral_spread(points: &[Vec3]) -> f64 {
+    let n = points.len() as f64;
+    let mean = points.iter().sum::<Vec3>() / n;
+    let cov = points.iter().map(|p| (p - mean) * (p - mean).transpose()).sum::<nalgebra::Matrix3<f64>>() / n;
+    let mut ev: Vec<f64> = cov.symmetric_eigenvalues().iter().map(|v| v.max(0.0)).collect();
+    ev.sort_by(|a, b| b.total_cmp(a));
+    (ev[1] + ev[2]).sqrt()
 }
 
 /// Index pairs (ref, est) matched by time.
@@ -76,9 +93,19 @@ pub fn errors(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Re
 pub fn evaluate(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<Metrics, String> {
     let e = errors(reference, estimate, alignment)?;
     let n = e.len() as f64;
+    let ate_m = (e.iter().map(|x| x.1 * x.1).sum::<f64>() / n).sqrt();
+    let warning = match alignment {
+        Alignment::Se3 => {
+            let pts: Vec<Vec3> = associate(reference, estimate, MAX_DIFF_S).iter().map(|&(i, _)| reference[i].1).collect();
+            let spread = lateral_spread(&pts);
+            (spread < MIN_LATERAL_SPREAD_PER_ATE * ate_m).then(|| format!("the track is nearly straight (it spreads {spread:.3} m across its main axis, the position error is {ate_m:.3} m): the SE3 alignment cannot fix the rotation about it, so the ARE is not meaningful (use --align none when both are in the same world frame)"))
+        }
+        Alignment::None => None,
+    };
     Ok(Metrics {
         pairs: e.len(),
-        ate_m: (e.iter().map(|x| x.1 * x.1).sum::<f64>() / n).sqrt(),
+        ate_m,
+        warning,
         ate_max_m: e.iter().map(|x| x.1).fold(0.0, f64::max),
         are_deg: (e.iter().map(|x| x.2 * x.2).sum::<f64>() / n).sqrt(),
         alignment: match alignment {

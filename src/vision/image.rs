@@ -26,7 +26,7 @@ impl fmt::Display for ImageError {
             ImageError::Empty => write!(f, "empty image"),
             ImageError::WrongSize { got, expected } => write!(f, "image is {}x{}, the camera is {}x{}", got.0, got.1, expected.0, expected.1),
             ImageError::Blank { mean, std } => write!(f, "image is blank (mean {mean:.1}, std {std:.2} grey levels)"),
-            ImageError::Unsupported(e) => write!(f, "unsupported image encoding `{e}` (mono8, mono16, bgr8, rgb8, bgra8, rgba8 and JPEG/PNG are)"),
+            ImageError::Unsupported(e) => write!(f, "unsupported image encoding `{e}` (mono8, mono16, bgr8, rgb8, bgra8, rgba8, bayer_*8 and JPEG/PNG are)"),
             ImageError::Corrupt(e) => write!(f, "corrupt image: {e}"),
         }
     }
@@ -57,6 +57,7 @@ impl GrayImage {
             "mono16" | "16UC1" => 2,
             "bgr8" | "rgb8" | "8UC3" => 3,
             "bgra8" | "rgba8" | "8UC4" => 4,
+            "bayer_bggr8" | "bayer_rggb8" | "bayer_gbrg8" | "bayer_grbg8" => 1,
             other => return Err(ImageError::Unsupported(other.to_string())),
         };
         // Sizes come from the message: checked, so a corrupt header is an error, not an overflow.
@@ -65,6 +66,9 @@ impl GrayImage {
         match (row, need) {
             (Some(r), Some(n)) if step >= r && data.len() >= n => {}
             _ => return Err(ImageError::Corrupt(format!("{} bytes with step {step} for {width}x{height} {encoding}", data.len()))),
+        }
+        if encoding.starts_with("bayer_") {
+            return Self::new(width, height, super::bayer::bayer_to_gray(width, height, step, data));
         }
         let mut out = Vec::with_capacity(width * height);
         for row in 0..height {

@@ -1,4 +1,5 @@
 //! Camera models, the grey image type and the OpenCV adapter.
+pub mod bayer;
 pub mod camera;
 pub mod image;
 pub mod opencv_ops;

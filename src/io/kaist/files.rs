@@ -1,0 +1,207 @@
+//! The KAIST Complex Urban files, as the dataset documents them and its file player reads them
+//! (stamps are integer nanoseconds, fields comma separated):
+//! - `sensor_data/xsens_imu.csv`: stamp, q xyzw, euler xyz, gyro xyz (rad/s), accel xyz (m/s^2),
+//!   magnetometer xyz: 17 fields (the dataset's first sequences carried only the 8 orientation
+//!   fields, which have nothing to navigate with);
+//! - `sensor_data/vrs_gps.csv`: stamp, lat, lon, UTM x, UTM y, altitude, fix state (1 single,
+//!   4 RTK fixed, 5 RTK float), satellites, horizontal precision, lat std, lon std, altitude std,
+//!   heading valid, magnetic heading, speed knots, speed km/h, GNVTG mode (a letter)[, orthometric
+//!   altitude]: 17 or 18 fields;
+//! - `global_pose.csv`: stamp and the vehicle pose [R | t] row-major (3x4) on the UTM grid, the truth;
+//! - `sensor_data/stereo_stamp.csv`: one stamp per stereo pair, `image/stereo_left/<stamp>.png`;
+//! - `calibration/Vehicle2*.txt`: `R: r11 .. r33` and `T: x y z`, the sensor's pose in the vehicle
+//!   frame (P_vehicle = R P_sensor + T); `calibration/left.yaml`: a ROS camera_info file.
+use crate::anomaly::Anomalies;
+use crate::geometry::{Mat3, Vec3};
+use std::io::BufRead;
+use std::path::Path;
+
+pub struct XsensSample {
+    pub t: f64,
+    pub gyro: Vec3,
+    pub accel: Vec3,
+}
+
+pub struct VrsFix {
+    pub t: f64,
+    pub lat_deg: f64,
+    pub lon_deg: f64,
+    pub utm: (f64, f64),
+    pub altitude: f64,
+    pub fix_state: i64,
+    /// Latitude, longitude and altitude std (m).
+    pub std: Vec3,
+}
+
+/// The vehicle's pose on the UTM grid (easting, northing, up).
+pub struct VehiclePose {
+    pub t: f64,
+    pub r_gv: Mat3,
+    pub p_gv: Vec3,
+}
+
+/// A sensor's pose in the vehicle frame: P_v = r P_s + t.
+#[derive(Clone, Copy, Debug)]
+pub struct Extrinsic {
+    pub r: Mat3,
+    pub t: Vec3,
+}
+
+pub struct CameraInfo {
+    pub resolution: [u32; 2],
+    /// fx fy cx cy
+    pub intrinsic: [f64; 4],
+    /// k1 k2 p1 p2 [k3]
+    pub distortion: Vec<f64>,
+}
+
+/// Integer nanoseconds to seconds without losing precision in a double's mantissa first.
+pub fn ns_to_s(field: &str) -> Option<f64> {
+    let ns: i128 = field.trim().parse().ok()?;
+    Some((ns / 1_000_000_000) as f64 + (ns % 1_000_000_000) as f64 * 1e-9)
+}
+
+/// Calls `f` with the comma-separated fields of every non-empty line; a line `f` rejects is counted
+/// as `kind` with the reason it gives.
+fn for_each_line(path: &Path, kind: &'static str, anomalies: &mut Anomalies, mut f: impl FnMut(&[&str]) -> Result<(), String>) -> Result<usize, String> {
+    let reader = crate::io::text::open(path)?;
+    let mut rows = 0;
+    for (no, line) in reader.lines().enumerate() {
+        let line = line.map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        let l = line.trim();
+        if l.is_empty() {
+            continue;
+        }
+        let fields: Vec<&str> = l.split(',').map(str::trim).collect();
+        match f(&fields) {
+            Ok(()) => rows += 1,
+            Err(why) => anomalies.record(kind, || format!("{}:{}: {why}: {l:.60}", path.display(), no + 1)),
+        }
+    }
+    Ok(rows)
+}
+
+fn numbers(fields: &[&str], idx: &[usize]) -> Result<Vec<f64>, String> {
+    idx.iter()
+        .map(|&i| {
+            let s = fields.get(i).ok_or_else(|| format!("field {} missing", i + 1))?;
+            let v: f64 = s.parse().map_err(|_| format!("field {} is not a number", i + 1))?;
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(format!("field {} is not finite", i + 1))
+            }
+        })
+        .collect()
+}
+
+fn stamp(fields: &[&str]) -> Result<f64, String> {
+    fields.first().and_then(|s| ns_to_s(s)).ok_or_else(|| "the stamp is not integer nanoseconds".to_string())
+}
+
+pub fn read_xsens(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<XsensSample>, String> {
+    let mut out = Vec::new();
+    let mut orientation_only = 0usize;
+    for_each_line(path, "kaist_imu_malformed", anomalies, |f| {
+        if f.len() == 8 {
+            orientation_only += 1;
+            return Err("orientation only (no gyro or accelerometer fields)".into());
+        }
+        if f.len() < 17 {
+            return Err(format!("{} fields, 17 expected", f.len()));
+        }
+        let t = stamp(f)?;
+        let v = numbers(f, &[8, 9, 10, 11, 12, 13])?;
+        out.push(XsensSample { t, gyro: Vec3::new(v[0], v[1], v[2]), accel: Vec3::new(v[3], v[4], v[5]) });
+        Ok(())
+    })?;
+    if out.is_empty() {
+        return Err(if orientation_only > 0 {
+            format!("{}: only orientation rows (the dataset's early 8-field format); raw gyro and accelerometer data are needed", path.display())
+        } else {
+            format!("{}: no IMU rows", path.display())
+        });
+    }
+    Ok(out)
+}
+
+pub fn read_vrs(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<VrsFix>, String> {
+    let mut out = Vec::new();
+    for_each_line(path, "kaist_gnss_malformed", anomalies, |f| {
+        if f.len() < 17 {
+            return Err(format!("{} fields, 17 or 18 expected", f.len()));
+        }
+        let t = stamp(f)?;
+        let v = numbers(f, &[1, 2, 3, 4, 5, 6, 9, 10, 11])?;
+        out.push(VrsFix { t, lat_deg: v[0], lon_deg: v[1], utm: (v[2], v[3]), altitude: v[4], fix_state: v[5] as i64, std: Vec3::new(v[6], v[7], v[8]) });
+        Ok(())
+    })?;
+    Ok(out)
+}
+
+pub fn read_global_pose(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<VehiclePose>, String> {
+    let mut out = Vec::new();
+    for_each_line(path, "kaist_truth_malformed", anomalies, |f| {
+        let t = stamp(f)?;
+        let v = numbers(f, &(1..13).collect::<Vec<_>>())?;
+        let r_gv = Mat3::new(v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10]);
+        // A truth attitude that is not a rotation would poison every ARE computed against it.
+        if ((r_gv.transpose() * r_gv) - Mat3::identity()).amax() > 1e-3 || r_gv.determinant() < 0.0 {
+            return Err("the 3x3 part is not a rotation".into());
+        }
+        out.push(VehiclePose { t, r_gv, p_gv: Vec3::new(v[3], v[7], v[11]) });
+        Ok(())
+    })?;
+    Ok(out)
+}
+
+pub fn read_stamps(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<(f64, String)>, String> {
+    let mut out = Vec::new();
+    for_each_line(path, "kaist_stamp_malformed", anomalies, |f| {
+        let t = stamp(f)?;
+        out.push((t, f[0].to_string()));
+        Ok(())
+    })?;
+    Ok(out)
+}
+
+/// `calibration/Vehicle2<Sensor>.txt`.
+pub fn read_extrinsic(path: &Path) -> Result<Extrinsic, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let values = |key: &str, n: usize| -> Result<Vec<f64>, String> {
+        let line = text.lines().find(|l| l.trim_start().starts_with(key)).ok_or_else(|| format!("{}: no `{key}` line", path.display()))?;
+        let v: Result<Vec<f64>, _> = line.trim_start()[key.len()..].split_whitespace().map(str::parse::<f64>).collect();
+        match v {
+            Ok(v) if v.len() == n && v.iter().all(|x| x.is_finite()) => Ok(v),
+            _ => Err(format!("{}: `{key}` needs {n} numbers", path.display())),
+        }
+    };
+    let r = values("R:", 9)?;
+    let t = values("T:", 3)?;
+    let r = Mat3::new(r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8]);
+    if ((r.transpose() * r) - Mat3::identity()).amax() > 1e-3 || r.determinant() < 0.0 {
+        return Err(format!("{}: R is not a rotation", path.display()));
+    }
+    Ok(Extrinsic { r, t: Vec3::new(t[0], t[1], t[2]) })
+}
+
+/// `calibration/left.yaml` (ROS camera_info: image_width, image_height, camera_matrix.data,
+/// distortion_coefficients.data).
+pub fn read_camera_info(path: &Path) -> Result<CameraInfo, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    // OpenCV writes a `%YAML:1.0` directive YAML parsers reject.
+    let body: String = text.lines().filter(|l| !l.starts_with('%')).collect::<Vec<_>>().join("\n");
+    let y: serde_yaml::Value = serde_yaml::from_str(&body).map_err(|e| format!("{}: {e}", path.display()))?;
+    let num = |v: &serde_yaml::Value| v.as_f64().or_else(|| v.as_i64().map(|i| i as f64));
+    let list = |key: &str| -> Result<Vec<f64>, String> {
+        let data = y.get(key).and_then(|m| m.get("data")).and_then(|d| d.as_sequence()).ok_or_else(|| format!("{}: no `{key}.data`", path.display()))?;
+        data.iter().map(|v| num(v).ok_or_else(|| format!("{}: `{key}.data` holds a non-number", path.display()))).collect()
+    };
+    let size = |key: &str| y.get(key).and_then(num).filter(|v| *v >= 1.0).map(|v| v as u32).ok_or_else(|| format!("{}: no `{key}`", path.display()));
+    let k = list("camera_matrix")?;
+    let d = list("distortion_coefficients")?;
+    if k.len() != 9 || !(4..=5).contains(&d.len()) {
+        return Err(format!("{}: camera_matrix needs 9 numbers and distortion_coefficients 4 or 5", path.display()));
+    }
+    Ok(CameraInfo { resolution: [size("image_width")?, size("image_height")?], intrinsic: [k[0], k[4], k[2], k[5]], distortion: d })
+}

@@ -1,0 +1,243 @@
+//! KAIST Complex Urban sequences (urban38, urban39, ...) into what the estimator reads: a bag with
+//! IC-GVINS's topics (`/imu0` the Xsens MTi-300 in our body frame, `/gnss0` the VRS-RTK as NavSatFix
+//! with its std, `/cam0` the left camera debayered to mono8), `groundtruth.tum` (the IMU pose from
+//! `global_pose.csv` in local NED at the first fix) and `config.yaml` (the sequence's own calibration
+//! in IC-GVINS field names, the origin pinned to that fix). `icgvins kaist` is the command.
+pub mod files;
+pub mod frames;
+
+use self::files::{CameraInfo, Extrinsic};
+use self::frames::KaistFrames;
+use crate::anomaly::Anomalies;
+use crate::geo::utm::{to_utm, UtmZone};
+use crate::geo::{Geodetic, LocalFrame};
+use crate::geometry::{quat_to_xyzw, Mat3, Quat, Vec3};
+use crate::io::bag::BagWriter;
+use crate::io::ros_msgs::{self, Header, Image, Imu, NavSatFix};
+use crate::io::tum;
+use std::io::Write;
+use std::path::Path;
+
+pub struct Options {
+    /// Seconds after the first IMU sample to start from.
+    pub start: f64,
+    pub duration: Option<f64>,
+    pub images: bool,
+}
+
+pub struct Report {
+    pub imu: usize,
+    pub fixes: usize,
+    pub images: usize,
+    pub truth: usize,
+    pub duration: f64,
+    pub anomalies: Anomalies,
+}
+
+/// The GPS antenna is taken at the IMU when the sequence has no `Vehicle2VRS.txt`.
+fn lever_or_zero(root: &Path, frames: &KaistFrames) -> Result<Vec3, String> {
+    let path = root.join("calibration/Vehicle2VRS.txt");
+    if !path.exists() {
+        eprintln!("kaist: {} is missing; the antenna lever arm is set to zero", path.display());
+        return Ok(Vec3::zeros());
+    }
+    Ok(frames.in_body(&files::read_extrinsic(&path)?).1)
+}
+
+pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String> {
+    let mut anomalies = Anomalies::default();
+    let calib = root.join("calibration");
+    let imu_ext = files::read_extrinsic(&calib.join("Vehicle2IMU.txt"))?;
+    let imu = files::read_xsens(&root.join("sensor_data/xsens_imu.csv"), &mut anomalies)?;
+    let vrs = files::read_vrs(&root.join("sensor_data/vrs_gps.csv"), &mut anomalies)?;
+    let truth_rows = files::read_global_pose(&root.join("global_pose.csv"), &mut anomalies)?;
+    let t0 = imu[0].t + opts.start;
+    let t1 = opts.duration.map(|d| t0 + d).unwrap_or(f64::INFINITY);
+    let inside = |t: f64| t >= t0 && t <= t1;
+
+    // The world origin: the first usable fix in the span (fix state 0 has no position).
+    let fixes: Vec<&files::VrsFix> = vrs.iter().filter(|f| inside(f.t)).filter(|f| f.fix_state != 0 || { anomalies.record("kaist_gnss_no_fix", || format!("VRS row at t={} has no fix; skipped", f.t)); false }).collect();
+    let first = fixes.first().ok_or_else(|| format!("{}: no GPS fix between t={t0:.3} and t={t1:.3}", root.join("sensor_data/vrs_gps.csv").display()))?;
+    let origin = Geodetic::from_degrees(first.lat_deg, first.lon_deg, first.altitude);
+    let zone = UtmZone::of(first.lat_deg, first.lon_deg);
+    let (e, n) = to_utm(origin.lat, origin.lon, zone);
+    // The file's own UTM columns are on the grid the truth uses: they must agree with this zone.
+    if ((e - first.utm.0).powi(2) + (n - first.utm.1).powi(2)).sqrt() > 1.0 {
+        return Err(format!("the VRS UTM columns ({:.1}, {:.1}) are not zone {}'s ({e:.1}, {n:.1}) for lat {} lon {}; cannot place global_pose.csv", first.utm.0, first.utm.1, zone.number, first.lat_deg, first.lon_deg));
+    }
+    let frames = KaistFrames { imu: imu_ext, zone, world: LocalFrame::new(origin) };
+    let lever = lever_or_zero(root, &frames)?;
+
+    let camera = if opts.images { camera_setup(root, &frames, &mut anomalies)? } else { None };
+
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let mut bag = BagWriter::create(&out.join("kaist.bag"))?;
+    let imu_conn = bag.connection("/imu0", &ros_msgs::IMU);
+    let gnss_conn = bag.connection("/gnss0", &ros_msgs::NAVSATFIX);
+    let cam_conn = camera.as_ref().map(|_| bag.connection("/cam0", &ros_msgs::IMAGE));
+
+    // One time-ordered stream: IMU, fixes, images.
+    enum Ev {
+        Imu(usize),
+        Fix(usize),
+        Image(usize),
+    }
+    let mut events: Vec<(f64, u8, Ev)> = Vec::new();
+    events.extend(imu.iter().enumerate().filter(|(_, s)| inside(s.t)).map(|(i, s)| (s.t, 0, Ev::Imu(i))));
+    events.extend(fixes.iter().enumerate().map(|(i, f)| (f.t, 1, Ev::Fix(i))));
+    if let Some(c) = &camera {
+        events.extend(c.stamps.iter().enumerate().filter(|(_, s)| inside(s.0)).map(|(i, s)| (s.0, 2, Ev::Image(i))));
+    }
+    events.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+
+    let r_bi = frames.r_bi();
+    let (mut n_imu, mut n_fix, mut n_img) = (0usize, 0usize, 0usize);
+    let mut last_t = t0;
+    for (t, _, ev) in &events {
+        last_t = *t;
+        match ev {
+            Ev::Imu(i) => {
+                let s = &imu[*i];
+                let (w, f) = (r_bi * s.gyro, r_bi * s.accel);
+                let msg = Imu {
+                    header: Header { seq: n_imu as u32, stamp: s.t, frame_id: "imu".into() },
+                    orientation: [0.0, 0.0, 0.0, 1.0],
+                    orientation_covariance: [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                    angular_velocity: [w.x, w.y, w.z],
+                    angular_velocity_covariance: [0.0; 9],
+                    linear_acceleration: [f.x, f.y, f.z],
+                    linear_acceleration_covariance: [0.0; 9],
+                };
+                bag.write(imu_conn, s.t, &msg.serialize())?;
+                n_imu += 1;
+            }
+            Ev::Fix(i) => {
+                let f = fixes[*i];
+                // NavSatFix covariance is ENU: longitude std east, latitude std north.
+                let cov = [f.std.y.powi(2), 0.0, 0.0, 0.0, f.std.x.powi(2), 0.0, 0.0, 0.0, f.std.z.powi(2)];
+                // 4 RTK fixed and 5 float are ground-based augmentation; the rest plain fixes.
+                let status = if matches!(f.fix_state, 4 | 5) { 2 } else { 0 };
+                let msg = NavSatFix { header: Header { seq: n_fix as u32, stamp: f.t, frame_id: "gnss".into() }, status, service: 1, latitude: f.lat_deg, longitude: f.lon_deg, altitude: f.altitude, position_covariance: cov, position_covariance_type: 2 };
+                bag.write(gnss_conn, f.t, &msg.serialize())?;
+                n_fix += 1;
+            }
+            Ev::Image(i) => {
+                let (Some(c), Some(conn)) = (&camera, cam_conn) else { continue };
+                let (ts, name) = &c.stamps[*i];
+                let path = root.join("image/stereo_left").join(format!("{name}.png"));
+                match read_left_image(&path, c.info.resolution) {
+                    Ok(data) => {
+                        let [w, h] = c.info.resolution;
+                        let msg = Image { header: Header { seq: n_img as u32, stamp: *ts, frame_id: "cam0".into() }, height: h, width: w, encoding: "mono8".into(), is_bigendian: 0, step: w, data };
+                        bag.write(conn, *ts, &msg.serialize())?;
+                        n_img += 1;
+                    }
+                    Err(e) => anomalies.record("kaist_image_unreadable", || e),
+                }
+            }
+        }
+    }
+    bag.finish()?;
+
+    let gt_path = out.join("groundtruth.tum");
+    let mut gt = std::io::BufWriter::new(std::fs::File::create(&gt_path).map_err(|e| format!("cannot create {}: {e}", gt_path.display()))?);
+    writeln!(gt, "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the first GPS fix), from global_pose.csv").map_err(|e| e.to_string())?;
+    let mut n_truth = 0;
+    for v in truth_rows.iter().filter(|v| inside(v.t)) {
+        let (p, q) = frames.body_pose(v);
+        tum::write_pose(&mut gt, v.t, &p, &q).map_err(|e| e.to_string())?;
+        n_truth += 1;
+    }
+    gt.flush().map_err(|e| e.to_string())?;
+
+    let rate = imu_rate(&imu);
+    let text = config_text(&origin, rate, &lever, camera.as_ref());
+    std::fs::write(out.join("config.yaml"), text).map_err(|e| format!("cannot write config.yaml: {e}"))?;
+    Ok(Report { imu: n_imu, fixes: n_fix, images: n_img, truth: n_truth, duration: last_t - t0, anomalies })
+}
+
+struct CameraSetup {
+    info: CameraInfo,
+    r_bc: Mat3,
+    t_bc: Vec3,
+    stamps: Vec<(f64, String)>,
+}
+
+fn camera_setup(root: &Path, frames: &KaistFrames, anomalies: &mut Anomalies) -> Result<Option<CameraSetup>, String> {
+    let stamps_path = root.join("sensor_data/stereo_stamp.csv");
+    if !stamps_path.exists() {
+        eprintln!("kaist: {} is missing; converting without images", stamps_path.display());
+        return Ok(None);
+    }
+    let info = files::read_camera_info(&root.join("calibration/left.yaml"))?;
+    let cam: Extrinsic = files::read_extrinsic(&root.join("calibration/Vehicle2Stereo.txt"))?;
+    let (r_bc, t_bc) = frames.in_body(&cam);
+    Ok(Some(CameraSetup { info, r_bc, t_bc, stamps: files::read_stamps(&stamps_path, anomalies)? }))
+}
+
+/// The left image as mono8: KAIST stores the raw 8-bit Bayer mosaic as a one-channel PNG; an image
+/// already in colour (a user's own debayering) is converted to grey as it is.
+fn read_left_image(path: &Path, resolution: [u32; 2]) -> Result<Vec<u8>, String> {
+    let file = std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+    let dec = png::Decoder::new(std::io::BufReader::new(file));
+    let info = dec.read_info().map_err(|e| format!("{}: {e}", path.display()))?.info().clone();
+    let (w, h) = (info.width as usize, info.height as usize);
+    if [info.width, info.height] != resolution {
+        return Err(format!("{} is {w}x{h}, left.yaml says {}x{}", path.display(), resolution[0], resolution[1]));
+    }
+    let mosaic = info.color_type == png::ColorType::Grayscale && info.bit_depth == png::BitDepth::Eight;
+    if mosaic {
+        let grey = crate::io::png_image::read_gray_png(path)?;
+        Ok(crate::vision::bayer::bayer_to_gray(w, h, w, &grey.data))
+    } else {
+        Ok(crate::io::png_image::read_gray_png(path)?.data)
+    }
+}
+
+/// The median IMU rate (Hz): the Xsens runs at 100 Hz, but the file says what it was.
+fn imu_rate(imu: &[files::XsensSample]) -> f64 {
+    let mut dts: Vec<f64> = imu.windows(2).map(|w| w[1].t - w[0].t).filter(|d| *d > 0.0).collect();
+    if dts.is_empty() {
+        return 100.0;
+    }
+    dts.sort_by(f64::total_cmp);
+    (1.0 / dts[dts.len() / 2]).round()
+}
+
+fn config_text(origin: &Geodetic, rate: f64, lever: &Vec3, cam: Option<&CameraSetup>) -> String {
+    let list = |v: &[f64]| v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", ");
+    let mut s = format!(
+        "# KAIST Complex Urban sequence converted by `icgvins kaist`: the sequence's own calibration in\n\
+         # IC-GVINS field names. The IMU figures are the Xsens MTi-300 datasheet's (config/kaist.yaml).\n\
+         imudatarate: {rate}\n\
+         iswithearth: true\n\
+         # The world origin is the first fix the converter kept; groundtruth.tum is in NED at it.\n\
+         origin: [{}, {}, {}]\n\
+         antlever: [{}]\n\
+         imumodel:\n  arw: 0.6\n  vrw: 0.035\n  gbstd: 10.0\n  abstd: 15.0\n  corrtime: 1.0\n\
+         gnssthreshold: 20\n\
+         optimize_windows_size: 10\n\
+         optimize_num_iterations: 20\n\
+         imu_topic: /imu0\n\
+         gnss_topic: /gnss0\n\
+         image_topic: /cam0\n",
+        origin.lat.to_degrees(),
+        origin.lon.to_degrees(),
+        origin.h,
+        list(lever.as_slice())
+    );
+    if let Some(c) = cam {
+        let mut q = [0.0; 4];
+        quat_to_xyzw(&Quat::from_matrix(&c.r_bc), &mut q);
+        s += &format!(
+            "track_max_features: 200\ncam0:\n  intrinsic: [{}]\n  distortion: [{}]\n  resolution: [{}, {}]\n  q_b_c: [{}]\n  t_b_c: [{}]\n  td_b_c: 0.0\n",
+            list(&c.info.intrinsic),
+            list(&c.info.distortion),
+            c.info.resolution[0],
+            c.info.resolution[1],
+            list(&q),
+            list(c.t_bc.as_slice())
+        );
+    }
+    s
+}
