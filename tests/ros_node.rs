@@ -16,6 +16,10 @@ fn ate(gt: &Path, est: &Path) -> f64 {
     icgvins::eval::evaluate(&gt, &est, icgvins::eval::Alignment::None).unwrap().ate_m
 }
 
+/// The ROS tests run one at a time: a live node sharing two cores with another would measure the
+/// machine, not the node.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn sigint(child: &std::process::Child) {
     let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
 }
@@ -31,8 +35,43 @@ fn wait_for(child: &mut std::process::Child, secs: u64) -> Option<std::process::
     None
 }
 
+/// Starts a master and `icgvins ros`, plays the bag into it, stops the node with SIGINT and checks it
+/// stopped cleanly; returns the number of odometry messages `rostopic echo` recorded (when `echo`).
+fn play_live(cfg: &Path, bag: &Path, mode: &str, live: &Path, port: u16, echo: bool) -> usize {
+    let master = RosMaster::start(port);
+    let env = master.env.clone();
+    let mut node = Command::new(bin()).args(["ros", "--mode", mode, "--config"]).arg(cfg).arg("--out").arg(live).envs(env.clone()).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
+    let odom_path = live.with_extension("odometry.csv");
+    let mut recorder = echo.then(|| {
+        let odom_csv = std::fs::File::create(&odom_path).unwrap();
+        Command::new("rostopic").args(["echo", "-p", "/icgvins/odometry"]).envs(env.clone()).stdin(Stdio::null()).stdout(odom_csv).stderr(Stdio::null()).spawn().unwrap()
+    });
+    // The node and the recorder register with the master before the data starts.
+    std::thread::sleep(Duration::from_secs(3));
+    let play = Command::new("rosbag").args(["play", "-q"]).arg(bag).envs(env.clone()).stdin(Stdio::null()).output().unwrap();
+    assert!(play.status.success(), "{}", String::from_utf8_lossy(&play.stderr));
+    std::thread::sleep(Duration::from_secs(2));
+    sigint(&node);
+    let status = wait_for(&mut node, 20);
+    if let Some(r) = recorder.as_mut() {
+        sigint(r);
+        wait_for(r, 10);
+    }
+    let mut err = String::new();
+    use std::io::Read;
+    let _ = node.stderr.take().map(|mut e| e.read_to_string(&mut err));
+    drop(master);
+    assert!(status.map(|s| s.success()).unwrap_or(false), "the node did not stop cleanly on SIGINT: {status:?}\n{err}");
+    if echo {
+        std::fs::read_to_string(&odom_path).unwrap().lines().skip(1).count()
+    } else {
+        0
+    }
+}
+
 #[test]
 fn live_node_follows_rosbag_play_and_shuts_down_cleanly() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     if !common::tool_available("roscore", "--help") {
         return;
     }
@@ -44,26 +83,8 @@ fn live_node_follows_rosbag_play_and_shuts_down_cleanly() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let replay_ate = ate(&dir.join("groundtruth.tum"), &dir.join("replay/trajectory.tum"));
 
-    let master = RosMaster::start(11500 + (std::process::id() % 400) as u16);
-    let env = master.env.clone();
     let live = dir.join("live");
-    let mut node = Command::new(bin()).args(["ros", "--mode", "gins", "--config"]).arg(&cfg).arg("--out").arg(&live).envs(env.clone()).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
-    let odom_csv = std::fs::File::create(dir.join("odometry.csv")).unwrap();
-    let mut echo = Command::new("rostopic").args(["echo", "-p", "/icgvins/odometry"]).envs(env.clone()).stdin(Stdio::null()).stdout(odom_csv).stderr(Stdio::null()).spawn().unwrap();
-    // The node and the recorder register with the master before the data starts.
-    std::thread::sleep(Duration::from_secs(3));
-    let play = Command::new("rosbag").args(["play", "-q"]).arg(&bag).envs(env.clone()).stdin(Stdio::null()).output().unwrap();
-    assert!(play.status.success(), "{}", String::from_utf8_lossy(&play.stderr));
-    std::thread::sleep(Duration::from_secs(2));
-    sigint(&node);
-    let status = wait_for(&mut node, 20);
-    sigint(&echo);
-    wait_for(&mut echo, 10);
-    let mut err = String::new();
-    use std::io::Read;
-    let _ = node.stderr.take().map(|mut e| e.read_to_string(&mut err));
-    drop(master);
-    assert!(status.map(|s| s.success()).unwrap_or(false), "the node did not stop cleanly on SIGINT: {status:?}\n{err}");
+    let odom_n = play_live(&cfg, &bag, "gins", &live, 11500 + (std::process::id() % 400) as u16, true);
 
     // Every output file is complete: the summary counts every message of the bag.
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(live.join("summary.json")).unwrap()).unwrap();
@@ -74,15 +95,41 @@ fn live_node_follows_rosbag_play_and_shuts_down_cleanly() {
     let poses = traj.lines().filter(|l| !l.starts_with('#')).count();
     let live_ate = ate(&dir.join("groundtruth.tum"), &live.join("trajectory.tum"));
     // Odometry at the IMU rate: one message per real-time pose.
-    let odom = std::fs::read_to_string(dir.join("odometry.csv")).unwrap();
-    let odom_n = odom.lines().skip(1).count();
     println!("replay ATE {replay_ate:.4} m, live ATE {live_ate:.4} m; {poses} real-time poses, {odom_n} odometry messages");
     assert!(live_ate <= 2.0 * replay_ate.max(0.01), "live ATE {live_ate} vs replay {replay_ate}");
     assert!(odom_n as f64 >= 0.95 * poses as f64 && poses > 5000, "{odom_n} odometry messages for {poses} poses");
 }
 
+/// The whole real-time pipeline live: camera images through ROS into the front end and the window.
+#[test]
+fn live_gvins_node_tracks_the_camera_through_ros() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    if !common::tool_available("roscore", "--help") || common::data_file("euroc_v101/mav0/cam0/data").is_none() {
+        return;
+    }
+    let dir = out_dir("ros_live_gvins");
+    let o = Command::new(bin()).args(["sim", "--scenario", "urban", "--duration", "30", "--seed", "2", "--out"]).arg(&dir).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (cfg, bag) = (dir.join("config.yaml"), dir.join("sequence.bag"));
+    let o = Command::new(bin()).args(["run", "--mode", "gvins", "--config"]).arg(&cfg).arg("--bag").arg(&bag).arg("--out").arg(dir.join("replay")).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let replay_ate = ate(&dir.join("groundtruth.tum"), &dir.join("replay/trajectory.tum"));
+    let live = dir.join("live");
+    play_live(&cfg, &bag, "gvins", &live, 11900 + (std::process::id() % 40) as u16, false);
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(live.join("summary.json")).unwrap()).unwrap();
+    let live_ate = ate(&dir.join("groundtruth.tum"), &live.join("trajectory.tum"));
+    println!("urban 30 s gvins: replay ATE {replay_ate:.4} m, live ATE {live_ate:.4} m; live summary {s}");
+    // 10 Hz for 30 s: every image arrives (a frame the front end could not keep up with is counted
+    // as dropped, not lost), keyframes carry landmarks.
+    let frames = s["frames"].as_u64().unwrap() + s["dropped_frames"].as_u64().unwrap();
+    assert!(frames >= 295, "{s}");
+    assert!(s["keyframes"].as_u64().unwrap() > 100 && s["landmarks_per_keyframe"]["mean"].as_f64().unwrap() > 20.0, "{s}");
+    assert!(live_ate <= 2.0 * replay_ate.max(0.01), "live ATE {live_ate} vs replay {replay_ate}");
+}
+
 #[test]
 fn roslaunch_starts_the_node_with_a_config() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     if !common::tool_available("roslaunch", "--help") {
         return;
     }
