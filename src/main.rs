@@ -59,6 +59,12 @@ enum Cmd {
         /// with; the default is as fast as possible and deterministic.
         #[arg(long)]
         realtime: bool,
+        /// Ground truth (TUM or EuRoC ASL): prints the real-time output's ATE/ARE (SE3-aligned).
+        #[arg(long)]
+        gt: Option<PathBuf>,
+        /// With --gt: an SVG of the trajectory against the truth and the error over time.
+        #[arg(long, requires = "gt")]
+        plot: Option<PathBuf>,
     },
     /// Simulate a sequence: sequence.bag (IMU, GNSS, rendered camera images), groundtruth.tum, config.yaml.
     Sim {
@@ -147,6 +153,16 @@ enum Cmd {
     },
 }
 
+/// Where the time of a run went, one row a stage.
+fn timing_table(s: &icgvins::pipeline::summary::Summary) -> String {
+    let ms = |v: Option<f64>| v.map(|x| format!("{x:9.2}")).unwrap_or_else(|| format!("{:>9}", "-"));
+    let mut t = format!("{:<22}{:>9}{:>9}{:>9}\n", "stage", "median", "p95", "count");
+    t += &format!("{:<22}{}{}{:>9}\n", "front end (ms/frame)", ms(s.frontend_ms.median), ms(s.frontend_ms.p95), s.frames);
+    t += &format!("{:<22}{}{}{:>9}\n", "FGO (ms/node)", ms(s.fgo_ms.median), ms(s.fgo_ms.p95), s.keyframes);
+    t += &format!("{:<22}{:>9.2} s for {:.1} s of data: {:.1}x real time, {} frames dropped\n", "wall", s.wall_s, s.data_s, s.data_s / s.wall_s.max(1e-9), s.dropped_frames);
+    t
+}
+
 /// The mode asked for, else gvins when there is a camera to use, else gins.
 fn mode_of(arg: Option<ModeArg>, camera: bool) -> Mode {
     match arg {
@@ -160,7 +176,7 @@ fn mode_of(arg: Option<ModeArg>, camera: bool) -> Mode {
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.cmd {
-        Cmd::Run { config, bag, imu, gnss, out, mode, realtime } => {
+        Cmd::Run { config, bag, imu, gnss, out, mode, realtime, gt, plot } => {
             let cfg = Config::load(&config)?;
             let mode = mode_of(mode, cfg.cam0.is_some() && bag.is_some());
             let s = match (bag, imu, gnss) {
@@ -182,6 +198,20 @@ fn run(cli: Cli) -> Result<(), String> {
             );
             if !s.anomalies.is_empty() {
                 println!("anomalies: {:?}", s.anomalies);
+            }
+            print!("{}", timing_table(&s));
+            if let Some(gt) = gt {
+                let reference = eval::read_trajectory(&gt)?;
+                let estimate = eval::read_trajectory(&out.join("trajectory.tum"))?;
+                let m = eval::evaluate(&reference, &estimate, Alignment::Se3)?;
+                println!("against {}: ATE {:.4} m  ARE {:.4} deg ({} poses, SE3-aligned)", gt.display(), m.ate_m, m.are_deg, m.pairs);
+                if let Some(w) = &m.warning {
+                    eprintln!("warning: {w}");
+                }
+                if let Some(p) = plot {
+                    std::fs::write(&p, eval::plot_svg(&reference, &estimate, Alignment::Se3)?).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+                    println!("plot: {}", p.display());
+                }
             }
             Ok(())
         }

@@ -3,6 +3,7 @@
 pub mod camera_feed;
 pub mod frontend_sim;
 pub mod outputs;
+pub mod progress;
 pub mod replay;
 pub mod summary;
 pub mod visual;

@@ -120,6 +120,8 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
     let mut last_status = String::new();
     let t0 = imu.iter().map(|r| r.t()).find(|t| t.is_finite()).unwrap_or(0.0);
     let pace = Instant::now();
+    let t_end = imu.iter().rev().map(|r| r.t()).find(|t| t.is_finite()).unwrap_or(t0);
+    let mut progress = super::progress::Progress::new(t0, t_end);
     for raw in imu {
         if realtime {
             // At the data's pace: wait until the wall clock reaches this sample's time.
@@ -142,7 +144,9 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
             last_status = nav.init_status().to_string();
         }
         drain(&mut nav, &mut outputs)?;
+        progress.update(raw.t(), outputs.keyframe_count);
     }
+    progress.finish();
     let (frames, frontend_ms, dropped) = finish_run(&mut nav, vis, &mut outputs, out)?;
     if !nav.initialized() {
         eprintln!("warning: the initialization did not complete: {last_status}");
