@@ -27,6 +27,16 @@ PY
     $bin eval --gt "$out/$s/groundtruth.tum" --est "$out/$s/$m/trajectory.tum"
   done
 done
+# The hard conditions (scenario robot-hard: 13 mg accelerometer turn-on bias, slow start, fixes off
+# the frames): gvins, and the final bias estimates against the simulated ones.
+h=$out/robot-hard
+[[ -f $h/sequence.bag ]] || $bin sim --scenario robot-hard --duration 300 --seed "$seed" --out "$h"
+$bin run --config "$h/config.yaml" --bag "$h/sequence.bag" --mode gvins --out "$h/gvins" 2>/dev/null | grep -E 'initialized|wall'
+printf '== robot-hard gvins: '
+$bin eval --gt "$h/groundtruth.tum" --est "$h/gvins/trajectory.tum"
+echo "   final biases (t, gyro deg/h xyz, accel mGal xyz): estimate / truth"
+tail -1 "$h/gvins/imu_err.txt"
+tail -1 "$h/groundtruth_biases.txt"
 # Ablations on `robot` with 30 features, as the paper's Tables III and IV (vins and gvins): the full
 # system, without Earth-rotation compensation (-E), without INS aiding of the tracking (-I) and
 # without the strict outlier culling (-O).

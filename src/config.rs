@@ -185,14 +185,18 @@ impl Default for CalibrationStd {
 pub struct GnssConfig {
     /// Chi-square threshold of the outlier test (3 dof, 95 %).
     pub chi2: f64,
-    /// A fix this far (m) from the INS prediction with a std claiming far better is counted as a jump
-    /// (it still enters, reweighted by the chi-square test).
+    /// A fix this far (m) from the INS prediction with a std claiming far better is a jump.
     pub jump_threshold: f64,
+    /// A jump within this many seconds of the last fix that agreed with the prediction enters
+    /// down-weighted to the chi-square threshold (the window would otherwise follow it before the
+    /// test could see it); later than that the prediction itself may have drifted (an outage), and
+    /// the fix enters as it is.
+    pub jump_window_s: f64,
 }
 
 impl Default for GnssConfig {
     fn default() -> Self {
-        Self { chi2: 7.815, jump_threshold: 10.0 }
+        Self { chi2: 7.815, jump_threshold: 10.0, jump_window_s: 5.0 }
     }
 }
 

@@ -42,6 +42,16 @@ const ALIGNED_YAW_PRIOR: f64 = 1.0;
 /// The position std (m) of the first node's prior after an alignment.
 const ALIGNED_POSITION_PRIOR: f64 = 10.0;
 
+/// Stationary samples kept to be taken back (s).
+const STILL_KEPT_S: f64 = 30.0;
+/// A fix this far (m, and 6 of its std) from the first one taken at rest shows motion the IMU did not
+/// (a smooth, slow start on a straight has no vibration or turn to show).
+const GNSS_MOTION_M: f64 = 0.3;
+/// Velocity std (m/s) at the start of a motion the GNSS found: up to creeping speed.
+const CREEP_STD_V: f64 = 0.2;
+/// Velocity std (m/s) of a start from rest.
+const STATIC_STD_V: f64 = 0.05;
+
 /// Sliding zero-velocity detector over the IMU rates.
 struct StaticDetector {
     window: f64,
@@ -107,6 +117,15 @@ struct Aligning {
     std_v0: f64,
 }
 
+impl Aligning {
+    /// A fix taken at the INS's current time: a pair for the alignment and a node for the batch.
+    fn record(&mut self, fix: &GnssFix, lever_b: &Vec3) {
+        let s = self.ins.state;
+        self.pairs.push((fix.t - self.t_start, s.p_wb + s.q_wb * lever_b, fix.p_w, fix.std.amax()));
+        self.nodes.push((s, Some(*fix)));
+    }
+}
+
 pub struct Initializer {
     cfg: InitConfig,
     noise: ImuErrorModel,
@@ -116,6 +135,9 @@ pub struct Initializer {
     /// Samples of the current detection window that are not yet counted as stationary.
     pending: Vec<ImuSample>,
     static_fixes: Vec<GnssFix>,
+    /// The last `STILL_KEPT_S` of samples counted as stationary, to take back if the GNSS shows the
+    /// platform was in fact moving.
+    still: VecDeque<ImuSample>,
     aligning: Option<Aligning>,
     first_fix_t: Option<f64>,
     last_status: String,
@@ -132,6 +154,7 @@ impl Initializer {
             sums: StaticSums::default(),
             pending: Vec::new(),
             static_fixes: Vec::new(),
+            still: VecDeque::new(),
             aligning: None,
             first_fix_t: None,
             last_status: String::new(),
@@ -162,6 +185,10 @@ impl Initializer {
                 self.sums.dvel += p.dvel;
                 self.sums.time += p.dt;
                 self.sums.t_end = p.t;
+                self.still.push_back(p);
+            }
+            while self.still.front().map(|f| s.t - f.t > STILL_KEPT_S).unwrap_or(false) {
+                self.still.pop_front();
             }
             self.last_status = format!("stationary for {:.1} s; waiting for motion", self.sums.time);
             return;
@@ -172,7 +199,8 @@ impl Initializer {
             if let Some(e) = earth {
                 // Motion began inside the current window: start the yaw-free INS at the end of the
                 // stationary period and run it through the window's samples.
-                self.start_aligning(e, true);
+                let replay: Vec<ImuSample> = self.detector.samples.iter().filter(|p| p.t > self.sums.t_end).copied().collect();
+                self.start_aligning(e, true, replay, &[]);
             } else {
                 self.last_status = "moving, but no GNSS fix yet to place the world origin".into();
             }
@@ -182,12 +210,51 @@ impl Initializer {
         if let (Some(e), Some(t0)) = (earth, self.first_fix_t) {
             if s.t - t0 > self.cfg.static_timeout {
                 eprintln!("initialization: no stationary period within {:.0} s; levelling on the mean specific force while moving", self.cfg.static_timeout);
-                self.start_aligning(e, false);
+                let replay: Vec<ImuSample> = self.detector.samples.iter().copied().collect();
+                self.start_aligning(e, false, replay, &[]);
             }
         }
     }
 
-    fn start_aligning(&mut self, earth: &EarthModel, from_static: bool) {
+    /// When a fix taken "at rest" is far from the first: the time of the last fix still near it.
+    fn moving_by_gnss(&self, fix: &GnssFix) -> Option<f64> {
+        let first = self.static_fixes.first()?;
+        let sigma = fix.std.x.max(fix.std.y).max(first.std.x.max(first.std.y));
+        if (fix.p_w - first.p_w).xy().norm() <= GNSS_MOTION_M.max(6.0 * sigma) {
+            return None;
+        }
+        // Two fixes at rest differ by sqrt(2) sigma per axis.
+        let near = (3.0 * std::f64::consts::SQRT_2 * sigma).max(0.05);
+        self.static_fixes.iter().rev().find(|f| (f.p_w - first.p_w).xy().norm() <= near).map(|f| f.t)
+    }
+
+    /// The GNSS shows motion since `t_still` that the IMU took for rest: its samples and fixes since
+    /// then leave the stationary period and start the yaw-free INS there.
+    fn start_after_creep(&mut self, t_still: f64, earth: &EarthModel) {
+        let mut replay = Vec::new();
+        while self.still.back().map(|b| b.t > t_still).unwrap_or(false) {
+            if let Some(b) = self.still.pop_back() {
+                self.sums.dtheta -= b.dtheta;
+                self.sums.dvel -= b.dvel;
+                self.sums.time -= b.dt;
+                replay.push(b);
+            }
+        }
+        replay.reverse();
+        self.sums.t_end = self.still.back().map(|b| b.t).unwrap_or(t_still);
+        let moving: Vec<GnssFix> = self.static_fixes.iter().filter(|f| f.t > self.sums.t_end).copied().collect();
+        self.static_fixes.retain(|f| f.t <= self.sums.t_end);
+        eprintln!("initialization: the GNSS moved while the IMU looked still; the stationary period ends at t={:.2}, {:.1} s back", self.sums.t_end, moving.last().map(|f| f.t - self.sums.t_end).unwrap_or(0.0));
+        let from_static = self.sums.time >= self.cfg.zupt_window;
+        self.start_aligning(earth, from_static, replay, &moving);
+        if let Some(a) = self.aligning.as_mut() {
+            a.std_v0 = a.std_v0.max(CREEP_STD_V);
+        }
+    }
+
+    /// The yaw-free INS from the end of the stationary period (or levelled while moving), run through
+    /// `replay`; `moving` are fixes taken during those samples (the last one is fed by the caller).
+    fn start_aligning(&mut self, earth: &EarthModel, from_static: bool, replay: Vec<ImuSample>, moving: &[GnssFix]) {
         let (f_mean, gyro_mean, t_start, static_time) = if from_static {
             (self.sums.dvel / self.sums.time, Some(self.sums.dtheta / self.sums.time), self.sums.t_end, self.sums.time)
         } else {
@@ -205,37 +272,48 @@ impl Initializer {
         let w_ie = earth.earth_rate();
         let bg = gyro_mean.map(|g| g - q_level.inverse() * Vec3::new(0.0, 0.0, w_ie.z)).unwrap_or_else(Vec3::zeros);
         let state = NavState { t: t_start, p_wb: Vec3::zeros(), q_wb: q_level, v_wb: Vec3::zeros(), bg, ba };
-        let mut ins = Ins::new(earth.clone(), state);
+        let ins = Ins::new(earth.clone(), state);
         let mut pairs: Vec<(f64, Vec3, Vec3, f64)> = Vec::new();
         // Fixes taken at rest pair with the INS at rest.
         for f in &self.static_fixes {
             pairs.push((0.0, q_level * self.lever_b, f.p_w, f.std.amax()));
         }
         let nodes = vec![(state, None)];
-        let replay: Vec<ImuSample> = self.detector.samples.iter().filter(|p| p.t > t_start).copied().collect();
-        for p in &replay {
-            ins.propagate(p);
-        }
         // Moving starts do not know their velocity: a loose prior lets the batch find it.
-        let std_v0 = if from_static { 0.05 } else { 5.0 };
-        self.aligning = Some(Aligning { ins, q_start: q_level, t_start, gyro_mean, static_time, pairs, nodes, samples: replay, std_v0 });
+        let std_v0 = if from_static { STATIC_STD_V } else { 5.0 };
+        let mut a = Aligning { ins, q_start: q_level, t_start, gyro_mean, static_time, pairs, nodes, samples: Vec::new(), std_v0 };
+        // Fixes during the replay, except the newest (at the last sample), pair as they are passed.
+        let mut fixes = moving.iter().filter(|f| f.t > t_start).peekable();
+        let last = replay.last().map(|p| p.t).unwrap_or(t_start);
+        for p in replay.iter().filter(|p| p.t > t_start) {
+            while let Some(f) = fixes.next_if(|f| f.t < p.t - 1e-9 && f.t < last - 1e-9) {
+                a.record(f, &self.lever_b);
+            }
+            a.ins.propagate(p);
+            a.samples.push(*p);
+        }
+        self.aligning = Some(a);
         self.last_status = "moving; waiting for the GNSS to fix the heading".into();
     }
 
     /// Feeds a fix taken at the time of the last IMU sample. Returns the result once the heading is known.
     pub fn feed_gnss(&mut self, fix: &GnssFix, earth: &EarthModel) -> Option<InitResult> {
         self.first_fix_t.get_or_insert(fix.t);
-        let Some(a) = self.aligning.as_mut() else {
-            if self.sums.time > 0.0 && self.detector.full() {
-                self.static_fixes.push(*fix);
-                self.static_fixes.retain(|f| fix.t - f.t < 10.0);
+        if self.aligning.is_none() {
+            if !(self.sums.time > 0.0 && self.detector.full()) {
+                return None;
             }
-            return None;
-        };
+            self.static_fixes.push(*fix);
+            let t_still = self.moving_by_gnss(fix);
+            self.static_fixes.retain(|f| fix.t - f.t < 10.0);
+            match t_still {
+                Some(t) => self.start_after_creep(t, earth),
+                None => return None,
+            }
+        }
+        let a = self.aligning.as_mut()?;
         let s = a.ins.state;
-        let tau = fix.t - a.t_start;
-        a.pairs.push((tau, s.p_wb + s.q_wb * self.lever_b, fix.p_w, fix.std.amax()));
-        a.nodes.push((s, Some(*fix)));
+        a.record(fix, &self.lever_b);
         let (yaw, std_yaw, std_p, method) = match self.cfg.heading {
             HeadingSource::Velocity => {
                 let (yaw, std_yaw) = velocity_heading(&a.pairs, self.cfg.min_speed, &mut self.last_status)?;
@@ -265,8 +343,22 @@ impl Initializer {
             None => s.bg,
         };
         let aligned = |n: &NavState| NavState { t: n.t, p_wb: rz * n.p_wb + t, q_wb: rz * n.q_wb, v_wb: rz * n.v_wb, bg, ba: n.ba };
-        let nodes: Vec<(NavState, Option<GnssFix>)> = a.nodes.iter().map(|(n, f)| (aligned(n), *f)).collect();
-        let state = aligned(&s);
+        let mut nodes: Vec<(NavState, Option<GnssFix>)> = a.nodes.iter().map(|(n, f)| (aligned(n), *f)).collect();
+        let mut state = aligned(&s);
+        if a.std_v0 > STATIC_STD_V {
+            // Not started from rest: the INS began with no velocity. The fixes give the start velocity
+            // (and offset) it lacked; the batch then starts from a trajectory that matches them.
+            if let Some((d0, v0)) = start_velocity_fit(&nodes, &self.lever_b, a.t_start) {
+                for (n, _) in nodes.iter_mut() {
+                    let tau = n.t - a.t_start;
+                    n.p_wb += d0 + v0 * tau;
+                    n.v_wb += v0;
+                }
+                let tau = state.t - a.t_start;
+                state.p_wb += d0 + v0 * tau;
+                state.v_wb += v0;
+            }
+        }
         let g = normal_gravity(earth.frame.origin.lat, earth.frame.origin.h);
         // Tilt after levelling is the horizontal accelerometer bias over g (not a fixed 0.5 deg).
         let std_ba = self.noise.ab_std.max(self.cfg.accel_bias_prior * 1e-5);
@@ -290,6 +382,33 @@ impl Initializer {
     }
 }
 
+/// The offset and start velocity (world frame) that best carry the INS antenna positions of `nodes`
+/// onto their fixes, weighted by the fixes' std: `fix - ins = d0 + v0 (t - t0)`.
+fn start_velocity_fit(nodes: &[(NavState, Option<GnssFix>)], lever_b: &Vec3, t0: f64) -> Option<(Vec3, Vec3)> {
+    let (mut s, mut st, mut stt) = (0.0, 0.0, 0.0);
+    let (mut sd, mut std_) = (Vec3::zeros(), Vec3::zeros());
+    let mut n = 0;
+    for (node, fix) in nodes {
+        let Some(f) = fix else { continue };
+        let w = 1.0 / f.std.amax().max(1e-3).powi(2);
+        let tau = node.t - t0;
+        let d = f.p_w - (node.p_wb + node.q_wb * lever_b);
+        s += w;
+        st += w * tau;
+        stt += w * tau * tau;
+        sd += d * w;
+        std_ += d * (w * tau);
+        n += 1;
+    }
+    let det = s * stt - st * st;
+    if n < 2 || det.abs() < 1e-12 {
+        return None;
+    }
+    let v0 = (std_ * s - sd * st) / det;
+    let d0 = (sd - v0 * st) / s;
+    Some((d0, v0))
+}
+
 /// Heading from the GNSS velocity against the yaw-free INS velocity over the last second.
 fn velocity_heading(pairs: &[(f64, Vec3, Vec3, f64)], min_speed: f64, status: &mut String) -> Option<(f64, f64)> {
     let last = pairs.last()?;
@@ -302,6 +421,7 @@ fn velocity_heading(pairs: &[(f64, Vec3, Vec3, f64)], min_speed: f64, status: &m
         return None;
     }
     let yaw = vg.y.atan2(vg.x) - vi.y.atan2(vi.x);
+    if std::env::var("INITDBG").is_ok() { eprintln!("vh: dt {dt:.2} vg {:?} vi {:?} yaw {:.2} n {}", vg, vi, yaw.to_degrees(), pairs.len()); }
     let std_v = 2.0f64.sqrt() * last.3.max(prev.3) / dt;
     Some((yaw, (std_v / vg.xy().norm()).atan()))
 }

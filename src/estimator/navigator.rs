@@ -58,6 +58,9 @@ pub struct Navigator {
     node_max_interval: f64,
     gnss_threshold: f64,
     jump_threshold: f64,
+    jump_window_s: f64,
+    /// The last fix that agreed with the INS prediction.
+    last_consistent_fix_t: Option<f64>,
     gnss_until: Option<f64>,
     earth: Option<EarthModel>,
     pending: VecDeque<GnssFix>,
@@ -117,6 +120,8 @@ impl Navigator {
             node_max_interval: cfg.node_max_interval,
             gnss_threshold: cfg.gnssthreshold,
             jump_threshold: cfg.gnss.jump_threshold,
+            jump_window_s: cfg.gnss.jump_window_s,
+            last_consistent_fix_t: None,
             gnss_until: cfg.isusegnssoutage.then_some(cfg.gnssoutagetime),
             earth,
             pending: VecDeque::new(),
@@ -380,7 +385,7 @@ impl Navigator {
         self.last_imu = Some(*s);
         let due = self.run.as_ref().map(|r| s.t - r.last_node_t >= self.node_max_interval).unwrap_or(false);
         if due {
-            self.add_node(None);
+            self.add_node_with(None, None);
         }
     }
 
@@ -392,15 +397,27 @@ impl Navigator {
             }
             return;
         }
+        let mut inflation = 1.0;
         if let Some(r) = &self.run {
             let s = r.ins.state;
             let predicted = s.p_wb + s.q_wb * self.lever_b;
             let d = (fix.p_w - predicted).norm();
             if d > self.jump_threshold && d > 10.0 * fix.std.max() {
-                self.anomalies.record("gnss_jump", || format!("GNSS fix at t={} is {d:.1} m from the INS prediction (std {:.2} m); reweighted", fix.t, fix.std.max()));
+                let recent = self.last_consistent_fix_t.map(|t| fix.t - t <= self.jump_window_s).unwrap_or(false);
+                if recent {
+                    // Enters at the chi-square threshold: too weak to drag the window along, and the
+                    // test after the solve gives it its weight back if the estimate comes to agree.
+                    inflation = d / (fix.std.max() * self.window_cfg.gnss_test.chi2.sqrt());
+                    self.anomalies.record("gnss_jump", || format!("GNSS fix at t={} is {d:.1} m from the INS prediction (std {:.2} m); down-weighted", fix.t, fix.std.max()));
+                } else {
+                    self.anomalies.record("gnss_jump_after_gap", || format!("GNSS fix at t={} is {d:.1} m from the INS prediction, {:.0} s after the last consistent fix; taken as it is", fix.t, self.last_consistent_fix_t.map(|t| fix.t - t).unwrap_or(f64::INFINITY)));
+                }
             }
         }
-        self.add_node(Some(*fix));
+        if inflation == 1.0 {
+            self.last_consistent_fix_t = Some(fix.t);
+        }
+        self.add_node_with(Some((*fix, inflation)), None);
     }
 
     fn new_preintegration(&self, earth: &EarthModel, node: &NavState) -> Preintegration {
@@ -487,11 +504,8 @@ impl Navigator {
         eprintln!("initialized at t={:.3} by {} over {} nodes", res.state.t, res.method, res.nodes.len());
     }
 
-    fn add_node(&mut self, gnss: Option<GnssFix>) {
-        self.add_node_with(gnss, None);
-    }
-
-    fn add_node_with(&mut self, gnss: Option<GnssFix>, visual: Option<(VisualFrame, &[crate::frontend::NewLandmark])>) {
+    /// A node now, with a fix (and the std inflation it enters with) and/or a keyframe.
+    fn add_node_with(&mut self, gnss: Option<(GnssFix, f64)>, visual: Option<(VisualFrame, &[crate::frontend::NewLandmark])>) {
         let Some(earth) = self.earth.clone() else { return };
         let Some(r) = self.run.as_mut() else { return };
         let state = r.ins.state;
@@ -501,8 +515,9 @@ impl Navigator {
             // inserted): the fix joins that node instead of being lost.
             r.pre = pre;
             let mut attached = false;
-            if let Some(fix) = gnss {
+            if let Some((fix, inflation)) = gnss {
                 if r.window.attach_gnss(fix) {
+                    r.window.inflate_newest_gnss(inflation);
                     self.gnss_used += 1;
                     attached = true;
                 }
@@ -521,9 +536,12 @@ impl Navigator {
             return;
         }
         if let Some(rv) = r.rivals.as_mut() {
-            rv.step(&pre, gnss, self.window_cfg.iterations);
+            rv.step(&pre, gnss.map(|g| g.0), self.window_cfg.iterations);
         }
-        r.window.push(&state, Some(pre), gnss);
+        r.window.push(&state, Some(pre), gnss.map(|g| g.0));
+        if let Some((_, inflation)) = gnss {
+            r.window.inflate_newest_gnss(inflation);
+        }
         if let Some((frame, landmarks)) = visual {
             r.window.attach_visual(frame);
             for l in landmarks {

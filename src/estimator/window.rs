@@ -97,6 +97,13 @@ impl SlidingWindow {
         id
     }
 
+    /// Sets the std inflation of the newest node's fix (a fix known to be suspect before any solve).
+    pub fn inflate_newest_gnss(&mut self, inflation: f64) {
+        if let Some(g) = self.nodes.back_mut().and_then(|n| n.gnss.as_mut()) {
+            g.inflation = inflation;
+        }
+    }
+
     /// Attaches a fix to the newest node when it has none (a fix at a node's own epoch).
     pub fn attach_gnss(&mut self, fix: GnssFix) -> bool {
         match self.nodes.back_mut() {

@@ -3,6 +3,7 @@
 pub mod bag;
 pub mod euroc;
 pub mod i2nav;
+pub mod imu_err;
 pub mod kaist;
 pub mod nav;
 pub mod png_image;

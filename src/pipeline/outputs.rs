@@ -1,5 +1,6 @@
 //! The run's output files in `--out DIR`: `trajectory.tum` (real-time INS at IMU rate),
-//! `keyframes.tum` (each window node's final estimate), `gvins.nav` (IC-GVINS nav format).
+//! `keyframes.tum` (each window node's final estimate), `gvins.nav` (IC-GVINS nav format),
+//! `imu_err.txt` (each node's final IMU biases, IC-GVINS's IMU_ERR in text).
 use crate::estimator::state::Node;
 use crate::geo::LocalFrame;
 use crate::imu::NavState;
@@ -12,6 +13,7 @@ pub struct Outputs {
     trajectory: BufWriter<File>,
     keyframes: BufWriter<File>,
     nav: BufWriter<File>,
+    imu_err: BufWriter<File>,
     pub realtime_count: usize,
     pub keyframe_count: usize,
 }
@@ -27,10 +29,12 @@ impl Outputs {
         let mut trajectory = create(dir, "trajectory.tum")?;
         let mut keyframes = create(dir, "keyframes.tum")?;
         let nav = create(dir, "gvins.nav")?;
+        let mut imu_err = create(dir, "imu_err.txt")?;
+        writeln!(imu_err, "# t bg_x bg_y bg_z [deg/h] ba_x ba_y ba_z [mGal]: each node's final IMU bias estimate (body frame)").map_err(|e| e.to_string())?;
         let header = "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the origin)";
         writeln!(trajectory, "{header}").map_err(|e| e.to_string())?;
         writeln!(keyframes, "{header}").map_err(|e| e.to_string())?;
-        Ok(Self { trajectory, keyframes, nav, realtime_count: 0, keyframe_count: 0 })
+        Ok(Self { trajectory, keyframes, nav, imu_err, realtime_count: 0, keyframe_count: 0 })
     }
 
     pub fn realtime(&mut self, frame: &LocalFrame, s: &NavState) -> Result<(), String> {
@@ -43,6 +47,7 @@ impl Outputs {
     pub fn keyframe(&mut self, n: &Node) -> Result<(), String> {
         let s = n.nav();
         tum::write_pose(&mut self.keyframes, s.t, &s.p_wb, &s.q_wb).map_err(|e| e.to_string())?;
+        crate::io::imu_err::write(&mut self.imu_err, s.t, &s.bg, &s.ba).map_err(|e| e.to_string())?;
         self.keyframe_count += 1;
         Ok(())
     }
@@ -69,7 +74,7 @@ impl Outputs {
     }
 
     pub fn flush(&mut self) -> Result<(), String> {
-        for w in [&mut self.trajectory, &mut self.keyframes, &mut self.nav] {
+        for w in [&mut self.trajectory, &mut self.keyframes, &mut self.nav, &mut self.imu_err] {
             w.flush().map_err(|e| e.to_string())?;
         }
         Ok(())

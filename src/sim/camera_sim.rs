@@ -19,6 +19,8 @@ pub struct CameraSim {
 
 /// Up to this many photographs become textures.
 const MAX_PHOTOS: usize = 8;
+/// Mean grey level of a covered lens (dark signal).
+const BLACK_LEVEL: f64 = 3.0;
 
 fn load_textures(spec: &CameraSpec, seed: u64) -> Vec<Texture> {
     let detail: Vec<Texture> = (0..4).map(|k| Texture::procedural(256, seed.wrapping_add(100 + k))).collect();
@@ -50,9 +52,16 @@ impl CameraSim {
         Ok(Self { spec: spec.clone(), renderer: Renderer::new(camera.clone()), camera, world, noise: Noise::new(seed.wrapping_add(11)) })
     }
 
-    /// The image at camera time `t_cam` (motion time; the stamp adds the sequence offset).
+    /// The image at camera time `t_cam` (motion time; the stamp adds the sequence offset): the rendered
+    /// view, or inside a blackout a black frame.
     pub fn image(&mut self, motion: &dyn Motion, t_cam: f64) -> Vec<u8> {
         let t = t_cam + self.spec.td_b_c;
+        let since_start = t_cam - motion.start();
+        if self.spec.blackouts.iter().any(|[a, b]| since_start >= *a && since_start < *b) {
+            // Dark signal and read noise only.
+            let n = (self.camera.width * self.camera.height) as usize;
+            return (0..n).map(|_| (BLACK_LEVEL + self.noise.gauss() * self.spec.noise_std).round().clamp(0.0, 255.0) as u8).collect();
+        }
         let (q_wc, p_wc) = self.pose(motion, t_cam);
         let exposure = 1.0 + self.spec.exposure_swing * (std::f64::consts::TAU * t / self.spec.exposure_period).sin();
         self.renderer.render(&self.world, t, &q_wc, &p_wc, exposure as f32, self.spec.noise_std, &mut self.noise)

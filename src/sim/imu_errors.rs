@@ -30,7 +30,16 @@ pub struct ImuErrorProfile {
     pub vib_gyro: f64,
     #[serde(default = "default_vib_hz")]
     pub vib_hz: f64,
+    /// A given turn-on bias instead of a random one of `gb_turn_on` / `ab_turn_on`: deg/h and mg per
+    /// axis (a sensor known to start far off, e.g. 13 mg on x: 0.75 deg of tilt after levelling).
+    #[serde(default)]
+    pub gyro_turn_on_dph: Option<[f64; 3]>,
+    #[serde(default)]
+    pub accel_turn_on_mg: Option<[f64; 3]>,
 }
+
+/// 1 mg of standard gravity, m/s^2.
+const MILLI_G: f64 = 9.80665e-3;
 
 fn default_vib_hz() -> f64 {
     37.0
@@ -51,6 +60,8 @@ impl ImuErrorProfile {
             vib_accel: 0.0,
             vib_gyro: 0.0,
             vib_hz: default_vib_hz(),
+            gyro_turn_on_dph: None,
+            accel_turn_on_mg: None,
         };
         Some(match name {
             // i2Nav's tuned figures (awesome-gins-datasets); ADI datasheet turn-on ranges.
@@ -87,8 +98,11 @@ impl ImuCorruptor {
         let tau = profile.corr_time_h * HOUR;
         let gyro_bias = GaussMarkov::new(profile.gb_std * DEG / HOUR, tau, &mut noise);
         let accel_bias = GaussMarkov::new(profile.ab_std * MGAL, tau, &mut noise);
+        // Drawn either way, so that a given bias leaves the rest of the error stream as it was.
         let gyro_turn_on = noise.gauss3(profile.gb_turn_on * DEG / HOUR);
         let accel_turn_on = noise.gauss3(profile.ab_turn_on * MGAL);
+        let gyro_turn_on = profile.gyro_turn_on_dph.map(|b| Vec3::from(b) * DEG / HOUR).unwrap_or(gyro_turn_on);
+        let accel_turn_on = profile.accel_turn_on_mg.map(|b| Vec3::from(b) * MILLI_G).unwrap_or(accel_turn_on);
         let gyro_scale = noise.gauss3(profile.scale_ppm * 1e-6);
         let accel_scale = noise.gauss3(profile.scale_ppm * 1e-6);
         let mut vib_phase = [0.0; 6];

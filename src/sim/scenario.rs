@@ -74,6 +74,10 @@ pub struct CameraSpec {
     /// The feature budget written into config.yaml (the paper: 120 for the robot, 200 for KAIST).
     #[serde(default = "d_features")]
     pub max_features: usize,
+    /// Time spans `[t0, t1)` s from the start when the lens is covered (a tunnel without lights, a
+    /// hand over the camera): frames still come, black but for the sensor's noise.
+    #[serde(default)]
+    pub blackouts: Vec<[f64; 2]>,
 }
 
 fn d_features() -> usize {
@@ -135,13 +139,14 @@ impl Scenario {
         let text = match name {
             "urban" => include_str!("scenarios/urban.yaml"),
             "robot" => include_str!("scenarios/robot.yaml"),
+            "robot-hard" => include_str!("scenarios/robot_hard.yaml"),
             "euroc" => include_str!("scenarios/euroc.yaml"),
             _ => return None,
         };
         Self::from_yaml(text).ok()
     }
 
-    pub const BUILTINS: [&'static str; 3] = ["urban", "robot", "euroc"];
+    pub const BUILTINS: [&'static str; 4] = ["urban", "robot", "robot-hard", "euroc"];
 
     pub fn from_yaml(text: &str) -> Result<Self, String> {
         let s: Scenario = serde_yaml::from_str(text).map_err(|e| e.to_string().replace('\n', " "))?;

@@ -54,6 +54,10 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
     let gt_path = out.join("groundtruth.tum");
     let mut gt = std::io::BufWriter::new(std::fs::File::create(&gt_path).map_err(|e| format!("cannot create {}: {e}", gt_path.display()))?);
     writeln!(gt, "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the first GNSS fix)").map_err(|e| e.to_string())?;
+    let bias_path = out.join("groundtruth_biases.txt");
+    let mut biases = std::io::BufWriter::new(std::fs::File::create(&bias_path).map_err(|e| format!("cannot create {}: {e}", bias_path.display()))?);
+    writeln!(biases, "# t bg_x bg_y bg_z [deg/h] ba_x ba_y ba_z [mGal]: the simulated IMU's biases (turn-on + instability), 1 Hz").map_err(|e| e.to_string())?;
+    let per_second = s.imu_rate_hz.round().max(1.0) as usize;
     let dt = 1.0 / s.imu_rate_hz;
     let length = duration.unwrap_or(s.duration).min(motion.end() - motion.start());
     let n = (length / dt).floor() as usize;
@@ -88,6 +92,9 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
         let w_ib = motion.body_rate(t) + q_bw * w_ie;
         let f = q_bw * (a - earth.gravity(&p) + 2.0 * w_ie.cross(&v));
         let (wm, fm) = corrupt.corrupt_rates(t, dt, &w_ib, &f);
+        if k % per_second == 0 {
+            crate::io::imu_err::write(&mut biases, stamp(t), &corrupt.biases().0, &corrupt.biases().1).map_err(|e| e.to_string())?;
+        }
         let msg = Imu {
             header: Header { seq: k as u32, stamp: stamp(t), frame_id: "imu".into() },
             orientation: [0.0, 0.0, 0.0, 1.0],
@@ -106,6 +113,7 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
     }
     bag.finish()?;
     gt.flush().map_err(|e| e.to_string())?;
+    biases.flush().map_err(|e| e.to_string())?;
     std::fs::write(out.join("config.yaml"), estimator_config(s, &profile)).map_err(|e| format!("cannot write config.yaml: {e}"))?;
     Ok(SimReport { images: frames, imu_messages: n + 1, gnss_messages: fi, outliers: fixes[..fi].iter().filter(|f| f.1).count(), duration: n as f64 * dt, distance })
 }

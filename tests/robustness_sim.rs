@@ -1,0 +1,113 @@
+//! The estimator under conditions that break others, on rendered `robot` sequences with exact truth:
+//! a 10 s camera blackout and 50 m GNSS jumps claiming a fixed solution's 2 cm; and the `robot-hard`
+//! scenario (a 13 mg accelerometer turn-on bias, a slow start the IMU cannot tell from rest, GNSS fixes
+//! off the camera's frames). The full-length `robot-hard` figure is in scripts/bench.sh.
+mod common;
+
+use common::{bin, data_file, out_dir};
+use std::path::Path;
+use std::process::Command;
+
+fn sim(spec: &Path, duration: &str, seed: &str, out: &Path) {
+    let o = Command::new(bin()).args(["sim", "--spec"]).arg(spec).args(["--duration", duration, "--seed", seed, "--out"]).arg(out).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn run(dir: &Path) -> (serde_json::Value, String) {
+    let o = Command::new(bin()).args(["run", "--mode", "gvins", "--config"]).arg(dir.join("config.yaml")).arg("--bag").arg(dir.join("sequence.bag")).arg("--out").arg(dir.join("run")).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = serde_json::from_str(&std::fs::read_to_string(dir.join("run/summary.json")).unwrap()).unwrap();
+    (s, String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+/// Real-time output against the truth, both in the world frame of the first fix: (t since the start,
+/// position error, the error of the step from the previous pose).
+fn errors(dir: &Path) -> Vec<(f64, f64, f64)> {
+    let gt = icgvins::eval::read_trajectory(&dir.join("groundtruth.tum")).unwrap();
+    let est = icgvins::eval::read_trajectory(&dir.join("run/trajectory.tum")).unwrap();
+    let pairs = icgvins::eval::associate(&gt, &est, 0.003);
+    let mut out = Vec::new();
+    for w in pairs.windows(2) {
+        let ((i0, j0), (i1, j1)) = (w[0], w[1]);
+        let step = ((est[j1].1 - est[j0].1) - (gt[i1].1 - gt[i0].1)).norm();
+        out.push((gt[i1].0 - 1000.0, (est[j1].1 - gt[i1].1).norm(), step));
+    }
+    out
+}
+
+fn robot_spec(edit: impl FnOnce(&mut serde_yaml::Value)) -> serde_yaml::Value {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/sim/scenarios/robot.yaml")).unwrap();
+    let mut v: serde_yaml::Value = serde_yaml::from_str(&text).unwrap();
+    edit(&mut v);
+    v
+}
+
+#[test]
+fn a_camera_blackout_and_50_m_gnss_jumps_leave_no_mark() {
+    if data_file("euroc_v101/mav0/cam0/data").is_none() {
+        return;
+    }
+    let dir = out_dir("robust_blackout_jumps");
+    // The lens covered over [25, 35) s; three 1 Hz fixes 50 m off over [45, 48) s, each claiming 2 cm.
+    let spec = robot_spec(|v| {
+        v["camera"]["blackouts"] = serde_yaml::from_str("[[25, 35]]").unwrap();
+        let zones = v["gnss"]["zones"].as_sequence_mut().unwrap();
+        zones.push(serde_yaml::from_str("{time: [45, 48], kind: jump, offset_m: 50}").unwrap());
+    });
+    std::fs::write(dir.join("spec.yaml"), serde_yaml::to_string(&spec).unwrap()).unwrap();
+    sim(&dir.join("spec.yaml"), "60", "3", &dir);
+    let (s, _) = run(&dir);
+    let e = errors(&dir);
+    let max_in = |a: f64, b: f64, k: usize| e.iter().filter(|x| x.0 >= a && x.0 < b).map(|x| if k == 1 { x.1 } else { x.2 }).fold(0.0, f64::max);
+    let rms = (e.iter().map(|x| x.1 * x.1).sum::<f64>() / e.len() as f64).sqrt();
+    println!("robot 60 s, blackout [25, 35) s, 50 m jumps [45, 48) s: RMS {rms:.3} m; max error in the blackout {:.3} m, around the jumps {:.3} m; largest step error {:.3} m; anomalies {}", max_in(25.0, 35.0, 1), max_in(44.0, 50.0, 1), max_in(0.0, 61.0, 2), s["anomalies"]);
+    // Every black frame is counted and skipped; every jump is seen.
+    assert_eq!(s["anomalies"]["image_unusable"].as_u64(), Some(200), "{s}");
+    assert_eq!(s["anomalies"]["gnss_jump"].as_u64(), Some(3), "{s}");
+    // INS + GNSS carry the blackout; the jumps move nothing.
+    assert!(max_in(25.0, 36.0, 1) < 0.15, "error in the blackout {}", max_in(25.0, 36.0, 1));
+    assert!(max_in(44.0, 50.0, 1) < 0.10, "error around the jumps {}", max_in(44.0, 50.0, 1));
+    assert!(max_in(0.0, 61.0, 2) < 0.5, "a step of the output is {} m off the truth's", max_in(0.0, 61.0, 2));
+    assert!(rms < 0.10, "RMS {rms}");
+    // Tracking recovers: within a second of the light coming back the front end tracks and the
+    // keyframes carry landmarks again.
+    let csv = std::fs::read_to_string(dir.join("run/frontend.csv")).unwrap();
+    let rows: Vec<Vec<String>> = csv.lines().skip(1).map(|l| l.split(',').map(String::from).collect()).collect();
+    let after: Vec<&Vec<String>> = rows.iter().filter(|r| r[0].parse::<f64>().map(|t| (1036.0..1040.0).contains(&t)).unwrap_or(false)).collect();
+    let tracked = after.iter().map(|r| r[3].parse::<f64>().unwrap()).sum::<f64>() / after.len().max(1) as f64;
+    let landmarks = after.iter().filter(|r| r[1] == "keyframe").map(|r| r[6].parse::<u64>().unwrap()).max().unwrap_or(0);
+    println!("after the blackout: {tracked:.0} features tracked per frame, keyframes with up to {landmarks} landmarks");
+    assert!(after.len() >= 70 && tracked > 50.0 && landmarks > 20, "{} frames, {tracked} tracked, {landmarks} landmarks", after.len());
+}
+
+#[test]
+fn robot_hard_starts_slowly_with_a_13_mg_bias_and_converges() {
+    if data_file("euroc_v101/mav0/cam0/data").is_none() {
+        return;
+    }
+    let dir = out_dir("robust_robot_hard");
+    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/sim/scenarios/robot_hard.yaml");
+    sim(&spec, "90", "4", &dir);
+    let (s, stderr) = run(&dir);
+    let e = errors(&dir);
+    let rms = (e.iter().map(|x| x.1 * x.1).sum::<f64>() / e.len() as f64).sqrt();
+    // The slow start looks like rest to the IMU (no vibration, no turn): the GNSS shows the motion.
+    let init = s["init_time_s"].as_f64().unwrap();
+    println!("robot-hard 90 s: initialized after {init:.1} s; RMS {rms:.3} m; GNSS {} of {} used", s["gnss_used"], s["gnss_fixes"]);
+    assert!(stderr.contains("the GNSS moved"), "{stderr}");
+    assert!(init < 25.0, "initialized after {init} s");
+    assert!(rms < 0.10, "RMS {rms}");
+    // Fixes 0.37 s off the frames: every one from the start of the motion on enters the estimator.
+    let fixes = s["gnss_fixes"].as_u64().unwrap() as f64;
+    assert!(s["gnss_used"].as_u64().unwrap() as f64 >= fixes - init.ceil(), "{s}");
+    // The biases converge to the simulated ones (the 13 mg once the first turn separates it from tilt).
+    let truth = icgvins::io::imu_err::read(&dir.join("groundtruth_biases.txt")).unwrap();
+    let est = icgvins::io::imu_err::read(&dir.join("run/imu_err.txt")).unwrap();
+    let (t, bg, ba) = *est.last().unwrap();
+    let (_, tg, ta) = *truth.iter().min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs())).unwrap();
+    let mg = 9.80665e-3;
+    let dph = std::f64::consts::PI / 180.0 / 3600.0;
+    println!("final biases: accel {:.2?} mg (truth {:.2?}), gyro {:.1?} deg/h (truth {:.1?})", (ba / mg).as_slice(), (ta / mg).as_slice(), (bg / dph).as_slice(), (tg / dph).as_slice());
+    assert!((ba - ta).amax() < 0.5 * mg, "accel bias {ba} vs {ta}");
+    assert!((bg - tg).amax() < 10.0 * dph, "gyro bias {bg} vs {tg}");
+}
