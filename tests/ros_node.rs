@@ -35,6 +35,18 @@ fn wait_for(child: &mut std::process::Child, secs: u64) -> Option<std::process::
     None
 }
 
+/// Simulates a sequence (seed 2) into `dir` and replays it deterministically in `mode`: the config, the
+/// bag and the replay's ATE.
+fn sim_and_replay(dir: &Path, sim_args: &[&str], mode: &str) -> (std::path::PathBuf, std::path::PathBuf, f64) {
+    let o = Command::new(bin()).arg("sim").args(sim_args).args(["--seed", "2", "--out"]).arg(dir).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (cfg, bag) = (dir.join("config.yaml"), dir.join("sequence.bag"));
+    let o = Command::new(bin()).args(["run", "--mode", mode, "--config"]).arg(&cfg).arg("--bag").arg(&bag).arg("--out").arg(dir.join("replay")).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let replay_ate = ate(&dir.join("groundtruth.tum"), &dir.join("replay/trajectory.tum"));
+    (cfg, bag, replay_ate)
+}
+
 /// Starts a master and `icgvins ros`, plays the bag into it, stops the node with SIGINT and checks it
 /// stopped cleanly; returns the number of odometry messages `rostopic echo` recorded (when `echo`).
 fn play_live(cfg: &Path, bag: &Path, mode: &str, live: &Path, port: u16, echo: bool) -> usize {
@@ -76,12 +88,7 @@ fn live_node_follows_rosbag_play_and_shuts_down_cleanly() {
         return;
     }
     let dir = out_dir("ros_live");
-    let o = Command::new(bin()).args(["sim", "--scenario", "robot", "--duration", "40", "--seed", "2", "--no-camera", "--out"]).arg(&dir).output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let (cfg, bag) = (dir.join("config.yaml"), dir.join("sequence.bag"));
-    let o = Command::new(bin()).args(["run", "--mode", "gins", "--config"]).arg(&cfg).arg("--bag").arg(&bag).arg("--out").arg(dir.join("replay")).output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let replay_ate = ate(&dir.join("groundtruth.tum"), &dir.join("replay/trajectory.tum"));
+    let (cfg, bag, replay_ate) = sim_and_replay(&dir, &["--scenario", "robot", "--duration", "40", "--no-camera"], "gins");
 
     let live = dir.join("live");
     let odom_n = play_live(&cfg, &bag, "gins", &live, 11500 + (std::process::id() % 400) as u16, true);
@@ -108,12 +115,7 @@ fn live_gvins_node_tracks_the_camera_through_ros() {
         return;
     }
     let dir = out_dir("ros_live_gvins");
-    let o = Command::new(bin()).args(["sim", "--scenario", "urban", "--duration", "30", "--seed", "2", "--out"]).arg(&dir).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let (cfg, bag) = (dir.join("config.yaml"), dir.join("sequence.bag"));
-    let o = Command::new(bin()).args(["run", "--mode", "gvins", "--config"]).arg(&cfg).arg("--bag").arg(&bag).arg("--out").arg(dir.join("replay")).output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let replay_ate = ate(&dir.join("groundtruth.tum"), &dir.join("replay/trajectory.tum"));
+    let (cfg, bag, replay_ate) = sim_and_replay(&dir, &["--scenario", "urban", "--duration", "30"], "gvins");
     let live = dir.join("live");
     play_live(&cfg, &bag, "gvins", &live, 11900 + (std::process::id() % 40) as u16, false);
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(live.join("summary.json")).unwrap()).unwrap();

@@ -167,6 +167,20 @@ impl<'a> De<'a> {
 }
 
 impl Imu {
+    /// A message carrying only rates (no orientation: its covariance -1, as REP 145 says; the rate
+    /// covariances unknown, 0), frame `imu`: what the simulator and the dataset converters write.
+    pub fn rates(seq: u32, stamp: f64, gyro: [f64; 3], accel: [f64; 3]) -> Self {
+        Imu {
+            header: Header { seq, stamp, frame_id: "imu".into() },
+            orientation: [0.0, 0.0, 0.0, 1.0],
+            orientation_covariance: [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            angular_velocity: gyro,
+            angular_velocity_covariance: [0.0; 9],
+            linear_acceleration: accel,
+            linear_acceleration_covariance: [0.0; 9],
+        }
+    }
+
     pub fn serialize(&self) -> Vec<u8> {
         let mut s = Ser::default();
         s.header(&self.header);

@@ -95,15 +95,7 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
         if k % per_second == 0 {
             crate::io::imu_err::write(&mut biases, stamp(t), &corrupt.biases().0, &corrupt.biases().1).map_err(|e| e.to_string())?;
         }
-        let msg = Imu {
-            header: Header { seq: k as u32, stamp: stamp(t), frame_id: "imu".into() },
-            orientation: [0.0, 0.0, 0.0, 1.0],
-            orientation_covariance: [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-            angular_velocity: [wm.x, wm.y, wm.z],
-            angular_velocity_covariance: [0.0; 9],
-            linear_acceleration: [fm.x, fm.y, fm.z],
-            linear_acceleration_covariance: [0.0; 9],
-        };
+        let msg = Imu::rates(k as u32, stamp(t), [wm.x, wm.y, wm.z], [fm.x, fm.y, fm.z]);
         bag.write(imu_conn, stamp(t), &msg.serialize())?;
         tum::write_pose(&mut gt, stamp(t), &to_world(&p), &(r_ws * q)).map_err(|e| e.to_string())?;
         if let Some(lp) = last_p {

@@ -99,15 +99,7 @@ pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String
             Ev::Imu(i) => {
                 let s = &imu[*i];
                 let (w, f) = (r_bi * s.gyro, r_bi * s.accel);
-                let msg = Imu {
-                    header: Header { seq: n_imu as u32, stamp: s.t, frame_id: "imu".into() },
-                    orientation: [0.0, 0.0, 0.0, 1.0],
-                    orientation_covariance: [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-                    angular_velocity: [w.x, w.y, w.z],
-                    angular_velocity_covariance: [0.0; 9],
-                    linear_acceleration: [f.x, f.y, f.z],
-                    linear_acceleration_covariance: [0.0; 9],
-                };
+                let msg = Imu::rates(n_imu as u32, s.t, [w.x, w.y, w.z], [f.x, f.y, f.z]);
                 bag.write(imu_conn, s.t, &msg.serialize())?;
                 n_imu += 1;
             }
