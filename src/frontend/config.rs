@@ -40,6 +40,9 @@ pub struct FrontendConfig {
     /// A mean intensity jump larger than this between frames (grey levels) restarts the tracks
     /// (IC-GVINS's abrupt illumination check, `track_check_histogram`).
     pub illumination_jump: f64,
+    /// Frames further apart than this (s: a blackout, a stalled camera) are not tracked across; the
+    /// tracks restart (optical flow over seconds finds look-alikes, not the same corners).
+    pub max_track_gap: f64,
 }
 
 impl Default for FrontendConfig {
@@ -62,6 +65,7 @@ impl Default for FrontendConfig {
             lk_window: 21,
             lk_levels: 3,
             illumination_jump: 60.0,
+            max_track_gap: 1.0,
         }
     }
 }

@@ -265,6 +265,10 @@ impl<O: ImageOps> Frontend<O> {
         let cur = self.ops.prepare(img).map_err(ImageError::Corrupt)?;
         let pose = prior.map(|(q, p)| CameraPose::from_body(&q, &p, &self.extrinsic));
         let mean = img.data.iter().step_by(31).map(|&v| v as f64).sum::<f64>() / img.data.iter().step_by(31).count().max(1) as f64;
+        if self.prev.as_ref().map(|p| t - p.t > self.params.cfg.max_track_gap).unwrap_or(false) {
+            self.features.clear();
+            self.prev = None;
+        }
         if let (true, Some(prev)) = (self.params.check_histogram, self.prev.as_ref()) {
             if (mean - prev.mean).abs() > self.params.cfg.illumination_jump {
                 // An abrupt illumination change (a tunnel exit): LK would give garbage; start over.
