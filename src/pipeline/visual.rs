@@ -16,7 +16,7 @@ use crate::estimator::visual_map::VisualConfig;
 use crate::frontend::{Extrinsic, FrameKind, FrameOutput, FrameStats, Frontend};
 use crate::geometry::{Quat, Vec3};
 use crate::vision::{GrayImage, ImageError, OpenCvOps};
-use crossbeam_channel::{bounded, Receiver, Sender, TryRecvError};
+use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, Sender};
 use std::collections::HashSet;
 use std::thread::JoinHandle;
 
@@ -81,6 +81,9 @@ pub struct VisualRunner {
     realtime: bool,
     td0: f64,
     last_t: Option<f64>,
+    /// The INS poses of the last `HISTORY_S` (t, q_wb, p_wb): a frame that arrives after the IMU
+    /// passed its time (live, a large message behind small ones) gets its prior at its own time.
+    history: std::collections::VecDeque<(f64, Quat, Vec3)>,
     pub frames: usize,
     pub keyframes: usize,
     pub dropped: usize,
@@ -88,6 +91,11 @@ pub struct VisualRunner {
     /// Per-frame statistics (written to frontend.csv).
     pub log: Vec<(f64, FrameKind, FrameStats)>,
 }
+
+/// How long a real-time frame waits for the front end to finish the previous one.
+const LIVE_WAIT: std::time::Duration = std::time::Duration::from_millis(40);
+/// How far back the INS poses are kept for late frames (s).
+const HISTORY_S: f64 = 2.0;
 
 fn merge(a: Option<FrameFeedback>, b: FrameFeedback) -> FrameFeedback {
     match a {
@@ -112,7 +120,7 @@ impl VisualRunner {
         let (jobs, job_rx) = bounded::<Job>(1);
         let (res_tx, results) = bounded::<JobResult>(1);
         let worker = std::thread::Builder::new().name("front-end".into()).spawn(move || front_end_thread(fe, job_rx, res_tx)).map_err(|e| format!("cannot start the front-end thread: {e}"))?;
-        Ok(Self { feed, next: None, jobs: Some(jobs), results, worker: Some(worker), in_flight: false, pending: None, realtime, td0, last_t: None, frames: 0, keyframes: 0, dropped: 0, frontend_ms: Vec::new(), log: Vec::new() })
+        Ok(Self { feed, next: None, jobs: Some(jobs), results, worker: Some(worker), in_flight: false, pending: None, realtime, td0, last_t: None, history: std::collections::VecDeque::new(), frames: 0, keyframes: 0, dropped: 0, frontend_ms: Vec::new(), log: Vec::new() })
     }
 
     /// IMU-clock time of the next image (`t_cam + td`, td as estimated now), waiting for the reader.
@@ -126,17 +134,21 @@ impl VisualRunner {
 
     /// The front end's result, if one is out (waiting for it when `block`).
     fn take_result(&mut self, block: bool) -> Option<JobResult> {
+        self.take_result_within(if block { None } else { Some(std::time::Duration::ZERO) })
+    }
+
+    /// The front end's result, waiting for it at most `wait` (for ever when None).
+    fn take_result_within(&mut self, wait: Option<std::time::Duration>) -> Option<JobResult> {
         if !self.in_flight {
             return None;
         }
-        let r = if block {
-            self.results.recv().ok()
-        } else {
-            match self.results.try_recv() {
+        let r = match wait {
+            None => self.results.recv().ok(),
+            Some(d) => match self.results.recv_timeout(d) {
                 Ok(r) => Some(r),
-                Err(TryRecvError::Empty) => return None,
-                Err(TryRecvError::Disconnected) => None,
-            }
+                Err(RecvTimeoutError::Timeout) => return None,
+                Err(RecvTimeoutError::Disconnected) => None,
+            },
         };
         self.in_flight = false;
         r
@@ -201,9 +213,12 @@ impl VisualRunner {
             return;
         }
         self.last_t = Some(t);
-        let prior = nav.ins_state().map(|s| (s.q_wb, s.p_wb));
+        let prior = self.prior_at(nav, t);
         let extrinsic = nav.camera_calibration().map(|c| c.0);
-        let previous = self.take_result(!self.realtime);
+        // Real time waits a little for the previous frame, so that a front end that keeps up gives
+        // the same order of verdicts as the deterministic replay (frame k+1 with the verdicts on
+        // k-1); one that does not keep up loses this frame, and the INS output pauses at most that.
+        let previous = self.take_result_within(self.realtime.then_some(LIVE_WAIT));
         if self.in_flight {
             // Real time and the front end is still busy: this frame is dropped.
             self.dropped += 1;
@@ -216,6 +231,33 @@ impl VisualRunner {
         // The previous frame's optimization runs while the front end works on this one.
         if let Some(r) = previous {
             self.insert(nav, r);
+        }
+    }
+
+    /// The INS pose at `t`: the current one, or interpolated in the history when the INS is past `t`.
+    fn prior_at(&self, nav: &Navigator, t: f64) -> Option<(Quat, Vec3)> {
+        let now = nav.ins_state()?;
+        if now.t <= t + 1e-6 {
+            return Some((now.q_wb, now.p_wb));
+        }
+        let k = self.history.iter().position(|h| h.0 >= t)?;
+        let b = self.history[k];
+        if k == 0 {
+            return ((b.0 - t).abs() < 1e-6).then_some((b.1, b.2));
+        }
+        let a = self.history[k - 1];
+        let w = ((t - a.0) / (b.0 - a.0).max(1e-12)).clamp(0.0, 1.0);
+        Some((a.1.slerp(&b.1, w), a.2 + (b.2 - a.2) * w))
+    }
+
+    fn remember(&mut self, nav: &Navigator) {
+        if let Some(s) = nav.ins_state() {
+            if self.history.back().map(|h| s.t > h.0).unwrap_or(true) {
+                self.history.push_back((s.t, s.q_wb, s.p_wb));
+            }
+            while self.history.front().map(|h| s.t - h.0 > HISTORY_S).unwrap_or(false) {
+                self.history.pop_front();
+            }
         }
     }
 
@@ -251,12 +293,14 @@ impl VisualRunner {
                 let head = rest.head(t_img);
                 self.before_imu(nav, head.t);
                 nav.feed_imu_head(&head);
+                self.remember(nav);
                 rest = rest.tail(t_img);
             }
             self.on_image(nav, t_img);
         }
         self.before_imu(nav, rest.t);
         nav.feed_imu(&rest);
+        self.remember(nav);
     }
 
     /// Takes the last frame, stops the threads; the camera reader's warning (a damaged bag).
