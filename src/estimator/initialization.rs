@@ -421,7 +421,6 @@ fn velocity_heading(pairs: &[(f64, Vec3, Vec3, f64)], min_speed: f64, status: &m
         return None;
     }
     let yaw = vg.y.atan2(vg.x) - vi.y.atan2(vi.x);
-    if std::env::var("INITDBG").is_ok() { eprintln!("vh: dt {dt:.2} vg {:?} vi {:?} yaw {:.2} n {}", vg, vi, yaw.to_degrees(), pairs.len()); }
     let std_v = 2.0f64.sqrt() * last.3.max(prev.3) / dt;
     Some((yaw, (std_v / vg.xy().norm()).atan()))
 }

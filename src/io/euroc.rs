@@ -7,14 +7,10 @@ use crate::imu::sanitize::RawImu;
 use nalgebra::Quaternion;
 use std::path::Path;
 
-/// Nanoseconds to seconds; the integer part goes through i128 so no precision is lost before the
-/// division.
+/// The row's first field as nanoseconds (a float's value when it is not an integer).
 fn ns_to_s(v: f64, raw: &str) -> f64 {
     let first = raw.split(|c: char| c == ',' || c.is_whitespace()).next().unwrap_or("");
-    match first.parse::<i128>() {
-        Ok(ns) => (ns / 1_000_000_000) as f64 + (ns % 1_000_000_000) as f64 * 1e-9,
-        Err(_) => v * 1e-9,
-    }
+    super::text::ns_to_s(first).unwrap_or(v * 1e-9)
 }
 
 pub fn read_imu(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<RawImu>, String> {

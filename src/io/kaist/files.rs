@@ -55,12 +55,6 @@ pub struct CameraInfo {
     pub distortion: Vec<f64>,
 }
 
-/// Integer nanoseconds to seconds without losing precision in a double's mantissa first.
-pub fn ns_to_s(field: &str) -> Option<f64> {
-    let ns: i128 = field.trim().parse().ok()?;
-    Some((ns / 1_000_000_000) as f64 + (ns % 1_000_000_000) as f64 * 1e-9)
-}
-
 /// Calls `f` with the comma-separated fields of every non-empty line; a line `f` rejects is counted
 /// as `kind` with the reason it gives.
 fn for_each_line(path: &Path, kind: &'static str, anomalies: &mut Anomalies, mut f: impl FnMut(&[&str]) -> Result<(), String>) -> Result<usize, String> {
@@ -96,7 +90,7 @@ fn numbers(fields: &[&str], idx: &[usize]) -> Result<Vec<f64>, String> {
 }
 
 fn stamp(fields: &[&str]) -> Result<f64, String> {
-    fields.first().and_then(|s| ns_to_s(s)).ok_or_else(|| "the stamp is not integer nanoseconds".to_string())
+    fields.first().and_then(|s| crate::io::text::ns_to_s(s)).ok_or_else(|| "the stamp is not integer nanoseconds".to_string())
 }
 
 pub fn read_xsens(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<XsensSample>, String> {
