@@ -31,14 +31,16 @@ impl OpenCvOps {
     }
 }
 
+/// The pyramid of a frame; its level 0 (a copy of the image inside a reflected border) is also
+/// what corners are detected in, so the image itself is not kept.
 pub struct Prepared {
-    image: Mat,
     pyramid: Vector<Mat>,
 }
 
-fn mat_of(img: &GrayImage) -> opencv::Result<Mat> {
-    let m = Mat::new_rows_cols_with_data(img.height as i32, img.width as i32, &img.data)?;
-    m.try_clone()
+impl Prepared {
+    fn base(&self) -> opencv::Result<Mat> {
+        self.pyramid.get(0)
+    }
 }
 
 fn points(v: &[Vec2]) -> Vector<Point2f> {
@@ -47,16 +49,21 @@ fn points(v: &[Vec2]) -> Vector<Point2f> {
 
 impl OpenCvOps {
     fn prepare_cv(&self, img: &GrayImage) -> opencv::Result<Prepared> {
-        let mut image = mat_of(img)?;
+        let borrowed = Mat::new_rows_cols_with_data(img.height as i32, img.width as i32, &img.data)?;
         if self.clahe {
             let mut c = imgproc::create_clahe(3.0, Size::new(8, 8))?;
             let mut out = Mat::default();
-            c.apply(&image, &mut out)?;
-            image = out;
+            c.apply(&borrowed, &mut out)?;
+            return self.pyramid_of(&out);
         }
+        self.pyramid_of(&borrowed)
+    }
+
+    fn pyramid_of(&self, image: &impl core::ToInputArray) -> opencv::Result<Prepared> {
         let mut pyramid = Vector::<Mat>::new();
-        video::build_optical_flow_pyramid(&image, &mut pyramid, Size::new(self.window, self.window), self.levels, false, core::BORDER_REFLECT_101, core::BORDER_CONSTANT, true)?;
-        Ok(Prepared { image, pyramid })
+        // Input not reused: level 0 is a bordered copy, so the pyramid outlives the borrowed image.
+        video::build_optical_flow_pyramid(image, &mut pyramid, Size::new(self.window, self.window), self.levels, false, core::BORDER_REFLECT_101, core::BORDER_CONSTANT, false)?;
+        Ok(Prepared { pyramid })
     }
 
     fn detect_cell(&self, image: &Mat, mask: &Mat, c: &CellRequest, min_distance: f64) -> opencv::Result<Vec<Vec2>> {
@@ -117,13 +124,14 @@ impl ImageOps for OpenCvOps {
     }
 
     fn detect(&self, img: &Prepared, cells: &[CellRequest], occupied: &[Vec2], min_distance: f64) -> Vec<Vec<Vec2>> {
-        let Ok(mask) = self.mask(&img.image, occupied, min_distance) else { return vec![Vec::new(); cells.len()] };
+        let Ok(image) = img.base() else { return vec![Vec::new(); cells.len()] };
+        let Ok(mask) = self.mask(&image, occupied, min_distance) else { return vec![Vec::new(); cells.len()] };
         let workers = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).clamp(1, 8).min(cells.len().max(1));
         let per = cells.len().div_ceil(workers.max(1)).max(1);
         let mut out = vec![Vec::new(); cells.len()];
         std::thread::scope(|sc| {
             for (chunk_out, chunk) in out.chunks_mut(per).zip(cells.chunks(per)) {
-                let (image, mask) = (&img.image, &mask);
+                let (image, mask) = (&image, &mask);
                 sc.spawn(move || {
                     for (o, c) in chunk_out.iter_mut().zip(chunk) {
                         *o = self.detect_cell(image, mask, c, min_distance).unwrap_or_default();
