@@ -26,6 +26,10 @@ pub struct Metrics {
     pub ate_max_m: f64,
     pub are_deg: f64,
     pub alignment: String,
+    /// Length of the truth's path over the matched span (m) and the ATE as a share of it (%): the
+    /// figure drift is quoted in.
+    pub distance_m: f64,
+    pub ate_percent: f64,
     /// Set when the SE3 alignment cannot fix the rotation about the trajectory's main axis (a nearly
     /// straight track): its ARE then says more about the alignment than the estimate.
     pub warning: Option<String>,
@@ -34,6 +38,26 @@ pub struct Metrics {
 /// The track must spread across its main axis by this many times the position error for an SE3
 /// alignment to fix the rotation about that axis.
 const MIN_LATERAL_SPREAD_PER_ATE: f64 = 3.0;
+
+/// The path is measured between points this far apart in time (s): summing every step of a 200 Hz
+/// motion-capture truth would add its jitter to the distance.
+const DISTANCE_STEP_S: f64 = 0.5;
+
+/// Length (m) of a time-ordered path of (t, position), measured every `DISTANCE_STEP_S`.
+fn path_length(points: &[(f64, Vec3)]) -> f64 {
+    let Some(&first) = points.first() else { return 0.0 };
+    let (mut last, mut d) = (first, 0.0);
+    for &(t, p) in points {
+        if t - last.0 >= DISTANCE_STEP_S {
+            d += (p - last.1).norm();
+            last = (t, p);
+        }
+    }
+    if let Some(&end) = points.last() {
+        d += (end.1 - last.1).norm();
+    }
+    d
+}
 
 /// The RMS spread (m) of points across their main axis.
 fn lateral_spread(points: &[Vec3]) -> f64 {
@@ -94,6 +118,8 @@ pub fn evaluate(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> 
     let e = errors(reference, estimate, alignment)?;
     let n = e.len() as f64;
     let ate_m = (e.iter().map(|x| x.1 * x.1).sum::<f64>() / n).sqrt();
+    let truth_path: Vec<(f64, Vec3)> = associate(reference, estimate, MAX_DIFF_S).iter().map(|&(i, _)| (reference[i].0, reference[i].1)).collect();
+    let distance_m = path_length(&truth_path);
     let warning = match alignment {
         Alignment::Se3 => {
             let pts: Vec<Vec3> = associate(reference, estimate, MAX_DIFF_S).iter().map(|&(i, _)| reference[i].1).collect();
@@ -105,6 +131,8 @@ pub fn evaluate(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> 
     Ok(Metrics {
         pairs: e.len(),
         ate_m,
+        distance_m,
+        ate_percent: if distance_m > 0.0 { 100.0 * ate_m / distance_m } else { f64::NAN },
         warning,
         ate_max_m: e.iter().map(|x| x.1).fold(0.0, f64::max),
         are_deg: (e.iter().map(|x| x.2 * x.2).sum::<f64>() / n).sqrt(),
@@ -161,5 +189,22 @@ mod tests {
         assert!(m.ate_m < 1e-9 && m.are_deg < 1e-6, "{m:?}");
         let m = evaluate(&truth, &est, Alignment::None).unwrap();
         assert!(m.ate_m > 5.0 && (m.are_deg - 0.5f64.to_degrees()).abs() < 1e-6);
+    }
+
+    #[test]
+    fn distance_is_the_truth_path_without_its_jitter() {
+        // 100 s at 1 m/s sampled at 200 Hz with +-1 mm alternating jitter across the track: every
+        // step summed would add 0.4 m per second of it; the 0.5 s chords keep it out.
+        let truth: Vec<Pose> = (0..=20000)
+            .map(|k| {
+                let t = k as f64 / 200.0;
+                let jitter = if k % 2 == 0 { 1e-3 } else { -1e-3 };
+                (t, Vec3::new(t, jitter, 0.0), Quat::identity())
+            })
+            .collect();
+        let est: Vec<Pose> = truth.iter().map(|(t, p, q)| (*t, p + Vec3::new(0.0, 0.0, 0.5), *q)).collect();
+        let m = evaluate(&truth, &est, Alignment::None).unwrap();
+        assert!((m.distance_m - 100.0).abs() < 0.01, "{}", m.distance_m);
+        assert!((m.ate_percent - 0.5).abs() < 1e-3, "{}", m.ate_percent);
     }
 }
