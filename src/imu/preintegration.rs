@@ -41,6 +41,9 @@ pub struct Preintegration {
     /// The sample before the interval (for coning/sculling), and the interval's samples.
     before: Option<ImuSample>,
     samples: Vec<ImuSample>,
+    /// `L^-1` with `cov = L L^T`, once per state of the covariance: the window builds its factors
+    /// anew for every solve, and a finished interval's covariance no longer changes.
+    sqrt_info: std::sync::OnceLock<Option<Mat15>>,
 }
 
 impl Preintegration {
@@ -60,7 +63,14 @@ impl Preintegration {
             noise,
             before,
             samples: Vec::new(),
+            sqrt_info: std::sync::OnceLock::new(),
         }
+    }
+
+    /// The whitening matrix `L^-1` (`cov = L L^T`); None when the covariance is not positive
+    /// definite (an empty interval).
+    pub fn sqrt_information(&self) -> Option<Mat15> {
+        *self.sqrt_info.get_or_init(|| nalgebra::Cholesky::new(self.cov)?.l().try_inverse())
     }
 
     pub fn samples(&self) -> &[ImuSample] {
@@ -126,6 +136,7 @@ impl Preintegration {
             q[(i, i)] = self.noise.ab_rw.powi(2) * dt;
         }
         self.cov = a * self.cov * a.transpose() + q;
+        self.sqrt_info = std::sync::OnceLock::new();
         self.jac = a * self.jac;
 
         self.dp += self.dv * dt + 0.5 * rdv * dt;

@@ -28,9 +28,8 @@ pub struct ImuFactor {
 impl ImuFactor {
     /// None when the preintegration's covariance is not positive definite (an empty interval).
     pub fn new(pre: Arc<Preintegration>) -> Option<Self> {
-        let chol = nalgebra::Cholesky::new(pre.cov)?;
-        let l_inv = chol.l().try_inverse()?;
-        Some(Self { pre, sqrt_info: l_inv })
+        let sqrt_info = pre.sqrt_information()?;
+        Some(Self { pre, sqrt_info })
     }
 
     pub fn preintegration(&self) -> &Preintegration {
