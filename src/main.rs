@@ -288,7 +288,9 @@ fn run(cli: Cli) -> Result<(), String> {
                 AlignArg::None => Alignment::None,
             };
             let m = eval::evaluate(&reference, &estimate, alignment)?;
-            println!("ATE {:.4} m  ARE {:.4} deg  ({} pairs, alignment {}, max {:.4} m; {:.2} % of {:.0} m travelled)", m.ate_m, m.are_deg, m.pairs, m.alignment, m.ate_max_m, m.ate_percent, m.distance_m);
+            // A truth that never moves has no distance to quote the error against.
+            let share = m.ate_percent.map(|p| format!("; {p:.2} % of {:.0} m travelled", m.distance_m)).unwrap_or_default();
+            println!("ATE {:.4} m  ARE {:.4} deg  ({} pairs, alignment {}, max {:.4} m{share})", m.ate_m, m.are_deg, m.pairs, m.alignment, m.ate_max_m);
             if let Some(w) = &m.warning {
                 eprintln!("warning: {w}");
             }

@@ -27,9 +27,9 @@ pub struct Metrics {
     pub are_deg: f64,
     pub alignment: String,
     /// Length of the truth's path over the matched span (m) and the ATE as a share of it (%): the
-    /// figure drift is quoted in.
+    /// figure drift is quoted in (None for a truth that never moves).
     pub distance_m: f64,
-    pub ate_percent: f64,
+    pub ate_percent: Option<f64>,
     /// Set when the SE3 alignment cannot fix the rotation about the trajectory's main axis (a nearly
     /// straight track): its ARE then says more about the alignment than the estimate.
     pub warning: Option<String>,
@@ -122,7 +122,7 @@ pub fn evaluate(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> 
     let distance_m = path_length(&truth_path);
     let warning = match alignment {
         Alignment::Se3 => {
-            let pts: Vec<Vec3> = associate(reference, estimate, MAX_DIFF_S).iter().map(|&(i, _)| reference[i].1).collect();
+            let pts: Vec<Vec3> = truth_path.iter().map(|p| p.1).collect();
             let spread = lateral_spread(&pts);
             (spread < MIN_LATERAL_SPREAD_PER_ATE * ate_m).then(|| format!("the track is nearly straight (it spreads {spread:.3} m across its main axis, the position error is {ate_m:.3} m): the SE3 alignment cannot fix the rotation about it, so the ARE is not meaningful (use --align none when both are in the same world frame)"))
         }
@@ -132,7 +132,7 @@ pub fn evaluate(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> 
         pairs: e.len(),
         ate_m,
         distance_m,
-        ate_percent: if distance_m > 0.0 { 100.0 * ate_m / distance_m } else { f64::NAN },
+        ate_percent: (distance_m > 0.0).then(|| 100.0 * ate_m / distance_m),
         warning,
         ate_max_m: e.iter().map(|x| x.1).fold(0.0, f64::max),
         are_deg: (e.iter().map(|x| x.2 * x.2).sum::<f64>() / n).sqrt(),
@@ -205,6 +205,7 @@ mod tests {
         let est: Vec<Pose> = truth.iter().map(|(t, p, q)| (*t, p + Vec3::new(0.0, 0.0, 0.5), *q)).collect();
         let m = evaluate(&truth, &est, Alignment::None).unwrap();
         assert!((m.distance_m - 100.0).abs() < 0.01, "{}", m.distance_m);
-        assert!((m.ate_percent - 0.5).abs() < 1e-3, "{}", m.ate_percent);
+        let share = m.ate_percent.unwrap();
+        assert!((share - 0.5).abs() < 1e-3, "{share}");
     }
 }

@@ -10,12 +10,41 @@ pub fn write(w: &mut impl Write, t: f64, bg: &Vec3, ba: &Vec3) -> std::io::Resul
     writeln!(w, "{t:.6} {:.3} {:.3} {:.3} {:.2} {:.2} {:.2}", g.x, g.y, g.z, a.x, a.y, a.z)
 }
 
-/// Reads the rows back: (t, bg rad/s, ba m/s^2).
+/// Reads the rows back: (t, bg rad/s, ba m/s^2). These files are written by this program, so a row
+/// that is not 7 numbers is an error (a truncated or foreign file), not a skip.
 pub fn read(path: &std::path::Path) -> Result<Vec<(f64, Vec3, Vec3)>, String> {
+    const KIND: &str = "imu_err_malformed_line";
     let mut out = Vec::new();
-    let mut an = crate::anomaly::Anomalies::default();
-    crate::io::text::for_each_row(path, 7, "imu_err_malformed_line", &mut an, |v, _| {
+    let mut an = crate::anomaly::Anomalies::quiet();
+    crate::io::text::for_each_row(path, 7, KIND, &mut an, |v, _| {
         out.push((v[0], Vec3::new(v[1], v[2], v[3]) * (DEG / HOUR), Vec3::new(v[4], v[5], v[6]) * MGAL));
     })?;
-    Ok(out)
+    match an.count(KIND) {
+        0 => Ok(out),
+        n => Err(format!("{}: {n} rows are not `t bg_x bg_y bg_z ba_x ba_y ba_z`", path.display())),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_round_trip_and_a_bad_row_is_an_error() {
+        let dir = std::env::temp_dir().join(format!("icgvins_imu_err_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("imu_err.txt");
+        let (bg, ba) = (Vec3::new(1e-4, -2e-4, 3e-4), Vec3::new(0.13, -0.02, 0.005));
+        let mut text = b"# header\n".to_vec();
+        write(&mut text, 12.5, &bg, &ba).unwrap();
+        std::fs::write(&path, &text).unwrap();
+        let rows = read(&path).unwrap();
+        assert_eq!(rows.len(), 1);
+        assert!((rows[0].1 - bg).norm() < 1e-6 && (rows[0].2 - ba).norm() < 1e-6, "{rows:?}");
+        text.extend_from_slice(b"13.0 1 2 3\n");
+        std::fs::write(&path, &text).unwrap();
+        let err = read(&path).unwrap_err();
+        assert!(err.contains("1 rows"), "{err}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
