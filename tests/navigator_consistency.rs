@@ -13,7 +13,9 @@ use icgvins::imu::ImuSample;
 /// The truth's world origin; without it the first fix (the antenna, not the IMU) would be the origin.
 const ORIGIN: &str = "origin: [30.5, 114.3, 20.0]";
 
-fn run(heading: &str, lever: [f64; 3]) -> (f64, f64) {
+/// `live`: each optimization's outcome applied as soon as the optimizer thread has it (real time),
+/// instead of at the next node (the deterministic replay).
+fn run(heading: &str, lever: [f64; 3], live: bool) -> (f64, f64) {
     let frame = LocalFrame::new(Geodetic::from_degrees(30.5, 114.3, 20.0));
     let earth = EarthModel { frame: frame.clone(), with_earth_rate: true };
     let s0 = NavState { t: 0.0, p_wb: Vec3::zeros(), q_wb: Quat::from_euler_angles(0.01, -0.02, 0.8), v_wb: Vec3::zeros(), bg: Vec3::zeros(), ba: Vec3::zeros() };
@@ -42,6 +44,7 @@ fn run(heading: &str, lever: [f64; 3]) -> (f64, f64) {
     );
     let cfg = Config::from_yaml(&yaml).unwrap();
     let mut nav = Navigator::new(&cfg, Anomalies::quiet());
+    nav.set_live(live);
     let lever = Vec3::from(lever);
     let (mut max_p, mut max_att) = (0.0f64, 0.0f64);
     for (k, (s, st)) in imu.iter().zip(&states).enumerate() {
@@ -65,9 +68,9 @@ fn run(heading: &str, lever: [f64; 3]) -> (f64, f64) {
 
 #[test]
 fn estimator_reproduces_ins_generated_truth() {
-    for (heading, lever) in [("velocity", [0.0, 0.0, 0.0]), ("velocity", [0.3, -0.2, -0.5]), ("alignment", [0.0, 0.0, 0.0]), ("alignment", [0.3, -0.2, -0.5])] {
-        let (p, att) = run(heading, lever);
-        println!("{heading}: max position error {p:.2e} m, attitude {att:.2e} deg over the last 10 s");
+    for (heading, lever, live) in [("velocity", [0.0, 0.0, 0.0], false), ("velocity", [0.3, -0.2, -0.5], false), ("alignment", [0.0, 0.0, 0.0], false), ("alignment", [0.3, -0.2, -0.5], false), ("velocity", [0.3, -0.2, -0.5], true)] {
+        let (p, att) = run(heading, lever, live);
+        println!("{heading} (live {live}): max position error {p:.2e} m, attitude {att:.2e} deg over the last 10 s");
         assert!(p < 5e-3, "{heading}: position error {p} m");
         assert!(att < 0.05, "{heading}: attitude error {att} deg");
     }

@@ -6,6 +6,7 @@ pub mod heading_hypotheses;
 pub mod initialization;
 pub mod marginalization;
 pub mod navigator;
+pub mod optimizer;
 pub mod state;
 pub mod visual_map;
 pub mod window;

@@ -1,12 +1,17 @@
 //! The INS-centric driver (seed section II): the INS consumes every IMU sample and gives the real-time
 //! output; GNSS fixes (queued, never overwritten) become window nodes at their own epochs by splitting
-//! the IMU interval they fall in; every node triggers the sliding-window optimization, whose newest
-//! state is fed back to the INS, re-propagated through the IMU samples buffered since that node.
+//! the IMU interval they fall in; every node goes to the sliding-window optimization on its own
+//! thread (`optimizer`), whose optimized node is fed back to the INS, re-propagated through the IMU
+//! samples buffered since that node. One node is in flight at a time: a node due while the previous
+//! one is still being optimized waits for it, so each node enters the window after its predecessor
+//! was optimized. Live, the INS goes on meanwhile and applies the outcome when it comes; a replay
+//! waits for each outcome at the node that caused it, so its files are the same on every run.
 use super::factors::LinearPrior;
 use super::initialization::{InitResult, Initializer};
 use super::factors::FeatureObs;
 use super::state::{GnssFix, Key, Node, VisualFrame};
-use super::visual_map::{VisualConfig, VisualMap};
+use super::optimizer::{visual_map, Job, Optimizer, OptimizerThread, Outcome, VisualInput};
+use super::visual_map::VisualConfig;
 use crate::frontend::{Extrinsic, FrameKind, FrameOutput};
 use super::window::{SlidingWindow, WindowConfig};
 use super::gnss_outliers::GnssTest;
@@ -20,8 +25,6 @@ use crate::imu::{ImuErrorModel, ImuSample, Preintegration};
 use crate::solver::BlockKind;
 use nalgebra::{DMatrix, DVector};
 use std::collections::{BTreeSet, VecDeque};
-use std::sync::Arc;
-use std::time::Instant;
 
 /// Nodes closer in time than this are the same epoch (s).
 const SAME_TIME_S: f64 = 1e-6;
@@ -37,17 +40,23 @@ pub struct GeodeticFix {
     pub std_ned: Vec3,
 }
 
+/// The INS side of a running estimator. The window itself is on the optimizer thread; here is what
+/// the INS knows of its newest node (the anchor of the next preintegration).
 struct Running {
     ins: Ins,
-    window: SlidingWindow,
+    /// None once the optimizer thread failed (the INS goes on alone, counted).
+    optimizer: Option<OptimizerThread>,
+    in_flight: bool,
+    /// The newest node: its state (the optimized one once its outcome is in), whether it has a frame.
+    anchor: NavState,
+    anchor_visual: bool,
     pre: Preintegration,
     since_node: Vec<ImuSample>,
     /// The IMU sample that ended at the newest node (for the coning terms of the re-propagation).
     prev_at_node: Option<ImuSample>,
     last_node_t: f64,
-    /// Heading hypotheses still competing with `window`, and `window`'s total cost.
-    rivals: Option<Rivals>,
-    best_total: f64,
+    /// The camera extrinsic and time offset as last estimated (None while vision waits).
+    camera: Option<(Extrinsic, f64)>,
 }
 
 pub struct Navigator {
@@ -82,7 +91,14 @@ pub struct Navigator {
     visual: Option<(VisualConfig, Extrinsic, f64)>,
     /// vins mode: GNSS is used this long after the initialization, then no more.
     gnss_after_init: Option<f64>,
-    culled: BTreeSet<u64>,
+    /// The window's verdicts since the front end last took them.
+    feedback: FrameFeedback,
+    /// Landmarks marginalized since the last frame's optimization (they go with its verdicts).
+    retired_since_frame: BTreeSet<u64>,
+    /// Frames given since the front end last took the verdicts.
+    frames_since_take: usize,
+    /// Live (real time): outcomes are applied as soon as they are ready, not at the next node.
+    live: bool,
     /// After each visual optimization: time, extrinsic, time offset (extrinsic.txt).
     pub calibration: Vec<(f64, Extrinsic, f64)>,
     /// Final positions of the landmarks that left the window (landmarks.txt).
@@ -140,7 +156,10 @@ impl Navigator {
             landmarks_per_keyframe: Vec::new(),
             visual: None,
             gnss_after_init: None,
-            culled: BTreeSet::new(),
+            feedback: FrameFeedback::default(),
+            retired_since_frame: BTreeSet::new(),
+            frames_since_take: 0,
+            live: false,
             calibration: Vec::new(),
             map_points: Vec::new(),
         }
@@ -161,10 +180,22 @@ impl Navigator {
         self.run.as_ref().map(|r| r.ins.state)
     }
 
+    /// Live input: each optimization's outcome is applied as soon as it is ready (the default, for a
+    /// deterministic replay, applies it at the next node).
+    pub fn set_live(&mut self, live: bool) {
+        self.live = live;
+    }
+
     /// The camera extrinsic and time offset as currently estimated.
     pub fn camera_calibration(&self) -> Option<(Extrinsic, f64)> {
-        let v = self.run.as_ref()?.window.visual.as_ref()?;
-        Some((v.extrinsic(), v.td))
+        self.run.as_ref()?.camera
+    }
+
+    /// The window's verdicts for the front end since it last took them.
+    pub fn take_feedback(&mut self) -> Option<FrameFeedback> {
+        self.frames_since_take = 0;
+        let fb = std::mem::take(&mut self.feedback);
+        (!fb.removed.is_empty() || !fb.retired.is_empty() || !fb.points.is_empty()).then_some(fb)
     }
 
     /// Whether feeding the IMU up to `t` would insert a node (a queued fix or a timeout node).
@@ -196,7 +227,7 @@ impl Navigator {
                 tail.push(*s);
             }
         }
-        let node = r.window.newest()?.nav();
+        let node = r.anchor;
         let mut pre = Preintegration::new(node.t, node.bg, node.ba, earth.gravity(&node.p_wb), earth.earth_rate(), noise, r.prev_at_node);
         r.ins.state = node;
         r.ins.prev = r.prev_at_node;
@@ -209,82 +240,61 @@ impl Navigator {
         Some(tail)
     }
 
-    /// A keyframe or observation frame of the front end at its time `out.t` (at most the current INS
-    /// time, after the newest node): a node with its features, the new landmarks, an optimization; an
-    /// observation frame leaves the window after it. None when the frame came too late (a node was
-    /// inserted after its time): it is dropped.
-    pub fn add_frame(&mut self, out: &FrameOutput) -> Option<FrameFeedback> {
-        let mut fb = FrameFeedback::default();
-        let Some(r) = self.run.as_ref() else { return Some(fb) };
-        let Some(td) = r.window.visual.as_ref().map(|v| v.td) else { return Some(fb) };
-        if out.kind == FrameKind::Tracking || (r.rivals.is_some() && out.kind == FrameKind::Observation) {
-            return Some(fb);
+    /// A frame that optimized nothing: the refined points the front end gets are those of the last
+    /// frame since its previous job, so after this one none (it keeps its own until the next).
+    fn no_new_points(&mut self) {
+        if self.frames_since_take > 1 {
+            self.feedback.points.clear();
         }
+    }
+
+    /// A keyframe or observation frame of the front end at its time `out.t` (at most the current INS
+    /// time, after the newest node): a node with its features and new landmarks, optimized on the
+    /// optimizer thread; an observation frame's node leaves the window after it. False when the frame
+    /// came too late (a node was inserted after its time): it is dropped.
+    pub fn add_frame(&mut self, out: &FrameOutput) -> bool {
+        self.sync();
+        self.frames_since_take += 1;
+        // No camera while vision waits for the heading (or in gins mode).
+        let td = self.run.as_ref().and_then(|r| r.camera).map(|c| c.1);
+        let Some(td) = td.filter(|_| out.kind != FrameKind::Tracking) else {
+            self.no_new_points();
+            return true;
+        };
+        let Some(r) = self.run.as_ref() else { return true };
         let frame = VisualFrame { keyframe: out.kind == FrameKind::Keyframe, obs: out.observations.iter().map(|o| (o.id, FeatureObs { uv: o.uv, velocity: o.velocity, td })).collect() };
+        let input = VisualInput { frame, landmarks: out.new_landmarks.clone() };
         // The newest node is at this very time (a fix or a timeout node at the image time): the frame
         // joins it, whatever the IMU did since.
-        let same_epoch = r.window.newest().map(|n| (n.t - out.t).abs() <= SAME_TIME_S && n.visual.is_none()).unwrap_or(false);
-        if same_epoch && out.kind == FrameKind::Observation {
-            return Some(fb);
-        }
-        if same_epoch {
-            let ids: Vec<u64> = frame.obs.keys().copied().collect();
-            self.culled.clear();
-            if let Some(r) = self.run.as_mut() {
-                r.window.attach_visual(frame);
-                for l in &out.new_landmarks {
-                    r.window.add_landmark(l.id, &l.p_w);
+        if (r.last_node_t - out.t).abs() <= SAME_TIME_S && !r.anchor_visual {
+            if out.kind == FrameKind::Keyframe {
+                if let Some(r) = self.run.as_mut() {
+                    r.anchor_visual = true;
                 }
+                self.submit(Job::Attach { gnss: None, visual: Some(input) });
+            } else {
+                self.no_new_points();
             }
-            self.optimize();
-            let r = self.run.as_mut()?;
-            if let Some(v) = r.window.visual.as_ref() {
-                self.landmarks_per_keyframe.push(ids.iter().filter(|id| v.landmarks.contains_key(id)).count());
-                fb.points = v.points(r.window.nodes_deque());
-            }
-            fb.removed = std::mem::take(&mut self.culled);
-            fb.retired = std::mem::take(&mut r.window.retired);
-            return Some(fb);
+            return true;
         }
-        let tail = self.rewind_to(out.t)?;
-        let Some(r) = self.run.as_ref() else { return Some(fb) };
-        let ids: Vec<u64> = frame.obs.keys().copied().collect();
-        let saved = (r.since_node.clone(), r.prev_at_node, r.last_node_t);
-        self.culled.clear();
-        self.add_node_with(None, Some((frame, &out.new_landmarks)));
-        let earth = self.earth.clone()?;
-        let noise = self.noise;
-        let Some(r) = self.run.as_mut() else { return Some(fb) };
-        let head_last = saved.0.last().copied().or(saved.1);
+        let Some(tail) = self.rewind_to(out.t) else { return false };
         if out.kind == FrameKind::Observation {
-            if let Some(pre) = r.window.remove_newest_observation() {
-                r.pre = Arc::try_unwrap(pre).unwrap_or_else(|a| (*a).clone());
-                (r.since_node, r.prev_at_node, r.last_node_t) = saved;
-            }
-        } else if let Some(v) = r.window.visual.as_ref() {
-            self.landmarks_per_keyframe.push(ids.iter().filter(|id| v.landmarks.contains_key(id)).count());
+            // Not a node of the window for long: the INS keeps its preintegration uncut.
+            let Some(r) = self.run.as_ref() else { return true };
+            let job = Job::Node { state: r.ins.state, pre: r.pre.clone(), gnss: None, visual: Some(input) };
+            self.submit(job);
+        } else {
+            self.add_node_with(None, Some(input));
         }
-        if !tail.is_empty() {
-            // Replay what the IMU gave after the frame's time.
-            if r.last_node_t >= out.t - SAME_TIME_S {
-                if let Some(n) = r.window.newest().map(|n| n.nav()) {
-                    r.pre = Preintegration::new(n.t, n.bg, n.ba, earth.gravity(&n.p_wb), earth.earth_rate(), noise, head_last);
-                    r.prev_at_node = head_last;
-                }
-            }
-            r.ins.prev = head_last;
+        // Replay what the IMU gave after the frame's time.
+        if let Some(r) = self.run.as_mut() {
             for s in &tail {
                 r.ins.propagate(s);
                 r.pre.add(s);
                 r.since_node.push(*s);
             }
         }
-        fb.removed = std::mem::take(&mut self.culled);
-        fb.retired = std::mem::take(&mut r.window.retired);
-        if let Some(v) = r.window.visual.as_ref() {
-            fb.points = v.points(r.window.nodes_deque());
-        }
-        Some(fb)
+        true
     }
 
     pub fn frame(&self) -> Option<&LocalFrame> {
@@ -342,6 +352,7 @@ impl Navigator {
 
     fn feed(&mut self, s: &ImuSample, output: bool) {
         self.first_imu_t.get_or_insert(s.t - s.dt);
+        self.poll();
         let mut rest = *s;
         while let Some(fix) = self.pending.front().copied() {
             if fix.t > rest.t {
@@ -391,6 +402,8 @@ impl Navigator {
 
     fn step_gnss(&mut self, fix: &GnssFix) {
         let Some(earth) = self.earth.clone() else { return };
+        // The prediction the fix is checked against includes the last optimization.
+        self.sync();
         if self.run.is_none() {
             if let Some(res) = self.init.feed_gnss(fix, &earth) {
                 self.start(res, earth);
@@ -498,130 +511,172 @@ impl Navigator {
         let pre = self.new_preintegration(&earth, &newest);
         let mut ins = Ins::new(earth, newest);
         ins.prev = self.last_imu;
-        self.run = Some(Running { ins, window, pre, since_node: Vec::new(), prev_at_node: self.last_imu, last_node_t: newest.t, rivals, best_total });
+        let camera = window.visual.as_ref().map(|v| (v.extrinsic(), v.td));
+        let optimizer = match OptimizerThread::spawn(Optimizer::new(window, rivals, best_total, self.visual.clone())) {
+            Ok(o) => Some(o),
+            Err(e) => {
+                self.anomalies.record("optimizer_stopped", || format!("{e}; the INS goes on without the window"));
+                None
+            }
+        };
+        self.run = Some(Running { ins, optimizer, in_flight: false, anchor: newest, anchor_visual: false, pre, since_node: Vec::new(), prev_at_node: self.last_imu, last_node_t: newest.t, camera });
         self.init_done_t = Some(res.state.t);
         self.init_method = Some(res.method);
         eprintln!("initialized at t={:.3} by {} over {} nodes", res.state.t, res.method, res.nodes.len());
     }
 
-    /// A node now, with a fix (and the std inflation it enters with) and/or a keyframe.
-    fn add_node_with(&mut self, gnss: Option<(GnssFix, f64)>, visual: Option<(VisualFrame, &[crate::frontend::NewLandmark])>) {
+    /// A node now, with a fix (and the std inflation it enters with) and/or a keyframe, handed to the
+    /// optimizer; the INS goes on from its predicted state until the outcome is in.
+    fn add_node_with(&mut self, gnss: Option<(GnssFix, f64)>, visual: Option<VisualInput>) {
+        self.sync();
         let Some(earth) = self.earth.clone() else { return };
+        let noise = self.noise;
         let Some(r) = self.run.as_mut() else { return };
-        let state = r.ins.state;
-        let pre = std::mem::replace(&mut r.pre, Preintegration::new(state.t, state.bg, state.ba, Vec3::zeros(), Vec3::zeros(), self.noise, None));
-        if pre.dt <= SAME_TIME_S {
+        if r.pre.dt <= SAME_TIME_S {
             // Nothing to integrate since the newest node (a fix at the time a timeout node was just
             // inserted): the fix joins that node instead of being lost.
-            r.pre = pre;
-            let mut attached = false;
-            if let Some((fix, inflation)) = gnss {
-                if r.window.attach_gnss(fix) {
-                    r.window.inflate_newest_gnss(inflation);
-                    self.gnss_used += 1;
-                    attached = true;
-                }
-            }
-            if let Some((frame, landmarks)) = visual {
-                if r.window.attach_visual(frame) {
-                    for l in landmarks {
-                        r.window.add_landmark(l.id, &l.p_w);
-                    }
-                    attached = true;
-                }
-            }
-            if attached {
-                self.optimize();
-            }
+            r.anchor_visual |= visual.is_some();
+            self.submit(Job::Attach { gnss, visual });
             return;
         }
-        if let Some(rv) = r.rivals.as_mut() {
-            rv.step(&pre, gnss.map(|g| g.0), self.window_cfg.iterations);
-        }
-        r.window.push(&state, Some(pre), gnss.map(|g| g.0));
-        if let Some((_, inflation)) = gnss {
-            r.window.inflate_newest_gnss(inflation);
-        }
-        if let Some((frame, landmarks)) = visual {
-            r.window.attach_visual(frame);
-            for l in landmarks {
-                r.window.add_landmark(l.id, &l.p_w);
-            }
-        }
+        let state = r.ins.state;
+        let pre = std::mem::replace(&mut r.pre, Preintegration::new(state.t, state.bg, state.ba, earth.gravity(&state.p_wb), earth.earth_rate(), noise, r.ins.prev));
+        r.anchor = state;
+        r.anchor_visual = visual.is_some();
         r.since_node.clear();
-        r.prev_at_node = self.last_imu;
+        r.prev_at_node = r.ins.prev;
         r.last_node_t = state.t;
-        if gnss.is_some() {
-            self.gnss_used += 1;
+        self.submit(Job::Node { state, pre, gnss, visual });
+    }
+
+    /// Sends a job to the optimizer, after the one in flight is applied (one at a time).
+    fn submit(&mut self, job: Job) {
+        self.sync();
+        let Some(r) = self.run.as_mut() else { return };
+        let Some(opt) = r.optimizer.as_ref() else { return };
+        if opt.send(job) {
+            r.in_flight = true;
+        } else {
+            self.optimizer_lost();
         }
-        self.optimize();
-        let Some(r) = self.run.as_ref() else { return };
-        let newest = r.window.newest().map(|n| n.nav()).unwrap_or(state);
-        let pre = self.new_preintegration(&earth, &newest);
-        if let Some(r) = self.run.as_mut() {
-            r.pre = pre;
+        if !self.live {
+            // A replay waits for each optimization: every outcome is applied at the node that caused
+            // it, so the real-time output and the next image's time offset and prior are the same on
+            // every run (the front end still works on the next image meanwhile).
+            self.sync();
         }
     }
 
-    /// Optimizes, marginalizes beyond the window size and feeds the newest state back to the INS.
-    fn optimize(&mut self) {
-        let Some(r) = self.run.as_mut() else { return };
-        let t0 = Instant::now();
-        let report = r.window.optimize();
-        self.culled.extend(report.culled.iter().copied());
-        r.best_total = r.window.total_cost(&report);
-        if let Some(rv) = r.rivals.as_mut() {
-            rv.resolve(&mut r.window, &mut r.best_total);
-            if rv.decided(r.last_node_t) {
-                eprintln!("heading hypotheses decided at t={:.3} ({} left)", r.last_node_t, rv.len() + 1);
-                r.rivals = None;
-                r.window.reweight = true;
-                r.window.visual = visual_map(&self.visual);
-                if let Some(s) = self.gnss_after_init {
-                    self.gnss_until = Some(r.last_node_t + s);
-                }
+    /// Applies the outcome of the job in flight, waiting for it.
+    fn sync(&mut self) {
+        let Some(r) = self.run.as_mut().filter(|r| r.in_flight) else { return };
+        r.in_flight = false;
+        match r.optimizer.as_ref().and_then(|o| o.recv()) {
+            Some(o) => self.apply(o),
+            None => self.optimizer_lost(),
+        }
+    }
+
+    /// Live: applies the outcome of the job in flight if it is ready.
+    fn poll(&mut self) {
+        if !self.live {
+            return;
+        }
+        let Some(r) = self.run.as_mut().filter(|r| r.in_flight) else { return };
+        match r.optimizer.as_ref().map(|o| o.try_recv()) {
+            Some(Ok(None)) => {}
+            Some(Ok(Some(o))) => {
+                r.in_flight = false;
+                self.apply(o);
             }
+            _ => self.optimizer_lost(),
         }
-        let done = r.window.trim();
-        self.fgo_ms.push(t0.elapsed().as_secs_f64() * 1e3);
-        if let Some(v) = r.window.visual.as_ref().filter(|_| report.reprojection_factors > 0) {
-            self.calibration.push((r.last_node_t, v.extrinsic(), v.td));
-        }
-        self.map_points.append(&mut r.window.retired_points);
-        if !report.usable {
+    }
+
+    fn optimizer_lost(&mut self) {
+        let Some(r) = self.run.as_mut() else { return };
+        r.in_flight = false;
+        let why = r.optimizer.take().and_then(|mut o| o.join().err()).unwrap_or_else(|| "the optimizer thread stopped".into());
+        self.anomalies.record("optimizer_stopped", || format!("{why}; the INS goes on without the window"));
+    }
+
+    /// An optimization's outcome: the final nodes and the front end's verdicts are kept, and the INS
+    /// restarts from the optimized node, re-propagated through the samples buffered since.
+    fn apply(&mut self, o: Outcome) {
+        self.finished.extend(o.finished);
+        self.fgo_ms.extend(o.fgo_ms);
+        if o.unusable {
             self.anomalies.record("fgo_unusable", || "the window optimization returned an unusable solution; INS continues".into());
         }
-        self.finished.extend(done);
-        if let Some(newest) = r.window.newest() {
-            let state = newest.nav();
-            if state.p_wb.iter().chain(state.v_wb.iter()).all(|x| x.is_finite()) {
-                r.ins.state = state;
-                // Re-propagate through what arrived since the node (empty when optimizing in step).
-                let mut prev_s = r.prev_at_node;
-                for s in &r.since_node {
-                    r.ins.state = crate::imu::ins::mechanize(&r.ins.earth, &r.ins.state, prev_s.as_ref(), s);
-                    prev_s = Some(*s);
-                }
+        self.gnss_used += o.gnss_used;
+        // The front end hears after each frame: the landmarks that frame's optimization culled, those
+        // marginalized since the previous frame, the refined positions.
+        self.retired_since_frame.extend(o.feedback.retired);
+        if o.frame {
+            self.feedback.removed.extend(o.feedback.removed);
+            self.feedback.retired.append(&mut self.retired_since_frame);
+            self.feedback.points = o.feedback.points;
+        }
+        self.landmarks_per_keyframe.extend(o.landmarks_in_keyframe);
+        self.calibration.extend(o.calibration);
+        self.map_points.extend(o.map_points);
+        if let Some((t, left)) = o.heading_decided {
+            eprintln!("heading hypotheses decided at t={t:.3} ({left} left)");
+            if let Some(s) = self.gnss_after_init {
+                self.gnss_until = Some(t + s);
             }
+        }
+        let noise = self.noise;
+        let Some(r) = self.run.as_mut() else { return };
+        r.camera = o.camera;
+        if let Some(a) = o.anchor.filter(|a| (a.t - r.last_node_t).abs() <= SAME_TIME_S) {
+            if o.new_anchor {
+                // The next node's preintegration starts at the optimized biases of a new node (it
+                // goes on from the old ones after an observation frame or an attached fix: the
+                // factor corrects for the bias change to first order).
+                let earth = &r.ins.earth;
+                let mut pre = Preintegration::new(a.t, a.bg, a.ba, earth.gravity(&a.p_wb), earth.earth_rate(), noise, r.prev_at_node);
+                for s in &r.since_node {
+                    pre.add(s);
+                }
+                r.pre = pre;
+            }
+            r.anchor = a;
+        }
+        if let Some(mut pre) = o.joined_pre {
+            let t_obs = pre.t1();
+            for s in r.since_node.iter().filter(|s| s.t > t_obs + SAME_TIME_S) {
+                pre.add(s);
+            }
+            r.pre = pre;
+        }
+        if let Some(start) = o.state {
+            let mut state = start;
+            let mut prev = r.prev_at_node;
+            for s in &r.since_node {
+                if s.t > start.t + SAME_TIME_S {
+                    state = crate::imu::ins::mechanize(&r.ins.earth, &state, prev.as_ref(), s);
+                }
+                prev = Some(*s);
+            }
+            r.ins.state = state;
         }
     }
 
     /// Ends the run: the nodes still in the window are final now.
     pub fn finish(&mut self) {
-        if let Some(r) = self.run.as_mut() {
-            if let Some(v) = r.window.visual.as_ref() {
-                self.map_points.extend(v.points(r.window.nodes_deque()));
+        self.sync();
+        let Some(mut opt) = self.run.as_mut().and_then(|r| r.optimizer.take()) else { return };
+        if opt.send(Job::Finish) {
+            if let Some(o) = opt.recv() {
+                self.finished.extend(o.finished);
+                self.map_points.extend(o.map_points);
             }
-            let nodes: Vec<Node> = r.window.nodes().cloned().collect();
-            self.finished.extend(nodes);
-            r.window = SlidingWindow::new(self.window_cfg.clone());
+        }
+        if let Err(e) = opt.join() {
+            self.anomalies.record("optimizer_stopped", || e.clone());
         }
     }
-}
-
-/// A fresh landmark map when vision is on.
-fn visual_map(v: &Option<(VisualConfig, Extrinsic, f64)>) -> Option<VisualMap> {
-    v.as_ref().map(|(c, ex, td)| VisualMap::new(c.clone(), ex, *td))
 }
 
 /// The first node's prior: position, world-frame attitude (tilt and yaw), velocity and biases.

@@ -109,6 +109,7 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
     let r_bs = SensorToBody(nalgebra::Matrix3::from_row_slice(&cfg.imu_to_body));
     let mut sanitizer = ImuSanitizer::new(r_bs, cfg.imudatarate);
     let mut nav = Navigator::new(cfg, anomalies);
+    nav.set_live(realtime);
     if mode == Mode::Vins {
         nav.gnss_only_for_init(cfg.initlength);
     }

@@ -1,14 +1,15 @@
 //! The camera side of a replay. The front end runs on its own thread: each image goes to it with the
 //! INS prior at its time, and its keyframes come back to the navigator, which inserts them as nodes
-//! at their own time (the IMU went on meanwhile) and optimizes while the front end works on the next
-//! image. The window's verdicts (culled, marginalized and refined landmarks) go back with the next
-//! job.
+//! at their own time (the IMU went on meanwhile) and hands them to the optimizer thread while the
+//! front end works on the next image. The window's verdicts (culled, marginalized and refined
+//! landmarks) go back with the next job.
 //!
 //! Deterministic (the default): the result of frame k is always taken before frame k+1 is sent and
-//! before any later node, and frame k+1 gets the verdicts of frame k-1; so the files are the same on
-//! every run while the front end and the optimizer overlap. Real time (`--realtime`): a frame that
-//! arrives while the front end is still busy is dropped and counted, and results are taken when they
-//! are ready.
+//! before any later node, the navigator waits for each optimization, and frame k+1 gets the verdicts
+//! of frame k-1; so the files are the same on every run while the front end and the optimizer
+//! overlap. Real time (`--realtime`): a frame that arrives while the front end is still busy is
+//! dropped and counted, results are taken when they are ready, and the INS goes on during each
+//! optimization (its outcome is applied when it comes).
 use super::camera_feed::{CameraFeed, CameraMsg};
 use crate::config::Config;
 use crate::estimator::navigator::{FrameFeedback, Navigator};
@@ -77,7 +78,6 @@ pub struct VisualRunner {
     results: Receiver<JobResult>,
     worker: Option<JoinHandle<()>>,
     in_flight: bool,
-    pending: Option<FrameFeedback>,
     realtime: bool,
     td0: f64,
     last_t: Option<f64>,
@@ -97,18 +97,6 @@ const LIVE_WAIT: std::time::Duration = std::time::Duration::from_millis(40);
 /// How far back the INS poses are kept for late frames (s).
 const HISTORY_S: f64 = 2.0;
 
-fn merge(a: Option<FrameFeedback>, b: FrameFeedback) -> FrameFeedback {
-    match a {
-        None => b,
-        Some(mut a) => {
-            a.removed.extend(b.removed);
-            a.retired.extend(b.retired);
-            a.points = b.points;
-            a
-        }
-    }
-}
-
 impl VisualRunner {
     /// Starts the front-end thread and turns on the navigator's visual window.
     pub fn new(cfg: &Config, feed: CameraFeed, nav: &mut Navigator, realtime: bool) -> Result<Self, String> {
@@ -120,7 +108,7 @@ impl VisualRunner {
         let (jobs, job_rx) = bounded::<Job>(1);
         let (res_tx, results) = bounded::<JobResult>(1);
         let worker = std::thread::Builder::new().name("front-end".into()).spawn(move || front_end_thread(fe, job_rx, res_tx)).map_err(|e| format!("cannot start the front-end thread: {e}"))?;
-        Ok(Self { feed, next: None, jobs: Some(jobs), results, worker: Some(worker), in_flight: false, pending: None, realtime, td0, last_t: None, history: std::collections::VecDeque::new(), frames: 0, keyframes: 0, dropped: 0, frontend_ms: Vec::new(), log: Vec::new() })
+        Ok(Self { feed, next: None, jobs: Some(jobs), results, worker: Some(worker), in_flight: false, realtime, td0, last_t: None, history: std::collections::VecDeque::new(), frames: 0, keyframes: 0, dropped: 0, frontend_ms: Vec::new(), log: Vec::new() })
     }
 
     /// IMU-clock time of the next image (`t_cam + td`, td as estimated now), waiting for the reader.
@@ -169,12 +157,9 @@ impl VisualRunner {
         if out.kind == FrameKind::Keyframe {
             self.keyframes += 1;
         }
-        match nav.add_frame(&out) {
-            Some(fb) => self.pending = Some(merge(self.pending.take(), fb)),
-            None => {
-                self.dropped += 1;
-                nav.anomalies.record("frame_late", || format!("frame at t={t:.3} came after a later node; dropped"));
-            }
+        if !nav.add_frame(&out) {
+            self.dropped += 1;
+            nav.anomalies.record("frame_late", || format!("frame at t={t:.3} came after a later node; dropped"));
         }
     }
 
@@ -224,7 +209,7 @@ impl VisualRunner {
             self.dropped += 1;
             return;
         }
-        let job = Job { t, img, prior, extrinsic, feedback: self.pending.take() };
+        let job = Job { t, img, prior, extrinsic, feedback: nav.take_feedback() };
         if let Some(tx) = &self.jobs {
             self.in_flight = tx.send(job).is_ok();
         }

@@ -199,6 +199,7 @@ fn estimate(cfg: &Config, out: &Path, mode: Mode, rx: Receiver<Input>, camera: O
     let r_bs = SensorToBody(nalgebra::Matrix3::from_row_slice(&cfg.imu_to_body));
     let mut sanitizer = ImuSanitizer::new(r_bs, cfg.imudatarate);
     let mut nav = Navigator::new(cfg, Anomalies::default());
+    nav.set_live(true);
     if mode == Mode::Vins {
         nav.gnss_only_for_init(cfg.initlength);
     }

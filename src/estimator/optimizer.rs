@@ -1,0 +1,260 @@
+//! The optimization thread (seed section II): the sliding window lives here. The INS thread sends it
+//! each new node (the INS-predicted state, the preintegration from the previous node, a fix, a
+//! frame) and goes on propagating; the outcome (the node's optimized state, the nodes that left the
+//! window, the verdicts for the front end) comes back and the INS applies it, re-propagating
+//! through the samples it buffered since that node. Live, the INS never waits for a solve except when
+//! the next node is due before the previous solve ended: there is at most one node in flight, so
+//! every node enters the window after its predecessor was optimized. A deterministic replay waits
+//! for each outcome (see `Navigator`).
+use super::heading_hypotheses::Rivals;
+use super::navigator::FrameFeedback;
+use super::state::{GnssFix, Node, VisualFrame};
+use super::visual_map::{VisualConfig, VisualMap};
+use super::window::SlidingWindow;
+use crate::frontend::{Extrinsic, NewLandmark};
+use crate::geometry::Vec3;
+use crate::imu::{NavState, Preintegration};
+use crossbeam_channel::{bounded, Receiver, Sender, TryRecvError};
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+/// What a frame gives the window: its features and the landmarks it triangulated.
+pub struct VisualInput {
+    pub frame: VisualFrame,
+    pub landmarks: Vec<NewLandmark>,
+}
+
+pub enum Job {
+    /// A new node at the INS state, joined to the newest node by `pre`; a fix with the std inflation
+    /// it enters with. An observation frame's node leaves the window after its optimization.
+    Node { state: NavState, pre: Preintegration, gnss: Option<(GnssFix, f64)>, visual: Option<VisualInput> },
+    /// A fix and/or a frame at the newest node's own epoch.
+    Attach { gnss: Option<(GnssFix, f64)>, visual: Option<VisualInput> },
+    /// The end of the data: every node still in the window is final.
+    Finish,
+}
+
+/// What one job did.
+#[derive(Default)]
+pub struct Outcome {
+    /// The job's node after the optimization (None when nothing was optimized or the solution is
+    /// unusable): the INS restarts from it.
+    pub state: Option<NavState>,
+    /// The newest node left in the window (the previous one after an observation frame).
+    pub anchor: Option<NavState>,
+    pub finished: Vec<Node>,
+    pub fgo_ms: Option<f64>,
+    pub unusable: bool,
+    /// Fixes that entered the window.
+    pub gnss_used: usize,
+    pub feedback: FrameFeedback,
+    /// The job brought a frame (its verdicts are the front end's).
+    pub frame: bool,
+    /// The job's node stays in the window as its newest (not an observation frame, not an attach):
+    /// the next preintegration starts from it.
+    pub new_anchor: bool,
+    /// An observation frame's preintegration after its optimization (re-linearized if the biases
+    /// moved far): the next node's starts as this one.
+    pub joined_pre: Option<Preintegration>,
+    /// A keyframe's landmarks with an observation in it, after its optimization.
+    pub landmarks_in_keyframe: Option<usize>,
+    /// The camera extrinsic and time offset now (None while vision waits for the heading).
+    pub camera: Option<(Extrinsic, f64)>,
+    /// After an optimization with reprojection factors: its time and the calibration (extrinsic.txt).
+    pub calibration: Option<(f64, Extrinsic, f64)>,
+    /// The heading hypotheses were decided at this node time, with this many left.
+    pub heading_decided: Option<(f64, usize)>,
+    /// Landmarks that left the window, at their final positions.
+    pub map_points: Vec<(u64, Vec3)>,
+}
+
+pub struct Optimizer {
+    window: SlidingWindow,
+    rivals: Option<Rivals>,
+    best_total: f64,
+    /// Vision's configuration, for the map it starts when the heading is decided.
+    visual: Option<(VisualConfig, Extrinsic, f64)>,
+}
+
+/// A fresh landmark map when vision is on.
+pub fn visual_map(v: &Option<(VisualConfig, Extrinsic, f64)>) -> Option<VisualMap> {
+    v.as_ref().map(|(c, ex, td)| VisualMap::new(c.clone(), ex, *td))
+}
+
+impl Optimizer {
+    pub fn new(window: SlidingWindow, rivals: Option<Rivals>, best_total: f64, visual: Option<(VisualConfig, Extrinsic, f64)>) -> Self {
+        Self { window, rivals, best_total, visual }
+    }
+
+    pub fn handle(&mut self, job: Job) -> Outcome {
+        let mut out = Outcome::default();
+        match job {
+            Job::Node { state, pre, gnss, visual } => {
+                if let Some(rv) = self.rivals.as_mut() {
+                    rv.step(&pre, gnss.map(|g| g.0), self.window.cfg.iterations);
+                }
+                self.window.push(&state, Some(pre), gnss.map(|g| g.0));
+                if let Some((_, inflation)) = gnss {
+                    self.window.inflate_newest_gnss(inflation);
+                    out.gnss_used = 1;
+                }
+                let keyframe = visual.as_ref().map(|v| v.frame.keyframe);
+                out.frame = keyframe.is_some();
+                out.new_anchor = keyframe != Some(false);
+                let mut ids = None;
+                if let Some(v) = visual {
+                    ids = Some(v.frame.obs.keys().copied().collect::<Vec<u64>>());
+                    self.window.attach_visual(v.frame);
+                    self.add_landmarks(&v.landmarks);
+                }
+                self.optimize(&mut out);
+                if keyframe == Some(false) {
+                    // An observation frame's node: its one use is over (its preintegration goes
+                    // back to the INS, which joins it to the next node's).
+                    out.joined_pre = self.window.remove_newest_observation().map(|p| std::sync::Arc::try_unwrap(p).unwrap_or_else(|p| (*p).clone()));
+                }
+                if let (Some(true), Some(ids)) = (keyframe, ids) {
+                    out.landmarks_in_keyframe = Some(self.landmarks_seen(&ids));
+                }
+            }
+            Job::Attach { gnss, visual } => {
+                let mut attached = false;
+                if let Some((fix, inflation)) = gnss {
+                    if self.window.attach_gnss(fix) {
+                        self.window.inflate_newest_gnss(inflation);
+                        out.gnss_used = 1;
+                        attached = true;
+                    }
+                }
+                let mut ids = None;
+                out.frame = visual.is_some();
+                if let Some(v) = visual {
+                    let keyframe = v.frame.keyframe;
+                    let obs: Vec<u64> = v.frame.obs.keys().copied().collect();
+                    if self.window.attach_visual(v.frame) {
+                        self.add_landmarks(&v.landmarks);
+                        attached = true;
+                        ids = keyframe.then_some(obs);
+                    }
+                }
+                if attached {
+                    self.optimize(&mut out);
+                }
+                if let Some(ids) = ids {
+                    out.landmarks_in_keyframe = Some(self.landmarks_seen(&ids));
+                }
+            }
+            Job::Finish => {
+                if let Some(v) = self.window.visual.as_ref() {
+                    out.map_points = v.points(self.window.nodes_deque());
+                }
+                out.finished = self.window.nodes().cloned().collect();
+                self.window = SlidingWindow::new(self.window.cfg.clone());
+                return out;
+            }
+        }
+        out.anchor = self.window.newest().map(|n| n.nav());
+        out.feedback.retired = std::mem::take(&mut self.window.retired);
+        if let Some(v) = self.window.visual.as_ref() {
+            out.feedback.points = v.points(self.window.nodes_deque());
+            out.camera = Some((v.extrinsic(), v.td));
+        }
+        out.map_points.append(&mut self.window.retired_points);
+        out
+    }
+
+    fn add_landmarks(&mut self, landmarks: &[NewLandmark]) {
+        for l in landmarks {
+            self.window.add_landmark(l.id, &l.p_w);
+        }
+    }
+
+    fn landmarks_seen(&self, ids: &[u64]) -> usize {
+        self.window.visual.as_ref().map(|v| ids.iter().filter(|id| v.landmarks.contains_key(id)).count()).unwrap_or(0)
+    }
+
+    /// Optimizes, settles the heading competition, marginalizes beyond the window size.
+    fn optimize(&mut self, out: &mut Outcome) {
+        let t0 = Instant::now();
+        let report = self.window.optimize();
+        out.feedback.removed.extend(report.culled.iter().copied());
+        self.best_total = self.window.total_cost(&report);
+        let t_node = self.window.newest().map(|n| n.t).unwrap_or(f64::NAN);
+        if let Some(rv) = self.rivals.as_mut() {
+            rv.resolve(&mut self.window, &mut self.best_total);
+            if rv.decided(t_node) {
+                out.heading_decided = Some((t_node, rv.len() + 1));
+                self.rivals = None;
+                self.window.reweight = true;
+                self.window.visual = visual_map(&self.visual);
+            }
+        }
+        let newest = self.window.newest().map(|n| n.nav());
+        out.finished = self.window.trim();
+        out.fgo_ms = Some(t0.elapsed().as_secs_f64() * 1e3);
+        if let Some(v) = self.window.visual.as_ref().filter(|_| report.reprojection_factors > 0) {
+            out.calibration = Some((t_node, v.extrinsic(), v.td));
+        }
+        out.unusable = !report.usable;
+        out.state = newest.filter(|s| s.p_wb.iter().chain(s.v_wb.iter()).all(|x| x.is_finite()));
+    }
+}
+
+/// The optimizer on its own thread, joined by bounded channels (one job in flight).
+pub struct OptimizerThread {
+    jobs: Option<Sender<Job>>,
+    outcomes: Receiver<Outcome>,
+    worker: Option<JoinHandle<()>>,
+}
+
+impl OptimizerThread {
+    pub fn spawn(mut opt: Optimizer) -> Result<Self, String> {
+        let (jobs, job_rx) = bounded::<Job>(1);
+        let (out_tx, outcomes) = bounded::<Outcome>(1);
+        let worker = std::thread::Builder::new()
+            .name("optimizer".into())
+            .spawn(move || {
+                for job in job_rx {
+                    if out_tx.send(opt.handle(job)).is_err() {
+                        return;
+                    }
+                }
+            })
+            .map_err(|e| format!("cannot start the optimizer thread: {e}"))?;
+        Ok(Self { jobs: Some(jobs), outcomes, worker: Some(worker) })
+    }
+
+    /// Hands a job over; false when the thread is gone.
+    pub fn send(&self, job: Job) -> bool {
+        self.jobs.as_ref().map(|j| j.send(job).is_ok()).unwrap_or(false)
+    }
+
+    /// The outcome of the job in flight, waiting for it; None when the thread is gone.
+    pub fn recv(&self) -> Option<Outcome> {
+        self.outcomes.recv().ok()
+    }
+
+    /// The outcome if it is ready: Ok(None) while the solve goes on, Err when the thread is gone.
+    pub fn try_recv(&self) -> Result<Option<Outcome>, ()> {
+        match self.outcomes.try_recv() {
+            Ok(o) => Ok(Some(o)),
+            Err(TryRecvError::Empty) => Ok(None),
+            Err(TryRecvError::Disconnected) => Err(()),
+        }
+    }
+
+    /// Stops the thread; an error if it panicked.
+    pub fn join(&mut self) -> Result<(), String> {
+        self.jobs = None;
+        match self.worker.take() {
+            Some(w) => w.join().map_err(|_| "the optimizer thread panicked".to_string()),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for OptimizerThread {
+    fn drop(&mut self) {
+        let _ = self.join();
+    }
+}
