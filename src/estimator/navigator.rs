@@ -29,6 +29,18 @@ use std::collections::{BTreeSet, VecDeque};
 /// Nodes closer in time than this are the same epoch (s).
 const SAME_TIME_S: f64 = 1e-6;
 
+/// A fix this soon after a keyframe joins the keyframe's node, moved back by the antenna's motion
+/// over the gap as the INS has it (s). A 10 Hz receiver and a 20 Hz camera otherwise give pairs of
+/// nodes a fraction of a millisecond apart whenever the estimated time offset is not exactly zero,
+/// which fill the window twice as fast and push the keyframes, and the landmarks anchored in them,
+/// out of it (`euroc`: a longer window was then worse, not better).
+const FIX_JOIN_S: f64 = 0.010;
+
+/// A frame this soon after a node joins it, its features moved back to the node's time through their
+/// velocities (s). Those are measured between frames, so the gap must stay short: joining frames
+/// 5 ms after the fixes (`robot`'s time offset) made `robot` worse on every seed tried.
+const FRAME_JOIN_S: f64 = 0.001;
+
 /// Solver iterations for the initialization's batch (it starts further from the optimum).
 const BATCH_ITERATIONS: usize = 30;
 
@@ -50,6 +62,7 @@ struct Running {
     /// The newest node: its state (the optimized one once its outcome is in), whether it has a frame.
     anchor: NavState,
     anchor_visual: bool,
+    anchor_gnss: bool,
     pre: Preintegration,
     since_node: Vec<ImuSample>,
     /// The IMU sample that ended at the newest node (for the coning terms of the re-propagation).
@@ -262,19 +275,26 @@ impl Navigator {
             return true;
         };
         let Some(r) = self.run.as_ref() else { return true };
-        let frame = VisualFrame { keyframe: out.kind == FrameKind::Keyframe, obs: out.observations.iter().map(|o| (o.id, FeatureObs { uv: o.uv, velocity: o.velocity, td })).collect() };
+        // The newest node is at the image time or just before it (a fix or a timeout node): the frame
+        // joins it, whatever the IMU did since, its features taken at the node's time.
+        let after_node = out.t - r.last_node_t;
+        let near = after_node >= -SAME_TIME_S && after_node <= FRAME_JOIN_S && !r.anchor_visual;
+        let keyframe = out.kind == FrameKind::Keyframe;
+        // An observation frame joins only a fix's node (which stays when the frame leaves it); at
+        // the very time of a timeout node it has nothing to add.
+        let joins = near && (keyframe || r.anchor_gnss);
+        if near && !joins && after_node <= SAME_TIME_S {
+            self.no_new_points();
+            return true;
+        }
+        let td_obs = if joins { td - after_node.max(0.0) } else { td };
+        let frame = VisualFrame { keyframe, obs: out.observations.iter().map(|o| (o.id, FeatureObs { uv: o.uv, velocity: o.velocity, td: td_obs })).collect() };
         let input = VisualInput { frame, landmarks: out.new_landmarks.clone() };
-        // The newest node is at this very time (a fix or a timeout node at the image time): the frame
-        // joins it, whatever the IMU did since.
-        if (r.last_node_t - out.t).abs() <= SAME_TIME_S && !r.anchor_visual {
-            if out.kind == FrameKind::Keyframe {
-                if let Some(r) = self.run.as_mut() {
-                    r.anchor_visual = true;
-                }
-                self.submit(Job::Attach { gnss: None, visual: Some(input) });
-            } else {
-                self.no_new_points();
+        if joins {
+            if let Some(r) = self.run.as_mut() {
+                r.anchor_visual = keyframe;
             }
+            self.submit(Job::Attach { gnss: None, visual: Some(input) });
             return true;
         }
         let Some(tail) = self.rewind_to(out.t) else { return false };
@@ -512,6 +532,7 @@ impl Navigator {
         let mut ins = Ins::new(earth, newest);
         ins.prev = self.last_imu;
         let camera = window.visual.as_ref().map(|v| (v.extrinsic(), v.td));
+        let anchor_gnss = window.newest().map(|n| n.gnss.is_some()).unwrap_or(false);
         let optimizer = match OptimizerThread::spawn(Optimizer::new(window, rivals, best_total, self.visual.clone())) {
             Ok(o) => Some(o),
             Err(e) => {
@@ -519,7 +540,7 @@ impl Navigator {
                 None
             }
         };
-        self.run = Some(Running { ins, optimizer, in_flight: false, anchor: newest, anchor_visual: false, pre, since_node: Vec::new(), prev_at_node: self.last_imu, last_node_t: newest.t, camera });
+        self.run = Some(Running { ins, optimizer, in_flight: false, anchor: newest, anchor_visual: false, anchor_gnss, pre, since_node: Vec::new(), prev_at_node: self.last_imu, last_node_t: newest.t, camera });
         self.init_done_t = Some(res.state.t);
         self.init_method = Some(res.method);
         eprintln!("initialized at t={:.3} by {} over {} nodes", res.state.t, res.method, res.nodes.len());
@@ -536,13 +557,25 @@ impl Navigator {
             // Nothing to integrate since the newest node (a fix at the time a timeout node was just
             // inserted): the fix joins that node instead of being lost.
             r.anchor_visual |= visual.is_some();
+            r.anchor_gnss |= gnss.is_some();
             self.submit(Job::Attach { gnss, visual });
+            return;
+        }
+        if let (Some((fix, inflation)), None, true) = (gnss, visual.as_ref(), r.pre.dt <= FIX_JOIN_S && r.anchor_visual && !r.anchor_gnss) {
+            // A fix just after a keyframe: it joins the keyframe's node, moved back by the antenna's
+            // motion since (the INS's, over at most FIX_JOIN_S).
+            let (now, node) = (r.ins.state, r.anchor);
+            let moved = (now.p_wb + now.q_wb * self.lever_b) - (node.p_wb + node.q_wb * self.lever_b);
+            let at_node = GnssFix { t: node.t, p_w: fix.p_w - moved, std: fix.std };
+            r.anchor_gnss = true;
+            self.submit(Job::Attach { gnss: Some((at_node, inflation)), visual: None });
             return;
         }
         let state = r.ins.state;
         let pre = std::mem::replace(&mut r.pre, Preintegration::new(state.t, state.bg, state.ba, earth.gravity(&state.p_wb), earth.earth_rate(), noise, r.ins.prev));
         r.anchor = state;
         r.anchor_visual = visual.is_some();
+        r.anchor_gnss = gnss.is_some();
         r.since_node.clear();
         r.prev_at_node = r.ins.prev;
         r.last_node_t = state.t;

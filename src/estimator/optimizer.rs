@@ -128,6 +128,7 @@ impl Optimizer {
                 }
                 let mut ids = None;
                 out.frame = visual.is_some();
+                let observation = visual.as_ref().map(|v| !v.frame.keyframe).unwrap_or(false);
                 if let Some(v) = visual {
                     let keyframe = v.frame.keyframe;
                     let obs: Vec<u64> = v.frame.obs.keys().copied().collect();
@@ -139,6 +140,10 @@ impl Optimizer {
                 }
                 if attached {
                     self.optimize(&mut out);
+                }
+                if observation {
+                    // An observation frame that joined a fix's node: the node stays, without it.
+                    self.window.remove_newest_observation();
                 }
                 if let Some(ids) = ids {
                     out.landmarks_in_keyframe = Some(self.landmarks_seen(&ids));
