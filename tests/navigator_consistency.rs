@@ -8,14 +8,25 @@ use icgvins::estimator::navigator::{GeodeticFix, Navigator};
 use icgvins::geo::{Geodetic, LocalFrame};
 use icgvins::geometry::{Quat, Vec3};
 use icgvins::imu::ins::{EarthModel, Ins, NavState};
+use icgvins::estimator::state::Node;
+use icgvins::frontend::tracker::{FrameOutput, FrameStats};
+use icgvins::frontend::{Extrinsic, FrameKind};
 use icgvins::imu::ImuSample;
+use icgvins::pipeline::visual::visual_config;
 
 /// The truth's world origin; without it the first fix (the antenna, not the IMU) would be the origin.
 const ORIGIN: &str = "origin: [30.5, 114.3, 20.0]";
 
+struct Run {
+    max_p: f64,
+    max_att: f64,
+    nodes: Vec<Node>,
+}
+
 /// `live`: each optimization's outcome applied as soon as the optimizer thread has it (real time),
-/// instead of at the next node (the deterministic replay).
-fn run(heading: &str, lever: [f64; 3], live: bool) -> (f64, f64) {
+/// instead of at the next node (the deterministic replay). `frame_lead`: a keyframe (without
+/// features) this long before every fix, as a camera on a slightly different clock gives.
+fn run(heading: &str, lever: [f64; 3], live: bool, frame_lead: Option<f64>) -> Run {
     let frame = LocalFrame::new(Geodetic::from_degrees(30.5, 114.3, 20.0));
     let earth = EarthModel { frame: frame.clone(), with_earth_rate: true };
     let s0 = NavState { t: 0.0, p_wb: Vec3::zeros(), q_wb: Quat::from_euler_angles(0.01, -0.02, 0.8), v_wb: Vec3::zeros(), bg: Vec3::zeros(), ba: Vec3::zeros() };
@@ -45,15 +56,29 @@ fn run(heading: &str, lever: [f64; 3], live: bool) -> (f64, f64) {
     let cfg = Config::from_yaml(&yaml).unwrap();
     let mut nav = Navigator::new(&cfg, Anomalies::quiet());
     nav.set_live(live);
+    if frame_lead.is_some() {
+        nav.enable_visual(visual_config(&cfg, 500.0), Extrinsic { q_bc: Quat::identity(), t_bc: Vec3::zeros() }, 0.0);
+    }
     let lever = Vec3::from(lever);
     let (mut max_p, mut max_att) = (0.0f64, 0.0f64);
     for (k, (s, st)) in imu.iter().zip(&states).enumerate() {
         // 10 Hz fixes at sample times, 2 cm std but exact.
-        if (k + 1) % 20 == 0 {
+        let fix_here = (k + 1) % 20 == 0;
+        if fix_here {
             let ant = st.p_wb + st.q_wb * lever;
             nav.feed_gnss(&GeodeticFix { t: st.t, pos: frame.to_geodetic(&ant), std_ned: Vec3::repeat(0.02) });
         }
-        nav.feed_imu(s);
+        match frame_lead.filter(|_| fix_here) {
+            Some(lead) => {
+                // As the camera side does: the INS is brought to the image time for the frame.
+                let t_f = st.t - lead;
+                nav.feed_imu_head(&s.head(t_f));
+                let out = FrameOutput { t: t_f, kind: FrameKind::Keyframe, keyframe: Some(k as u64), pose: None, observations: Vec::new(), new_landmarks: Vec::new(), stats: FrameStats::default() };
+                assert!(nav.add_frame(&out), "frame at {t_f} dropped");
+                nav.feed_imu(&s.tail(t_f));
+            }
+            None => nav.feed_imu(s),
+        }
         for e in nav.realtime.drain(..) {
             // The heading converges as the turns make it observable; judge the last 10 s.
             if e.t > 50.0 {
@@ -63,15 +88,31 @@ fn run(heading: &str, lever: [f64; 3], live: bool) -> (f64, f64) {
         }
     }
     assert!(nav.initialized(), "initialization: {}", nav.init_status());
-    (max_p, max_att)
+    nav.finish();
+    Run { max_p, max_att, nodes: std::mem::take(&mut nav.finished) }
 }
 
 #[test]
 fn estimator_reproduces_ins_generated_truth() {
     for (heading, lever, live) in [("velocity", [0.0, 0.0, 0.0], false), ("velocity", [0.3, -0.2, -0.5], false), ("alignment", [0.0, 0.0, 0.0], false), ("alignment", [0.3, -0.2, -0.5], false), ("velocity", [0.3, -0.2, -0.5], true)] {
-        let (p, att) = run(heading, lever, live);
+        let Run { max_p: p, max_att: att, .. } = run(heading, lever, live, None);
         println!("{heading} (live {live}): max position error {p:.2e} m, attitude {att:.2e} deg over the last 10 s");
         assert!(p < 5e-3, "{heading}: position error {p} m");
         assert!(att < 0.05, "{heading}: attitude error {att} deg");
     }
+}
+
+/// A camera 8 ms ahead of a 10 Hz receiver: every fix joins the node of the keyframe just before it,
+/// moved back by the antenna's motion (a lever arm on a turning vehicle at a few m/s: centimetres,
+/// so a wrong shift would show), instead of making a node of its own 8 ms later.
+#[test]
+fn a_fix_just_after_a_keyframe_joins_its_node() {
+    let r = run("velocity", [0.3, -0.2, -0.5], false, Some(0.008));
+    let joined = r.nodes.iter().filter(|n| n.gnss.is_some() && n.visual.is_some()).count();
+    // After the initialization (its batch has nodes of its own at the start of the motion).
+    let closest = r.nodes.windows(2).filter(|w| w[0].t > 11.0).map(|w| w[1].t - w[0].t).fold(f64::INFINITY, f64::min);
+    println!("{} nodes, {joined} with a fix and a frame, closest {closest:.4} s apart; max position error {:.2e} m, attitude {:.2e} deg", r.nodes.len(), r.max_p, r.max_att);
+    assert!(joined > 400, "only {joined} fixes joined a keyframe's node");
+    assert!(closest > 0.01, "nodes {closest} s apart");
+    assert!(r.max_p < 5e-3 && r.max_att < 0.05, "error {} m / {} deg", r.max_p, r.max_att);
 }
