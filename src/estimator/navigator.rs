@@ -193,8 +193,8 @@ impl Navigator {
         self.run.as_ref().map(|r| r.ins.state)
     }
 
-    /// Live input: each optimization's outcome is applied as soon as it is ready (the default, for a
-    /// deterministic replay, applies it at the next node).
+    /// Live input: the INS goes on while the window solves and applies each outcome as soon as it is
+    /// ready (the default, for a deterministic replay, waits for it at the node that caused it).
     pub fn set_live(&mut self, live: bool) {
         self.live = live;
     }
@@ -547,7 +547,7 @@ impl Navigator {
     }
 
     /// A node now, with a fix (and the std inflation it enters with) and/or a keyframe, handed to the
-    /// optimizer; the INS goes on from its predicted state until the outcome is in.
+    /// optimizer (live, the INS goes on from its predicted state until the outcome is in).
     fn add_node_with(&mut self, gnss: Option<(GnssFix, f64)>, visual: Option<VisualInput>) {
         self.sync();
         let Some(earth) = self.earth.clone() else { return };

@@ -141,8 +141,9 @@ impl Optimizer {
                 if attached {
                     self.optimize(&mut out);
                 }
-                if observation {
-                    // An observation frame that joined a fix's node: the node stays, without it.
+                // An observation frame that joined a fix's node: the node stays, without it (only a
+                // fix's node: the call would take any other node out of the window).
+                if observation && attached && self.window.newest().map(|n| n.gnss.is_some()).unwrap_or(false) {
                     self.window.remove_newest_observation();
                 }
                 if let Some(ids) = ids {
