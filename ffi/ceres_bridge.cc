@@ -155,6 +155,7 @@ SolveSummary Problem::solve(const SolverOptions& options) {
   o.function_tolerance = options.function_tolerance;
   o.gradient_tolerance = options.gradient_tolerance;
   o.parameter_tolerance = options.parameter_tolerance;
+  o.initial_trust_region_radius = options.initial_trust_region_radius;
   o.minimizer_progress_to_stdout = false;
   o.logging_type = ceres::SILENT;
   ceres::Solver::Summary s;

@@ -16,6 +16,7 @@ pub(crate) mod ffi {
         pub function_tolerance: f64,
         pub gradient_tolerance: f64,
         pub parameter_tolerance: f64,
+        pub initial_trust_region_radius: f64,
     }
 
     /// What a solve reports back.

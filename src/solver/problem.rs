@@ -27,6 +27,14 @@ pub enum LinearSolver {
     SparseSchur = 4,
 }
 
+/// Levenberg-Marquardt's first trust region (Ceres' default is 1e4). Its damping is diag(J^T J) over
+/// the radius, and a window's Jacobi-scaled Hessian spans about 12 orders of magnitude: from 1e4 the
+/// weakly observed directions (heading, biases) stay damped until the radius has grown x3 per
+/// iteration to ~1e12, so the 10-iteration budget ended before convergence in every solve (a 0.4 deg
+/// heading error stayed put for seconds with exact data). From 1e12 a window converges in 2-3
+/// iterations; a step that fails still shrinks the region.
+const INITIAL_TRUST_REGION_RADIUS: f64 = 1e12;
+
 #[derive(Clone, Copy, Debug)]
 pub struct SolverOptions {
     pub max_iterations: usize,
@@ -102,6 +110,7 @@ impl Problem {
             function_tolerance: 1e-6,
             gradient_tolerance: 1e-10,
             parameter_tolerance: 1e-8,
+            initial_trust_region_radius: INITIAL_TRUST_REGION_RADIUS,
         };
         self.inner.pin_mut().solve(&opts)
     }
