@@ -174,9 +174,12 @@ pub struct CalibrationStd {
 }
 
 impl Default for CalibrationStd {
-    /// What a Kalibr calibration typically leaves: a few cm, a degree, a few ms.
+    /// What a Kalibr camera-IMU calibration typically leaves: below a centimetre and a few tenths of a
+    /// degree; the time offset a few ms. (5 cm / 1 deg let a converged window move the translation of
+    /// a planar vehicle's camera, which its motion hardly observes, by 3-4 cm: `robot` 0.29 / 0.42 m
+    /// against 0.09 / 0.24 m on seeds 1 / 2.)
     fn default() -> Self {
-        Self { extrinsic_m: 0.05, extrinsic_deg: 1.0, td_s: 0.01 }
+        Self { extrinsic_m: 0.01, extrinsic_deg: 0.2, td_s: 0.01 }
     }
 }
 
