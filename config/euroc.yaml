@@ -33,8 +33,9 @@ init:
   zupt_gyro_std: 0.1
   zupt_accel_std: 1.5
   zupt_window: 1.0
-  # The window keeps refining the yaw; 4 deg is reached after ~5 s of this slow take-off.
-  yaw_std_deg: 4.0
+  # Seed 002's criterion (1 deg); on this slow take-off it is met after ~29 s without vision. A
+  # looser one is met sooner but was seen 14-36 deg off (3-4 deg: ARE 14-36 deg).
+  yaw_std_deg: 1.0
   min_distance: 0.5
 
 # cam0 of mav0/cam0/sensor.yaml: T_BS as q_b_c [x y z w] and t_b_c (P_b = R_bc P_c + t_bc).

@@ -29,15 +29,10 @@ pub struct InitResult {
     pub std_bg: f64,
     pub std_ba: f64,
     pub method: &'static str,
-    /// Headings around the circle the batch should try (1: trust this one).
-    pub hypotheses: usize,
 }
 
-/// Headings the batch tries after a 4-DoF alignment, 30 deg apart: its yaw can be far off when the
-/// INS drift over the alignment is comparable to the motion.
-const YAW_HYPOTHESES: usize = 12;
-/// The yaw std of the first node's prior after an alignment: loose, the competing headings' data
-/// decide (on EuRoC V1_01: ARE 3.4 / 3.6 / 4.1 deg for 0.5 / 1 / 3 rad).
+/// The yaw std of the first node's prior after an alignment: loose, so that the batch over the whole
+/// motion settles the yaw (the alignment's own std as the prior: euroc 0.12-0.88 m, ARE 9-13 deg).
 const ALIGNED_YAW_PRIOR: f64 = 1.0;
 /// The position std (m) of the first node's prior after an alignment.
 const ALIGNED_POSITION_PRIOR: f64 = 10.0;
@@ -326,9 +321,8 @@ impl Initializer {
                 if al.std_yaw.to_degrees() > self.cfg.yaw_std_deg || dist < self.cfg.min_distance {
                     return None;
                 }
-                // The batch decides the heading among hypotheses turned about the fixes' centroid: the
-                // first node's yaw and position priors are loose (its own fixes place it), so that
-                // no hypothesis pays for where the turn moved its start.
+                // The first node's yaw and position priors are loose: the batch's GNSS/INS data settle
+                // them (its own fixes place it).
                 (al.yaw, al.std_yaw.max(ALIGNED_YAW_PRIOR), Vec3::repeat(ALIGNED_POSITION_PRIOR), "4-DoF GNSS/INS alignment")
             }
         };
@@ -377,7 +371,6 @@ impl Initializer {
             std_bg,
             std_ba,
             method,
-            hypotheses: if self.cfg.heading == HeadingSource::Alignment { YAW_HYPOTHESES } else { 1 },
         })
     }
 }

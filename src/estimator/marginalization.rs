@@ -33,13 +33,10 @@ fn pseudo_inverse_sym(h: &DMatrix<f64>) -> DMatrix<f64> {
     &dm * (&eig.eigenvectors * DMatrix::from_diagonal(&inv) * eig.eigenvectors.transpose()) * &dm
 }
 
-/// The prior left by a marginalization, on the remaining keys (sorted), and the part of the
-/// marginalized factors' cost that no factor carries any more (their cost at the optimum over the
-/// marginalized blocks, less the prior's own cost): adding it up keeps window costs comparable.
+/// The prior left by a marginalization, on the remaining keys (sorted).
 pub struct Marginal {
     pub prior: LinearPrior,
     pub keys: Vec<Key>,
-    pub dropped_cost: f64,
 }
 
 /// Eliminates `marg`; None when nothing is left to constrain.
@@ -107,11 +104,7 @@ pub fn marginalize(factors: &[LinearizedFactor], marg: &[Key], value: impl Fn(Ke
     }
     let kinds = kept.iter().map(|k| k.kind()).collect();
     let x0 = kept.iter().map(|k| value(*k)).collect();
-    // Cost of the linearised factors minimised over the marginalized blocks, at the kept blocks'
-    // current values: 1/2 r^T r - 1/2 bm^T Hmm^-1 bm; the prior keeps 1/2 r0^T r0 of it.
-    let cost: f64 = factors.iter().map(|f| 0.5 * f.lin.residuals.norm_squared()).sum();
-    let dropped_cost = cost - 0.5 * bm.dot(&(&hmm_inv * &bm)) - 0.5 * r0.norm_squared();
-    Some(Marginal { prior: LinearPrior::new(kinds, x0, r0, j), keys: kept, dropped_cost })
+    Some(Marginal { prior: LinearPrior::new(kinds, x0, r0, j), keys: kept })
 }
 
 #[cfg(test)]
@@ -140,9 +133,6 @@ mod tests {
         ];
         let m = marginalize(&facs, &[a], |k| if k == a { xa.clone() } else { xb.clone() }).unwrap();
         let (prior, kept) = (m.prior, m.keys);
-        // At b = 0 everything is at its optimum: the factors' total cost there (a = 1 costs nothing in
-        // the prior, a - b - 1 = 0) is zero, and no cost is lost.
-        assert!(m.dropped_cost.abs() < 1e-9, "{}", m.dropped_cost);
         assert_eq!(kept, vec![bk]);
         // Information on b: 1 / (4 + 0.25) per axis; mean of b: 1 - 1 = 0.
         let h = prior.j.transpose() * &prior.j;

@@ -2,7 +2,6 @@
 //! GNSS-aided initialization, driven by the INS-centric `Navigator`. No ROS, OpenCV or file types here.
 pub mod factors;
 pub mod gnss_outliers;
-pub mod heading_hypotheses;
 pub mod initialization;
 pub mod marginalization;
 pub mod navigator;

@@ -10,16 +10,15 @@ use super::factors::LinearPrior;
 use super::initialization::{InitResult, Initializer};
 use super::factors::FeatureObs;
 use super::state::{GnssFix, Key, Node, VisualFrame};
-use super::optimizer::{visual_map, Job, Optimizer, OptimizerThread, Outcome, VisualInput};
-use super::visual_map::VisualConfig;
+use super::optimizer::{Job, Optimizer, OptimizerThread, Outcome, VisualInput};
+use super::visual_map::{VisualConfig, VisualMap};
 use crate::frontend::{Extrinsic, FrameKind, FrameOutput};
 use super::window::{SlidingWindow, WindowConfig};
 use super::gnss_outliers::GnssTest;
-use super::heading_hypotheses::Rivals;
 use crate::anomaly::Anomalies;
 use crate::config::Config;
 use crate::geo::{Geodetic, LocalFrame};
-use crate::geometry::{rot_z, Vec3};
+use crate::geometry::Vec3;
 use crate::imu::ins::{EarthModel, Ins, NavState};
 use crate::imu::{ImuErrorModel, ImuSample, Preintegration};
 use crate::solver::BlockKind;
@@ -268,7 +267,7 @@ impl Navigator {
     pub fn add_frame(&mut self, out: &FrameOutput) -> bool {
         self.sync();
         self.frames_since_take += 1;
-        // No camera while vision waits for the heading (or in gins mode).
+        // No camera in gins mode.
         let td = self.run.as_ref().and_then(|r| r.camera).map(|c| c.1);
         let Some(td) = td.filter(|_| out.kind != FrameKind::Tracking) else {
             self.no_new_points();
@@ -458,19 +457,14 @@ impl Navigator {
     }
 
     /// The initialization's GNSS/INS batch as a window: nodes at the start of the motion and at every
-    /// fix since, joined by preintegrations of the samples between them (split at the fix times), with
-    /// the heading turned by `dyaw` about the fixes' centroid.
-    fn batch_window(&self, res: &InitResult, earth: &EarthModel, dyaw: f64) -> Option<SlidingWindow> {
+    /// fix since, joined by preintegrations of the samples between them (split at the fix times).
+    fn batch_window(&self, res: &InitResult, earth: &EarthModel) -> Option<SlidingWindow> {
         let mut window = SlidingWindow::new(self.window_cfg.clone());
-        let fixes: Vec<Vec3> = res.nodes.iter().filter_map(|(_, f)| f.map(|f| f.p_w)).collect();
-        let centre = fixes.iter().sum::<Vec3>() / fixes.len().max(1) as f64;
-        let rz = rot_z(dyaw);
-        let turn = |n: &NavState| NavState { p_wb: rz * (n.p_wb - centre) + centre, q_wb: rz * n.q_wb, v_wb: rz * n.v_wb, ..*n };
         let mut samples = res.samples.iter().peekable();
         let mut before: Option<ImuSample> = None;
         let mut prev_state: Option<NavState> = None;
         for (state, fix) in &res.nodes {
-            let state = turn(state);
+            let state = *state;
             let pre = prev_state.map(|p| {
                 let mut pre = Preintegration::new(p.t, p.bg, p.ba, earth.gravity(&p.p_wb), earth.earth_rate(), self.noise, before);
                 while let Some(s) = samples.next_if(|s| s.t <= state.t + 1e-9) {
@@ -495,36 +489,16 @@ impl Navigator {
     }
 
     fn start(&mut self, res: InitResult, earth: EarthModel) {
-        // A 4-DoF alignment over a short, slow stretch can be far off; the batch decides among
-        // headings around the circle by its cost (the velocity heading of a land vehicle is trusted).
-        let hypotheses: Vec<f64> = if res.hypotheses > 1 { (0..res.hypotheses).map(|k| k as f64 * std::f64::consts::TAU / res.hypotheses as f64).collect() } else { vec![0.0] };
-        let several = hypotheses.len() > 1;
-        let mut all: Vec<(SlidingWindow, f64)> = Vec::new();
-        for dyaw in hypotheses {
-            let Some(mut w) = self.batch_window(&res, &earth, dyaw) else { continue };
-            w.reweight = !several;
-            let rep = w.optimize_with(BATCH_ITERATIONS);
-            if rep.usable {
-                let total = w.total_cost(&rep);
-                all.push((w, total));
-            }
+        let Some(mut window) = self.batch_window(&res, &earth) else { return };
+        if !window.optimize_with(BATCH_ITERATIONS).usable {
+            return;
         }
-        let Some(i) = (0..all.len()).min_by(|&a, &b| all[a].1.total_cmp(&all[b].1)) else { return };
-        let (mut window, best_total) = all.swap_remove(i);
         self.gnss_used += window.nodes().filter(|n| n.gnss.is_some()).count();
         let done = window.trim();
         self.finished.extend(done);
-        for (w, _) in all.iter_mut() {
-            w.trim();
-        }
-        let rivals = (several && !all.is_empty()).then(|| Rivals::new(all, res.state.t));
-        // While heading hypotheses compete their costs must compare: vision joins the winner.
-        if rivals.is_none() {
-            window.visual = visual_map(&self.visual);
-        }
-        // vins: GNSS a little longer than the initialization; while heading hypotheses still compete
-        // it stays until they are decided (without it they cannot be, and vision waits for them).
-        if let (Some(s), None) = (self.gnss_after_init, rivals.as_ref()) {
+        window.visual = self.visual.as_ref().map(|(c, ex, td)| VisualMap::new(c.clone(), ex, *td));
+        // vins: GNSS a little longer than the initialization.
+        if let Some(s) = self.gnss_after_init {
             self.gnss_until = Some(res.state.t + s);
         }
         let newest = window.newest().map(|n| n.nav()).unwrap_or(res.state);
@@ -533,7 +507,7 @@ impl Navigator {
         ins.prev = self.last_imu;
         let camera = window.visual.as_ref().map(|v| (v.extrinsic(), v.td));
         let anchor_gnss = window.newest().map(|n| n.gnss.is_some()).unwrap_or(false);
-        let optimizer = match OptimizerThread::spawn(Optimizer::new(window, rivals, best_total, self.visual.clone())) {
+        let optimizer = match OptimizerThread::spawn(Optimizer::new(window)) {
             Ok(o) => Some(o),
             Err(e) => {
                 self.anomalies.record("optimizer_stopped", || format!("{e}; the INS goes on without the window"));
@@ -653,12 +627,6 @@ impl Navigator {
         self.landmarks_per_keyframe.extend(o.landmarks_in_keyframe);
         self.calibration.extend(o.calibration);
         self.map_points.extend(o.map_points);
-        if let Some((t, left)) = o.heading_decided {
-            eprintln!("heading hypotheses decided at t={t:.3} ({left} left)");
-            if let Some(s) = self.gnss_after_init {
-                self.gnss_until = Some(t + s);
-            }
-        }
         let noise = self.noise;
         let Some(r) = self.run.as_mut() else { return };
         r.camera = o.camera;

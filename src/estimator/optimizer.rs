@@ -6,10 +6,8 @@
 //! the next node is due before the previous solve ended: there is at most one node in flight, so
 //! every node enters the window after its predecessor was optimized. A deterministic replay waits
 //! for each outcome (see `Navigator`).
-use super::heading_hypotheses::Rivals;
 use super::navigator::FrameFeedback;
 use super::state::{GnssFix, Node, VisualFrame};
-use super::visual_map::{VisualConfig, VisualMap};
 use super::window::SlidingWindow;
 use crate::frontend::{Extrinsic, NewLandmark};
 use crate::geometry::Vec3;
@@ -58,41 +56,27 @@ pub struct Outcome {
     pub joined_pre: Option<Preintegration>,
     /// A keyframe's landmarks with an observation in it, after its optimization.
     pub landmarks_in_keyframe: Option<usize>,
-    /// The camera extrinsic and time offset now (None while vision waits for the heading).
+    /// The camera extrinsic and time offset now (None without vision).
     pub camera: Option<(Extrinsic, f64)>,
     /// After an optimization with reprojection factors: its time and the calibration (extrinsic.txt).
     pub calibration: Option<(f64, Extrinsic, f64)>,
-    /// The heading hypotheses were decided at this node time, with this many left.
-    pub heading_decided: Option<(f64, usize)>,
     /// Landmarks that left the window, at their final positions.
     pub map_points: Vec<(u64, Vec3)>,
 }
 
 pub struct Optimizer {
     window: SlidingWindow,
-    rivals: Option<Rivals>,
-    best_total: f64,
-    /// Vision's configuration, for the map it starts when the heading is decided.
-    visual: Option<(VisualConfig, Extrinsic, f64)>,
-}
-
-/// A fresh landmark map when vision is on.
-pub fn visual_map(v: &Option<(VisualConfig, Extrinsic, f64)>) -> Option<VisualMap> {
-    v.as_ref().map(|(c, ex, td)| VisualMap::new(c.clone(), ex, *td))
 }
 
 impl Optimizer {
-    pub fn new(window: SlidingWindow, rivals: Option<Rivals>, best_total: f64, visual: Option<(VisualConfig, Extrinsic, f64)>) -> Self {
-        Self { window, rivals, best_total, visual }
+    pub fn new(window: SlidingWindow) -> Self {
+        Self { window }
     }
 
     pub fn handle(&mut self, job: Job) -> Outcome {
         let mut out = Outcome::default();
         match job {
             Job::Node { state, pre, gnss, visual } => {
-                if let Some(rv) = self.rivals.as_mut() {
-                    rv.step(&pre, gnss.map(|g| g.0), self.window.cfg.iterations);
-                }
                 self.window.push(&state, Some(pre), gnss.map(|g| g.0));
                 if let Some((_, inflation)) = gnss {
                     self.window.inflate_newest_gnss(inflation);
@@ -179,23 +163,13 @@ impl Optimizer {
         self.window.visual.as_ref().map(|v| ids.iter().filter(|id| v.landmarks.contains_key(id)).count()).unwrap_or(0)
     }
 
-    /// Optimizes, settles the heading competition, marginalizes beyond the window size.
+    /// Optimizes, marginalizes beyond the window size.
     fn optimize(&mut self, out: &mut Outcome) {
         let t0 = Instant::now();
         let report = self.window.optimize();
         out.feedback.removed.extend(report.culled.iter().copied());
-        self.best_total = self.window.total_cost(&report);
-        let t_node = self.window.newest().map(|n| n.t).unwrap_or(f64::NAN);
-        if let Some(rv) = self.rivals.as_mut() {
-            rv.resolve(&mut self.window, &mut self.best_total);
-            if rv.decided(t_node) {
-                out.heading_decided = Some((t_node, rv.len() + 1));
-                self.rivals = None;
-                self.window.reweight = true;
-                self.window.visual = visual_map(&self.visual);
-            }
-        }
         let newest = self.window.newest().map(|n| n.nav());
+        let t_node = newest.map(|n| n.t).unwrap_or(f64::NAN);
         out.finished = self.window.trim();
         out.fgo_ms = Some(t0.elapsed().as_secs_f64() * 1e3);
         if let Some(v) = self.window.visual.as_ref().filter(|_| report.reprojection_factors > 0) {

@@ -44,11 +44,6 @@ pub struct SlidingWindow {
     preints: VecDeque<Arc<Preintegration>>,
     prior: Option<(LinearPrior, Vec<Key>)>,
     next_id: NodeId,
-    /// Cost that marginalization took out of the problem (see `Marginal::dropped_cost`).
-    dropped_cost: f64,
-    /// While heading hypotheses compete, GNSS fixes are not reweighted: a wrong heading would lower
-    /// its own cost by down-weighting the fixes it disagrees with.
-    pub reweight: bool,
     /// Landmarks, extrinsic and time offset (vins and gvins modes).
     pub visual: Option<VisualMap>,
     /// Landmarks marginalized with their anchor since the caller last took them.
@@ -67,7 +62,7 @@ struct Built {
 
 impl SlidingWindow {
     pub fn new(cfg: WindowConfig) -> Self {
-        Self { cfg, nodes: VecDeque::new(), preints: VecDeque::new(), prior: None, next_id: 0, dropped_cost: 0.0, reweight: true, visual: None, retired: BTreeSet::new(), retired_points: Vec::new() }
+        Self { cfg, nodes: VecDeque::new(), preints: VecDeque::new(), prior: None, next_id: 0, visual: None, retired: BTreeSet::new(), retired_points: Vec::new() }
     }
 
     pub fn len(&self) -> usize {
@@ -312,12 +307,6 @@ impl SlidingWindow {
             }
             changed = !built.visual.is_empty();
         }
-        if !self.reweight {
-            if changed {
-                self.solve_step(iterations.saturating_sub(half).max(1), &mut report);
-            }
-            return self.finish_optimize(report);
-        }
         for (i, rid) in &built.gnss {
             let Some(r) = built.problem.evaluate_residual(*rid, 3) else { continue };
             let Some(obs) = self.nodes[*i].gnss.as_mut() else { continue };
@@ -410,9 +399,6 @@ impl SlidingWindow {
                 }
             }
         }
-        if let Some(m) = &marginal {
-            self.dropped_cost += m.dropped_cost;
-        }
         if prior_touches_marg || marginal.is_some() {
             self.prior = marginal.map(|m| (m.prior, m.keys));
         }
@@ -434,11 +420,6 @@ impl SlidingWindow {
         out
     }
 
-    /// The whole cost of everything this window has seen: what marginalization took out plus the
-    /// current problem's cost after the last solve.
-    pub fn total_cost(&self, last: &OptimizeReport) -> f64 {
-        self.dropped_cost + last.final_cost
-    }
 
     /// The node's GNSS observations currently reweighted as outliers.
     pub fn reweighted_fixes(&self) -> usize {

@@ -156,12 +156,12 @@ fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile) -> Str
         // A free-moving body has no forward axis to trust: align positions instead.
         heading = if free_body { "alignment" } else { "velocity" },
         // Its zero-velocity thresholds from the sensor's own noise (3 sigma per sample), and the
-        // alignment accepted at a few degrees (the window keeps refining the yaw).
+        // alignment accepted at seed 002's 1 deg.
         align = if free_body {
             let rate = s.imu_rate_hz.sqrt();
             let gyro = 3.0 * p.arw.to_radians() / 60.0 * rate;
             let accel = 3.0 * p.vrw / 60.0 * rate;
-            format!("  zupt_gyro_std: {:.4}\n  zupt_accel_std: {:.4}\n  yaw_std_deg: 4.0\n  min_distance: 0.5\n", gyro.max(0.002), accel.max(0.1))
+            format!("  zupt_gyro_std: {:.4}\n  zupt_accel_std: {:.4}\n  yaw_std_deg: 1.0\n  min_distance: 0.5\n", gyro.max(0.002), accel.max(0.1))
         } else {
             String::new()
         },
