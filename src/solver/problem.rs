@@ -173,4 +173,38 @@ mod tests {
         assert_eq!(r, vec![4.0, 3.0, 2.0]);
         assert_eq!(pb.num_residual_blocks(), 2);
     }
+
+    /// r = [1e6 (x0 + x1 - 2), x0 - x1 - 1]: one direction 12 orders of magnitude weaker than the
+    /// Hessian's diagonal, as a window's heading and biases are.
+    struct Stiff;
+    impl Factor for Stiff {
+        fn num_residuals(&self) -> usize {
+            2
+        }
+        fn blocks(&self) -> &[BlockKind] {
+            &[BlockKind::Vector(2)]
+        }
+        fn evaluate(&self, p: &[&[f64]], r: &mut [f64], j: &mut [Option<&mut [f64]>]) -> bool {
+            let (x0, x1) = (p[0][0], p[0][1]);
+            r[0] = 1e6 * (x0 + x1 - 2.0);
+            r[1] = x0 - x1 - 1.0;
+            if let Some(j0) = j[0].as_deref_mut() {
+                j0.copy_from_slice(&[1e6, 1e6, 1.0, -1.0]);
+            }
+            true
+        }
+    }
+
+    #[test]
+    fn a_weak_direction_converges_within_the_iteration_budget() {
+        // From Ceres' default first trust region (1e4) the damped first step changes the cost by less
+        // than the function tolerance: Ceres reports CONVERGENCE after one iteration at x = (1, 1).
+        let mut pb = Problem::new();
+        let x = pb.add_block(BlockKind::Vector(2), &[1.0, 1.0]);
+        pb.add_residual(Box::new(Stiff), &[x], Loss::None);
+        let s = pb.solve(&SolverOptions::default());
+        assert!(s.usable, "{}", s.report);
+        let v = pb.value(x);
+        assert!((v[0] - 1.5).abs() < 1e-6 && (v[1] - 0.5).abs() < 1e-6, "x = {v:?}: {}", s.report);
+    }
 }
