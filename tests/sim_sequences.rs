@@ -119,6 +119,15 @@ fn robot_camera_renders_textured_frames() {
         assert!(std > 15.0, "a textured scene has contrast: std {std}");
     }
     let cfg = icgvins::config::Config::load(&out.join("config.yaml")).unwrap();
-    let cam = cfg.cam0.expect("config.yaml has cam0");
+    let cam = cfg.cam0.clone().expect("config.yaml has cam0");
     assert_eq!(cam.resolution, [1280, 1024]);
+    // The calibration is a user's, not the truth: off by the scenario's 1-sigma errors per axis
+    // (5 mm, 0.1 deg, lever arm 1 cm), so within 4 sigma of it and not on it.
+    let truth = icgvins::sim::scenario::Scenario::builtin("robot").unwrap();
+    let spec = truth.camera.clone().unwrap();
+    let dt = (icgvins::geometry::Vec3::from(cam.t_b_c) - icgvins::geometry::Vec3::from(spec.t_b_c)).abs().max();
+    let dq = icgvins::geometry::quat_from_xyzw(&cam.q_b_c).angle_to(&icgvins::geometry::quat_from_xyzw(&spec.q_b_c)).to_degrees();
+    let dl = (icgvins::geometry::Vec3::from(cfg.antlever) - icgvins::geometry::Vec3::from(truth.lever_arm)).abs().max();
+    println!("config calibration off the truth by {:.1} mm, {dq:.3} deg, lever arm {:.1} mm", dt * 1e3, dl * 1e3);
+    assert!(dt > 1e-4 && dt < 0.02 && dq > 1e-3 && dq < 0.7 && dl > 1e-4 && dl < 0.04, "{dt} m {dq} deg {dl} m");
 }

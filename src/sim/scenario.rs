@@ -45,6 +45,29 @@ pub struct Scenario {
     /// How the world along a route looks (a track of poses gets a room around it).
     #[serde(default)]
     pub world: WorldStyle,
+    /// How far the calibration written into config.yaml is from the simulated one.
+    #[serde(default)]
+    pub calibration_error: CalibrationError,
+}
+
+/// A user's calibration is never the truth: the camera extrinsic comes from a calibration tool
+/// (Kalibr on a good dataset: millimetres and a tenth of a degree), the antenna lever arm from a tape
+/// measure. config.yaml gets the simulated values perturbed by these 1-sigma errors per axis, drawn
+/// from the seed (the sensor data do not change with them).
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct CalibrationError {
+    /// Camera-IMU translation, m, and rotation, deg.
+    pub extrinsic_m: f64,
+    pub extrinsic_deg: f64,
+    /// GNSS antenna lever arm, m.
+    pub lever_arm_m: f64,
+}
+
+impl Default for CalibrationError {
+    fn default() -> Self {
+        Self { extrinsic_m: 0.005, extrinsic_deg: 0.1, lever_arm_m: 0.01 }
+    }
 }
 
 /// A camera in IC-GVINS's `cam0` terms: `P_b = R_bc P_c + t_bc`, `t_imu = t_cam + td`.

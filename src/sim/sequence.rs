@@ -1,7 +1,7 @@
 //! A simulated sequence on disk: `sequence.bag` (sensor_msgs/Imu on /imu0, sensor_msgs/NavSatFix on
 //! /gnss0; camera images come with the renderer), `groundtruth.tum` (the IMU pose at IMU rate in the
 //! world frame the estimator will use: local NED at the first fix) and `config.yaml` (the estimator's
-//! configuration, IC-GVINS field names, nothing from the truth but the calibration a user has).
+//! configuration, IC-GVINS field names, nothing from the truth: the calibration carries a user's errors).
 use super::imu_errors::ImuCorruptor;
 use super::scenario::Scenario;
 use crate::geo::{Geodetic, LocalFrame};
@@ -106,7 +106,7 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
     bag.finish()?;
     gt.flush().map_err(|e| e.to_string())?;
     biases.flush().map_err(|e| e.to_string())?;
-    std::fs::write(out.join("config.yaml"), estimator_config(s, &profile)).map_err(|e| format!("cannot write config.yaml: {e}"))?;
+    std::fs::write(out.join("config.yaml"), estimator_config(s, &profile, &Calibration::measured(s, seed))).map_err(|e| format!("cannot write config.yaml: {e}"))?;
     Ok(SimReport { images: frames, imu_messages: n + 1, gnss_messages: fi, outliers: fixes[..fi].iter().filter(|f| f.1).count(), duration: n as f64 * dt, distance })
 }
 
@@ -115,7 +115,34 @@ fn stamp(t: f64) -> f64 {
     1000.0 + t
 }
 
-fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile) -> String {
+/// The calibration a user would configure: the simulated one with `calibration_error`.
+struct Calibration {
+    lever_arm: [f64; 3],
+    /// `[x y z w]`, m.
+    q_b_c: [f64; 4],
+    t_b_c: [f64; 3],
+}
+
+impl Calibration {
+    fn measured(s: &Scenario, seed: u64) -> Self {
+        use crate::geometry::Vec3;
+        // Its own stream, so that the sensor data are those of the seed whatever the errors.
+        let mut noise = super::noise::Noise::new(seed ^ 0xca11_b4a7_e5u64);
+        let err = &s.calibration_error;
+        let lever = Vec3::from(s.lever_arm) + noise.gauss3(err.lever_arm_m);
+        let (q_b_c, t_b_c) = match &s.camera {
+            Some(c) => {
+                let q = crate::geometry::quat_from_xyzw(&c.q_b_c) * crate::geometry::Quat::from_scaled_axis(noise.gauss3(err.extrinsic_deg.to_radians()));
+                let t = Vec3::from(c.t_b_c) + noise.gauss3(err.extrinsic_m);
+                ([q.i, q.j, q.k, q.w], [t.x, t.y, t.z])
+            }
+            None => ([0.0, 0.0, 0.0, 1.0], [0.0; 3]),
+        };
+        Self { lever_arm: [lever.x, lever.y, lever.z], q_b_c, t_b_c }
+    }
+}
+
+fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile, calib: &Calibration) -> String {
     let free_body = matches!(&s.track, Some(t) if t.format == super::track::TrackFormat::Poses);
     let cam = s.camera.as_ref().map(|c| {
         let list = |v: &[f64]| v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", ");
@@ -126,13 +153,14 @@ fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile) -> Str
             list(&c.distortion),
             c.resolution[0],
             c.resolution[1],
-            list(&c.q_b_c),
-            list(&c.t_b_c)
+            list(&calib.q_b_c),
+            list(&calib.t_b_c)
         )
     });
     let body = format!(
         "# Estimator configuration for this simulated sequence (IC-GVINS field names). The IMU figures\n\
-         # are the profile's datasheet values a user would configure; nothing here comes from the truth.\n\
+         # are the profile's datasheet values a user would configure; the lever arm and the camera\n\
+         # extrinsic carry the scenario's calibration_error; nothing here comes from the truth.\n\
          imudatarate: {rate}\n\
          iswithearth: true\n\
          antlever: [{l0}, {l1}, {l2}]\n\
@@ -145,9 +173,9 @@ fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile) -> Str
          image_topic: /cam0\n\
          init:\n  heading: {heading}\n{align}",
         rate = s.imu_rate_hz,
-        l0 = s.lever_arm[0],
-        l1 = s.lever_arm[1],
-        l2 = s.lever_arm[2],
+        l0 = calib.lever_arm[0],
+        l1 = calib.lever_arm[1],
+        l2 = calib.lever_arm[2],
         arw = p.arw,
         vrw = p.vrw,
         gb = p.gb_std,

@@ -4,6 +4,9 @@ imu: adis16448
 imu_rate_hz: 200
 origin: [47.376887, 8.548024, 450.0]
 lever_arm: [0.0, 0.0, 0.0]
+# The paper simulates its GPS at the body from the truth: that lever arm is known exactly. The camera
+# extrinsic keeps its calibration error.
+calibration_error: {extrinsic_m: 0.005, extrinsic_deg: 0.1, lever_arm_m: 0.0}
 track: {file: euroc_v101/groundtruth.tum, format: poses}
 gnss:
   rate_hz: 10
