@@ -118,7 +118,7 @@ fn stamp(t: f64) -> f64 {
 /// The calibration a user would configure: the simulated one with `calibration_error`.
 struct Calibration {
     lever_arm: [f64; 3],
-    /// `[x y z w]`, m.
+    /// Camera rotation `[x y z w]` and translation (m) in the body frame.
     q_b_c: [f64; 4],
     t_b_c: [f64; 3],
 }
