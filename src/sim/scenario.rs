@@ -200,6 +200,10 @@ impl Scenario {
                 return Err(format!("segment {s:?} has a negative or zero length, time or radius"));
             }
         }
+        let e = &self.calibration_error;
+        if ![e.extrinsic_m, e.extrinsic_deg, e.lever_arm_m].iter().all(|v| v.is_finite() && *v >= 0.0) {
+            return Err(format!("field `calibration_error` must hold finite non-negative std devs, got {e:?}"));
+        }
         Ok(())
     }
 
@@ -342,6 +346,16 @@ mod tests {
         assert!(e.contains("straigt") && !e.contains('\n'), "{e}");
         let e = Scenario::from_yaml("imu: nosuchimu\norigin: [30, 114, 20]\nsegments: [{straight: 10}]\n").unwrap_err();
         assert!(e.contains("nosuchimu"), "{e}");
+    }
+
+    #[test]
+    fn a_bad_calibration_error_is_a_one_line_error() {
+        let base = "imu: adis16465\norigin: [30, 114, 20]\nsegments: [{straight: 30}]\n";
+        assert!(Scenario::from_yaml(base).is_ok());
+        for bad in ["{lever_arm_m: -0.01}", "{extrinsic_deg: .nan}", "{extrinsic_m: .inf}"] {
+            let e = Scenario::from_yaml(&format!("{base}calibration_error: {bad}\n")).unwrap_err();
+            assert!(e.contains("calibration_error") && !e.contains('\n'), "{e}");
+        }
     }
 
     #[test]
