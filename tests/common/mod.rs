@@ -1,7 +1,7 @@
 //! Shared helpers of the integration tests: where the real data lives and how a missing file is
 //! treated (a failure in CI, a printed skip elsewhere).
 #![allow(dead_code)]
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 pub fn data_dir() -> PathBuf {
     std::env::var_os("ICGVINS_DATA").map(PathBuf::from).unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data"))
@@ -24,11 +24,53 @@ pub fn bin() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_icgvins"))
 }
 
-pub fn out_dir(name: &str) -> PathBuf {
+/// A fresh output directory for one test. Its bags (a rendered minute is 1.5 GB) are deleted when the
+/// test ends, passed or failed, so a CI run's disk holds one test's bags at a time, not all of them;
+/// the small files (configs, trajectories, summaries) stay for a post-mortem.
+pub fn out_dir(name: &str) -> Scratch {
     let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).expect("test output directory");
-    d
+    Scratch(d)
+}
+
+pub struct Scratch(PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for Scratch {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.0.as_os_str()
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        remove_bags(&self.0);
+    }
+}
+
+fn remove_bags(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            remove_bags(&p);
+        } else if p.extension().is_some_and(|x| x == "bag") {
+            let _ = std::fs::remove_file(&p);
+        }
+    }
 }
 
 /// Whether a system tool (Debian's ROS tools) can be run: a failure in CI, a printed skip elsewhere.
