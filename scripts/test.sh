@@ -5,7 +5,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh core ros
 export ICGVINS_DATA=${ICGVINS_DATA:-$(cd .. && pwd)/shared/data}
-# The build and the tests need about 8 GB of disk at their peak (two rendered 1280x1024 sequences at
-# once); say what there is, so that a "No space left on device" is read as the machine's, not a bug.
-echo "free disk for target/: $(df -h --output=avail . | tail -1 | tr -d ' ') (about 8 GB needed)"
+# The build and the tests need about 6 GB of disk at their peak (5.8 GB measured: the build and two
+# rendered 1280x1024 sequences at once); say what there is, so that a "No space left on device" is
+# read as the machine's, not a bug.
+echo "free disk for target/: $(df -h --output=avail . | tail -1 | tr -d ' ') (about 6 GB needed)"
 cargo test --release --locked 2>&1
