@@ -128,6 +128,10 @@ fn robot_camera_renders_textured_frames() {
     let dt = (icgvins::geometry::Vec3::from(cam.t_b_c) - icgvins::geometry::Vec3::from(spec.t_b_c)).abs().max();
     let dq = icgvins::geometry::quat_from_xyzw(&cam.q_b_c).angle_to(&icgvins::geometry::quat_from_xyzw(&spec.q_b_c)).to_degrees();
     let dl = (icgvins::geometry::Vec3::from(cfg.antlever) - icgvins::geometry::Vec3::from(truth.lever_arm)).abs().max();
-    println!("config calibration off the truth by {:.1} mm, {dq:.3} deg, lever arm {:.1} mm", dt * 1e3, dl * 1e3);
+    // Intrinsics 0.5 px and distortion k1 / k2 5e-4 per coefficient; the tangential terms as simulated.
+    let dk = cam.intrinsic.iter().zip(&spec.intrinsic).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let dd: Vec<f64> = cam.distortion.iter().zip(&spec.distortion).map(|(a, b)| (a - b).abs()).collect();
+    println!("config calibration off the truth by {:.1} mm, {dq:.3} deg, lever arm {:.1} mm, intrinsics {dk:.2} px, distortion {dd:?}", dt * 1e3, dl * 1e3);
     assert!(dt > 1e-4 && dt < 0.02 && dq > 1e-3 && dq < 0.7 && dl > 1e-4 && dl < 0.04, "{dt} m {dq} deg {dl} m");
+    assert!(dk > 1e-3 && dk < 2.0 && dd[0] > 1e-6 && dd[0] < 2e-3 && dd[1] > 1e-6 && dd[1] < 2e-3 && dd[2] == 0.0 && dd[3] == 0.0, "{dk} px {dd:?}");
 }

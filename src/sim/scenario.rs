@@ -50,9 +50,9 @@ pub struct Scenario {
     pub calibration_error: CalibrationError,
 }
 
-/// A user's calibration is never the truth: the camera extrinsic comes from a calibration tool
-/// (Kalibr on a good dataset: millimetres and a tenth of a degree), the antenna lever arm from a tape
-/// measure. config.yaml gets the simulated values perturbed by these 1-sigma errors per axis, drawn
+/// A user's calibration is never the truth: the camera extrinsic and intrinsics come from a
+/// calibration tool (Kalibr on a good dataset: millimetres and a tenth of a degree, a few tenths of a
+/// pixel), the antenna lever arm from a tape measure. config.yaml gets the simulated values perturbed by these 1-sigma errors per axis, drawn
 /// from the seed (the sensor data do not change with them).
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
@@ -62,11 +62,17 @@ pub struct CalibrationError {
     pub extrinsic_deg: f64,
     /// GNSS antenna lever arm, m.
     pub lever_arm_m: f64,
+    /// Camera focal lengths and principal point, px each.
+    pub intrinsic_px: f64,
+    /// Radial distortion k1 and k2, each.
+    pub distortion: f64,
 }
 
 impl Default for CalibrationError {
     fn default() -> Self {
-        Self { extrinsic_m: 0.005, extrinsic_deg: 0.1, lever_arm_m: 0.01 }
+        // Intrinsics as a calibration tool reports them for a good dataset (Kalibr's 1-sigma: a few
+        // tenths of a pixel, k1 / k2 to a few 1e-4): up to half a pixel at the image corners.
+        Self { extrinsic_m: 0.005, extrinsic_deg: 0.1, lever_arm_m: 0.01, intrinsic_px: 0.5, distortion: 5e-4 }
     }
 }
 
@@ -201,7 +207,7 @@ impl Scenario {
             }
         }
         let e = &self.calibration_error;
-        if ![e.extrinsic_m, e.extrinsic_deg, e.lever_arm_m].iter().all(|v| v.is_finite() && *v >= 0.0) {
+        if ![e.extrinsic_m, e.extrinsic_deg, e.lever_arm_m, e.intrinsic_px, e.distortion].iter().all(|v| v.is_finite() && *v >= 0.0) {
             return Err(format!("field `calibration_error` must hold finite non-negative std devs, got {e:?}"));
         }
         Ok(())
@@ -352,7 +358,7 @@ mod tests {
     fn a_bad_calibration_error_is_a_one_line_error() {
         let base = "imu: adis16465\norigin: [30, 114, 20]\nsegments: [{straight: 30}]\n";
         assert!(Scenario::from_yaml(base).is_ok());
-        for bad in ["{lever_arm_m: -0.01}", "{extrinsic_deg: .nan}", "{extrinsic_m: .inf}"] {
+        for bad in ["{lever_arm_m: -0.01}", "{extrinsic_deg: .nan}", "{extrinsic_m: .inf}", "{intrinsic_px: -1}", "{distortion: .nan}"] {
             let e = Scenario::from_yaml(&format!("{base}calibration_error: {bad}\n")).unwrap_err();
             assert!(e.contains("calibration_error") && !e.contains('\n'), "{e}");
         }

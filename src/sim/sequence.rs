@@ -121,6 +121,9 @@ struct Calibration {
     /// Camera rotation `[x y z w]` and translation (m) in the body frame.
     q_b_c: [f64; 4],
     t_b_c: [f64; 3],
+    /// `[fx, fy, cx, cy]` and the distortion coefficients.
+    intrinsic: Vec<f64>,
+    distortion: Vec<f64>,
 }
 
 impl Calibration {
@@ -138,7 +141,17 @@ impl Calibration {
             }
             None => ([0.0, 0.0, 0.0, 1.0], [0.0; 3]),
         };
-        Self { lever_arm: [lever.x, lever.y, lever.z], q_b_c, t_b_c }
+        // Drawn after the extrinsic, so that a seed's extrinsic and lever arm are those it had before
+        // the intrinsics got an error.
+        let (intrinsic, distortion) = match &s.camera {
+            Some(c) => {
+                let k: Vec<f64> = c.intrinsic.iter().map(|v| v + noise.gauss() * err.intrinsic_px).collect();
+                let d: Vec<f64> = c.distortion.iter().enumerate().map(|(i, v)| if i < 2 { v + noise.gauss() * err.distortion } else { *v }).collect();
+                (k, d)
+            }
+            None => (Vec::new(), Vec::new()),
+        };
+        Self { lever_arm: [lever.x, lever.y, lever.z], q_b_c, t_b_c, intrinsic, distortion }
     }
 }
 
@@ -149,8 +162,8 @@ fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile, calib:
         format!(
             "track_max_features: {}\ncam0:\n  intrinsic: [{}]\n  distortion: [{}]\n  resolution: [{}, {}]\n  q_b_c: [{}]\n  t_b_c: [{}]\n  td_b_c: 0.0\n",
             c.max_features,
-            list(&c.intrinsic),
-            list(&c.distortion),
+            list(&calib.intrinsic),
+            list(&calib.distortion),
             c.resolution[0],
             c.resolution[1],
             list(&calib.q_b_c),
@@ -160,7 +173,7 @@ fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile, calib:
     let body = format!(
         "# Estimator configuration for this simulated sequence (IC-GVINS field names). The IMU figures\n\
          # are the profile's datasheet values a user would configure; the lever arm and the camera\n\
-         # extrinsic carry the scenario's calibration_error; nothing here comes from the truth.\n\
+         # calibration carry the scenario's calibration_error; nothing here comes from the truth.\n\
          imudatarate: {rate}\n\
          iswithearth: true\n\
          antlever: [{l0}, {l1}, {l2}]\n\
