@@ -50,10 +50,31 @@ fn written_bags_read_back_and_repeat_byte_for_byte() {
     let data = std::fs::read(&a).unwrap();
     let cut = out.join("cut.bag");
     std::fs::write(&cut, &data[..data.len() / 2]).unwrap();
-    match BagReader::read(&cut, &[]) {
-        Ok((m, w)) => assert!(w.is_some() || m.len() < 2010, "a cut bag cannot read complete"),
-        Err(e) => assert!(e.contains("cut.bag"), "{e}"),
-    }
+    let (m, w) = BagReader::read(&cut, &[]).unwrap();
+    assert!(w.is_some_and(|w| w.contains("no index")) && !m.is_empty() && m.len() < 2010, "a cut bag reads its complete chunks, with a warning");
+    let same = m.iter().zip(&msgs).all(|(a, b)| a.topic == b.topic && a.time == b.time && a.data == b.data);
+    assert!(same, "what a cut bag gives is the start of the bag");
+}
+
+/// A recorder that is killed leaves `index_pos=0` in the header and no index (`.bag.active`): the bag
+/// reads record by record, every message as from the indexed bag.
+#[test]
+fn a_bag_without_its_index_reads_in_file_order() {
+    let out = out_dir("bag_active");
+    let path = out.join("a.bag");
+    write_test_bag(&path);
+    let (indexed, _) = BagReader::read(&path, &[]).unwrap();
+    let mut data = std::fs::read(&path).unwrap();
+    let at = data.windows(10).position(|w| w == b"index_pos=").unwrap() + 10;
+    data[at..at + 8].copy_from_slice(&0u64.to_le_bytes());
+    let active = out.join("a.bag.active");
+    std::fs::write(&active, &data).unwrap();
+    let (m, w) = BagReader::read(&active, &[]).unwrap();
+    assert!(w.is_some_and(|w| w.contains("no index")));
+    assert_eq!(m.len(), indexed.len());
+    assert!(m.iter().zip(&indexed).all(|(a, b)| a.topic == b.topic && a.msg_type == b.msg_type && a.time == b.time && a.data == b.data));
+    let (gnss, _) = BagReader::read(&active, &["/gnss0"]).unwrap();
+    assert_eq!(gnss.len(), 10);
 }
 
 #[test]

@@ -16,9 +16,10 @@ pub struct BagMessage {
 
 pub struct BagReader;
 
-/// The `rosbag` crate slices the file at the header's `index_pos` without checking it, so a truncated
-/// or unindexed bag (a recorder that was killed) would panic there: check it first.
-fn check_index_pos(path: &Path) -> Result<(), String> {
+/// Whether the header's `index_pos` points into the file. The `rosbag` crate slices the file there
+/// without checking it, so a truncated or unindexed bag (a recorder that was killed) would panic in
+/// it: such a bag is read record by record instead (`unindexed`).
+fn check_index_pos(path: &Path) -> Result<bool, String> {
     use std::io::Read;
     let name = path.display();
     let len = std::fs::metadata(path).map_err(|e| format!("cannot open bag {name}: {e}"))?.len();
@@ -45,11 +46,8 @@ fn check_index_pos(path: &Path) -> Result<(), String> {
         }
         i += 4 + flen;
     }
-    match index_pos {
-        Some(p) if p > 13 && p <= len => Ok(()),
-        Some(p) => Err(format!("bag {name} is truncated or unindexed (index at byte {p}, file has {len}); `rosbag reindex` can repair it")),
-        None => Err(format!("bag {name}: header has no index_pos")),
-    }
+    // `index_pos=0` is what a recorder writes first and fixes when it closes the bag.
+    Ok(matches!(index_pos, Some(p) if p > 13 && p <= len))
 }
 
 impl BagReader {
@@ -69,7 +67,9 @@ impl BagReader {
     /// holding the bag in memory (a camera bag is gigabytes); `f` returns false to stop. Returns a
     /// warning when the bag is damaged.
     pub fn stream(path: &Path, topics: &[&str], mut f: impl FnMut(BagMessage) -> bool) -> Result<Option<String>, String> {
-        check_index_pos(path)?;
+        if !check_index_pos(path)? {
+            return super::unindexed::stream(path, topics, f);
+        }
         let bag = RosBag::new(path).map_err(|e| format!("cannot open bag {}: {e}", path.display()))?;
         let mut conns: HashMap<u32, (String, String)> = HashMap::new();
         let mut warning = None;
