@@ -59,3 +59,38 @@ fn bad_images_are_errors_not_panics() {
     let ok = fe.process(0.1, &GrayImage::new(752, 480, texture).unwrap(), None).unwrap();
     assert!(ok.stats.features > 50, "{}", ok.stats.features);
 }
+
+/// The replay runs each frame's corner detection after its result went out (`process_deferred`,
+/// then `detect_pending`): the tracks, keyframes and observations are those of `process`.
+#[test]
+fn deferred_detection_gives_the_same_front_end() {
+    let Some(dir) = common::data_file("euroc_v101/mav0/cam0/data") else { return };
+    let cfg = Config::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/euroc.yaml"))).unwrap();
+    let (camera, ex) = cfg.camera().unwrap();
+    let mut whole = Frontend::new(OpenCvOps::default(), camera.clone(), ex, cfg.tracking());
+    let mut split = Frontend::new(OpenCvOps::default(), camera, ex, cfg.tracking());
+    let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().map(|x| x == "png").unwrap_or(false)).collect();
+    files.sort();
+    let (mut inserted, mut late_new) = (0, 0);
+    for f in &files {
+        let t = f.file_stem().unwrap().to_str().unwrap().parse::<f64>().unwrap() * 1e-9;
+        let img = read_gray_png(f).unwrap();
+        let a = whole.process(t, &img, None).unwrap();
+        let mut b = split.process_deferred(t, &img, None).unwrap();
+        let late = split.detect_pending();
+        if let Some(l) = &late {
+            if b.kind != icgvins::frontend::FrameKind::Tracking {
+                b.observations.extend(l.observations.iter().copied());
+            }
+            late_new += l.new;
+        }
+        assert_eq!((a.kind, a.keyframe), (b.kind, b.keyframe), "t={t}");
+        assert_eq!(a.observations, b.observations, "t={t}");
+        assert_eq!(a.new_landmarks, b.new_landmarks, "t={t}");
+        assert_eq!(a.stats.new, late.map(|l| l.new).unwrap_or(0), "t={t}");
+        inserted += (a.kind != icgvins::frontend::FrameKind::Tracking) as usize;
+    }
+    assert_eq!(whole.features(), split.features());
+    println!("{inserted} keyframes and observation frames, {late_new} corners found after their frame's result");
+    assert!(inserted >= 5 && late_new > 100, "{inserted} frames, {late_new} late corners");
+}

@@ -12,7 +12,7 @@ use super::factors::FeatureObs;
 use super::state::{GnssFix, Key, Node, VisualFrame};
 use super::optimizer::{Job, Optimizer, OptimizerThread, Outcome, VisualInput};
 use super::visual_map::{VisualConfig, VisualMap};
-use crate::frontend::{Extrinsic, FrameKind, FrameOutput};
+use crate::frontend::{Extrinsic, FrameKind, FrameOutput, Observation};
 use super::window::{SlidingWindow, WindowConfig};
 use super::gnss_outliers::GnssTest;
 use crate::anomaly::Anomalies;
@@ -115,6 +115,9 @@ pub struct Navigator {
     pub calibration: Vec<(f64, Extrinsic, f64)>,
     /// Final positions of the landmarks that left the window (landmarks.txt).
     pub map_points: Vec<(u64, Vec3)>,
+    /// The time offset the last frame's observations were taken with, when it entered the window as
+    /// a keyframe: its late-detected features join it with the same.
+    last_keyframe_td: Option<f64>,
 }
 
 /// What the window tells the front end after a frame: landmarks culled as outliers, landmarks
@@ -174,6 +177,7 @@ impl Navigator {
             live: false,
             calibration: Vec::new(),
             map_points: Vec::new(),
+            last_keyframe_td: None,
         }
     }
 
@@ -267,6 +271,7 @@ impl Navigator {
     pub fn add_frame(&mut self, out: &FrameOutput) -> bool {
         self.sync();
         self.frames_since_take += 1;
+        self.last_keyframe_td = None;
         // No camera in gins mode.
         let td = self.run.as_ref().and_then(|r| r.camera).map(|c| c.1);
         let Some(td) = td.filter(|_| out.kind != FrameKind::Tracking) else {
@@ -293,7 +298,8 @@ impl Navigator {
             if let Some(r) = self.run.as_mut() {
                 r.anchor_visual = keyframe;
             }
-            self.submit(Job::Attach { gnss: None, visual: Some(input) });
+            let sent = self.submit(Job::Attach { gnss: None, visual: Some(input) });
+            self.last_keyframe_td = (keyframe && sent).then_some(td_obs);
             return true;
         }
         let Some(tail) = self.rewind_to(out.t) else { return false };
@@ -303,7 +309,8 @@ impl Navigator {
             let job = Job::Node { state: r.ins.state, pre: r.pre.clone(), gnss: None, visual: Some(input) };
             self.submit(job);
         } else {
-            self.add_node_with(None, Some(input));
+            let sent = self.add_node_with(None, Some(input));
+            self.last_keyframe_td = (keyframe && sent).then_some(td_obs);
         }
         // Replay what the IMU gave after the frame's time.
         if let Some(r) = self.run.as_mut() {
@@ -314,6 +321,21 @@ impl Navigator {
             }
         }
         true
+    }
+
+    /// The corners the front end found in the last frame after its result (`LateDetection`): they
+    /// join that frame's keyframe node, which they are first seen in, before any later frame's
+    /// landmarks can be anchored there. Nothing when that frame did not become a keyframe node.
+    pub fn add_late_observations(&mut self, obs: &[Observation]) {
+        let Some(td) = self.last_keyframe_td.take() else { return };
+        if obs.is_empty() {
+            return;
+        }
+        let obs = obs.iter().map(|o| (o.id, FeatureObs { uv: o.uv, velocity: o.velocity, td })).collect();
+        let sent = self.run.as_ref().and_then(|r| r.optimizer.as_ref()).map(|o| o.send(Job::LateObservations(obs)));
+        if sent == Some(false) {
+            self.optimizer_lost();
+        }
     }
 
     pub fn frame(&self) -> Option<&LocalFrame> {
@@ -522,18 +544,18 @@ impl Navigator {
 
     /// A node now, with a fix (and the std inflation it enters with) and/or a keyframe, handed to the
     /// optimizer (live, the INS goes on from its predicted state until the outcome is in).
-    fn add_node_with(&mut self, gnss: Option<(GnssFix, f64)>, visual: Option<VisualInput>) {
+    /// Whether the job went to the optimizer.
+    fn add_node_with(&mut self, gnss: Option<(GnssFix, f64)>, visual: Option<VisualInput>) -> bool {
         self.sync();
-        let Some(earth) = self.earth.clone() else { return };
+        let Some(earth) = self.earth.clone() else { return false };
         let noise = self.noise;
-        let Some(r) = self.run.as_mut() else { return };
+        let Some(r) = self.run.as_mut() else { return false };
         if r.pre.dt <= SAME_TIME_S {
             // Nothing to integrate since the newest node (a fix at the time a timeout node was just
             // inserted): the fix joins that node instead of being lost.
             r.anchor_visual |= visual.is_some();
             r.anchor_gnss |= gnss.is_some();
-            self.submit(Job::Attach { gnss, visual });
-            return;
+            return self.submit(Job::Attach { gnss, visual });
         }
         if let (Some((fix, inflation)), None, true) = (gnss, visual.as_ref(), r.pre.dt <= FIX_JOIN_S && r.anchor_visual && !r.anchor_gnss) {
             // A fix just after a keyframe: it joins the keyframe's node, moved back by the antenna's
@@ -542,8 +564,7 @@ impl Navigator {
             let moved = (now.p_wb + now.q_wb * self.lever_b) - (node.p_wb + node.q_wb * self.lever_b);
             let at_node = GnssFix { t: node.t, p_w: fix.p_w - moved, std: fix.std };
             r.anchor_gnss = true;
-            self.submit(Job::Attach { gnss: Some((at_node, inflation)), visual: None });
-            return;
+            return self.submit(Job::Attach { gnss: Some((at_node, inflation)), visual: None });
         }
         let state = r.ins.state;
         let pre = std::mem::replace(&mut r.pre, Preintegration::new(state.t, state.bg, state.ba, earth.gravity(&state.p_wb), earth.earth_rate(), noise, r.ins.prev));
@@ -553,15 +574,17 @@ impl Navigator {
         r.since_node.clear();
         r.prev_at_node = r.ins.prev;
         r.last_node_t = state.t;
-        self.submit(Job::Node { state, pre, gnss, visual });
+        self.submit(Job::Node { state, pre, gnss, visual })
     }
 
-    /// Sends a job to the optimizer, after the one in flight is applied (one at a time).
-    fn submit(&mut self, job: Job) {
+    /// Sends a job to the optimizer, after the one in flight is applied (one at a time); whether it
+    /// went.
+    fn submit(&mut self, job: Job) -> bool {
         self.sync();
-        let Some(r) = self.run.as_mut() else { return };
-        let Some(opt) = r.optimizer.as_ref() else { return };
-        if opt.send(job) {
+        let Some(r) = self.run.as_mut() else { return false };
+        let Some(opt) = r.optimizer.as_ref() else { return false };
+        let sent = opt.send(job);
+        if sent {
             r.in_flight = true;
         } else {
             self.optimizer_lost();
@@ -572,6 +595,7 @@ impl Navigator {
             // every run (the front end still works on the next image meanwhile).
             self.sync();
         }
+        sent
     }
 
     /// Applies the outcome of the job in flight, waiting for it.

@@ -30,6 +30,9 @@ pub enum Job {
     Attach { gnss: Option<(GnssFix, f64)>, visual: Option<VisualInput> },
     /// The end of the data: every node still in the window is final.
     Finish,
+    /// Features the front end found in the last keyframe after its result: they join its node. No
+    /// outcome comes back.
+    LateObservations(std::collections::BTreeMap<u64, super::factors::FeatureObs>),
 }
 
 /// What one job did.
@@ -134,6 +137,10 @@ impl Optimizer {
                     out.landmarks_in_keyframe = Some(self.landmarks_seen(&ids));
                 }
             }
+            Job::LateObservations(obs) => {
+                self.window.add_late_observations(obs);
+                return out;
+            }
             Job::Finish => {
                 if let Some(v) = self.window.visual.as_ref() {
                     out.map_points = v.points(self.window.nodes_deque());
@@ -195,7 +202,9 @@ impl OptimizerThread {
             .name("optimizer".into())
             .spawn(move || {
                 for job in job_rx {
-                    if out_tx.send(opt.handle(job)).is_err() {
+                    let answers = !matches!(job, Job::LateObservations(_));
+                    let out = opt.handle(job);
+                    if answers && out_tx.send(out).is_err() {
                         return;
                     }
                 }

@@ -46,6 +46,8 @@ pub struct SlidingWindow {
     next_id: NodeId,
     /// Landmarks, extrinsic and time offset (vins and gvins modes).
     pub visual: Option<VisualMap>,
+    /// The node the last keyframe's frame went to (late observations join it).
+    last_keyframe_node: Option<NodeId>,
     /// Landmarks marginalized with their anchor since the caller last took them.
     pub retired: BTreeSet<u64>,
     /// Their final world positions (the map, `landmarks.txt`).
@@ -62,7 +64,7 @@ struct Built {
 
 impl SlidingWindow {
     pub fn new(cfg: WindowConfig) -> Self {
-        Self { cfg, nodes: VecDeque::new(), preints: VecDeque::new(), prior: None, next_id: 0, visual: None, retired: BTreeSet::new(), retired_points: Vec::new() }
+        Self { cfg, nodes: VecDeque::new(), preints: VecDeque::new(), prior: None, next_id: 0, last_keyframe_node: None, visual: None, retired: BTreeSet::new(), retired_points: Vec::new() }
     }
 
     pub fn len(&self) -> usize {
@@ -112,12 +114,22 @@ impl SlidingWindow {
 
     /// Gives the newest node what the camera saw (a fix's node at the image time gets both).
     pub fn attach_visual(&mut self, frame: VisualFrame) -> bool {
+        self.last_keyframe_node = None;
         match self.nodes.back_mut() {
             Some(n) if n.visual.is_none() => {
+                self.last_keyframe_node = frame.keyframe.then_some(n.id);
                 n.visual = Some(frame);
                 true
             }
             _ => false,
+        }
+    }
+
+    /// Adds observations to the last keyframe's node, if it is still in the window.
+    pub fn add_late_observations(&mut self, obs: BTreeMap<u64, super::factors::FeatureObs>) {
+        let Some(i) = self.last_keyframe_node.and_then(|id| self.index(id)) else { return };
+        if let Some(v) = self.nodes[i].visual.as_mut().filter(|v| v.keyframe) {
+            v.obs.extend(obs);
         }
     }
 

@@ -12,4 +12,4 @@ pub mod triangulation;
 pub use config::{FrontendConfig, TrackingParams};
 pub use keyframe::FrameKind;
 pub use pose::{CameraPose, Extrinsic};
-pub use tracker::{FrameOutput, FrameStats, Frontend, NewLandmark, Observation};
+pub use tracker::{FrameOutput, FrameStats, Frontend, LateDetection, NewLandmark, Observation};

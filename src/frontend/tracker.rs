@@ -84,6 +84,18 @@ pub struct FrameOutput {
     pub stats: FrameStats,
 }
 
+/// A frame's corner detection, run after its result went out (`process_deferred`): the new
+/// features, their observations in that frame, and the figures its statistics lacked.
+#[derive(Clone, Debug, Default)]
+pub struct LateDetection {
+    /// The frame was a keyframe (its new features are first seen there).
+    pub keyframe: bool,
+    pub observations: Vec<Observation>,
+    pub new: usize,
+    pub features: usize,
+    pub detect_ms: f64,
+}
+
 struct Previous<P> {
     image: P,
     t: f64,
@@ -104,13 +116,16 @@ pub struct Frontend<O: ImageOps> {
     next_keyframe: u64,
     last_keyframe: Option<(f64, Option<CameraPose>)>,
     last_inserted: Option<f64>,
+    /// A detection `process_deferred` left for `detect_pending`: whether it is a keyframe's (its
+    /// number and pose).
+    pending: Option<Option<(u64, Option<CameraPose>)>>,
 }
 
 impl<O: ImageOps> Frontend<O> {
     pub fn new(ops: O, camera: Camera, extrinsic: Extrinsic, params: TrackingParams) -> Self {
         let grid = Grid::new(camera.width as usize, camera.height as usize, params.cfg.grid_px);
         let policy = KeyframePolicy { parallax: params.keyframe_parallax, max_interval: params.max_interval, min_interval: params.cfg.min_keyframe_interval };
-        Self { ops, camera, extrinsic, params, grid, policy, prev: None, features: Vec::new(), next_id: 0, next_keyframe: 0, last_keyframe: None, last_inserted: None }
+        Self { ops, camera, extrinsic, params, grid, policy, prev: None, features: Vec::new(), next_id: 0, next_keyframe: 0, last_keyframe: None, last_inserted: None, pending: None }
     }
 
     pub fn grid(&self) -> &Grid {
@@ -260,7 +275,25 @@ impl<O: ImageOps> Frontend<O> {
 
     /// Processes one image with the INS body pose at its (IMU-clock) time, when the INS has one.
     pub fn process(&mut self, t: f64, img: &GrayImage, prior: Option<(Quat, Vec3)>) -> Result<FrameOutput, ImageError> {
+        let mut out = self.process_deferred(t, img, prior)?;
+        if let Some(late) = self.detect_pending() {
+            if out.kind != FrameKind::Tracking {
+                out.observations.extend(late.observations);
+            }
+            out.stats.new = late.new;
+            out.stats.features = late.features;
+            out.stats.detect_ms += late.detect_ms;
+            out.stats.total_ms += late.detect_ms;
+        }
+        Ok(out)
+    }
+
+    /// `process` without the corner detection, which `detect_pending` then runs: the window can
+    /// optimize a keyframe while its new corners are found (they have no landmark yet, so its
+    /// optimization does not need them; the next frame is tracked after them).
+    pub fn process_deferred(&mut self, t: f64, img: &GrayImage, prior: Option<(Quat, Vec3)>) -> Result<FrameOutput, ImageError> {
         let t0 = Instant::now();
+        self.pending = None;
         img.check_usable((self.camera.width as usize, self.camera.height as usize))?;
         let cur = self.ops.prepare(img).map_err(ImageError::Corrupt)?;
         let pose = prior.map(|(q, p)| CameraPose::from_body(&q, &p, &self.extrinsic));
@@ -284,7 +317,7 @@ impl<O: ImageOps> Frontend<O> {
         let t1 = Instant::now();
         let mut new_landmarks = Vec::new();
         let mut keyframe = None;
-        let new = match kind {
+        self.pending = match kind {
             FrameKind::Keyframe => {
                 let k = self.next_keyframe;
                 self.next_keyframe += 1;
@@ -302,15 +335,15 @@ impl<O: ImageOps> Frontend<O> {
                 }
                 self.last_keyframe = Some((t, pose));
                 self.last_inserted = Some(t);
-                self.detect(&cur, Some((k, pose)))
+                Some(Some((k, pose)))
             }
             FrameKind::Observation => {
                 self.last_inserted = Some(t);
-                self.detect(&cur, None)
+                Some(None)
             }
             // Between keyframes only refill after heavy losses (a blackout, a fast turn).
-            FrameKind::Tracking if self.features.len() * 2 < self.params.max_features => self.detect(&cur, None),
-            FrameKind::Tracking => 0,
+            FrameKind::Tracking if self.features.len() * 2 < self.params.max_features => Some(None),
+            FrameKind::Tracking => None,
         };
         let detect_ms = t1.elapsed().as_secs_f64() * 1e3;
         let observations = if kind == FrameKind::Tracking { Vec::new() } else { self.features() };
@@ -318,7 +351,7 @@ impl<O: ImageOps> Frontend<O> {
             features: self.features.len(),
             tracked: before - lost,
             lost,
-            new,
+            new: 0,
             landmarks: self.features.iter().filter(|f| f.landmark).count(),
             parallax: parallax.unwrap_or(0.0),
             track_ms,
@@ -327,6 +360,18 @@ impl<O: ImageOps> Frontend<O> {
         };
         self.prev = Some(Previous { image: cur, t, pose, mean });
         Ok(FrameOutput { t, kind, keyframe, pose, observations, new_landmarks, stats })
+    }
+
+    /// The corner detection `process_deferred` left, on its frame; None when it left none.
+    pub fn detect_pending(&mut self) -> Option<LateDetection> {
+        let keyframe = self.pending.take()?;
+        let prev = self.prev.take()?;
+        let t0 = Instant::now();
+        let first_new = self.next_id;
+        let new = self.detect(&prev.image, keyframe);
+        self.prev = Some(prev);
+        let observations = self.features.iter().filter(|f| f.id >= first_new).map(|f| Observation { id: f.id, px: f.px, uv: f.uv, velocity: f.velocity }).collect();
+        Some(LateDetection { keyframe: keyframe.is_some(), observations, new, features: self.features.len(), detect_ms: t0.elapsed().as_secs_f64() * 1e3 })
     }
 
     /// The window's refined landmark positions (better flow predictions).

@@ -2,7 +2,10 @@
 //! INS prior at its time, and its keyframes come back to the navigator, which inserts them as nodes
 //! at their own time (the IMU went on meanwhile) and hands them to the optimizer thread while the
 //! front end works on the next image. The window's verdicts (culled, marginalized and refined
-//! landmarks) go back with the next job.
+//! landmarks) go back with the next job. A keyframe's corner detection runs after its result went
+//! out, while the window optimizes it; its new corners come with the next frame's result and join
+//! the keyframe's node before that frame (they have no landmark yet, so the optimization did not
+//! need them).
 //!
 //! Deterministic (the default): the result of frame k is always taken before frame k+1 is sent and
 //! before any later node, the navigator waits for each optimization, and frame k+1 gets the verdicts
@@ -14,7 +17,7 @@ use super::camera_feed::{CameraFeed, CameraMsg};
 use crate::config::Config;
 use crate::estimator::navigator::{FrameFeedback, Navigator};
 use crate::estimator::visual_map::VisualConfig;
-use crate::frontend::{Extrinsic, FrameKind, FrameOutput, FrameStats, Frontend};
+use crate::frontend::{Extrinsic, FrameKind, FrameOutput, FrameStats, Frontend, LateDetection};
 use crate::geometry::{Quat, Vec3};
 use crate::vision::{GrayImage, ImageError, OpenCvOps};
 use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, Sender};
@@ -52,9 +55,16 @@ struct Job {
     feedback: Option<FrameFeedback>,
 }
 
-type JobResult = (f64, Result<FrameOutput, ImageError>);
+/// A frame's result, and the corner detection of the frame before it, which the front end ran after
+/// that frame's result went out (while the window optimized it).
+struct JobResult {
+    t: f64,
+    out: Result<FrameOutput, ImageError>,
+    late: Option<LateDetection>,
+}
 
 fn front_end_thread(mut fe: Frontend<OpenCvOps>, jobs: Receiver<Job>, results: Sender<JobResult>) {
+    let mut late = None;
     for job in jobs {
         if let Some(fb) = job.feedback {
             fe.remove(&fb.removed.iter().copied().collect::<HashSet<u64>>());
@@ -64,10 +74,11 @@ fn front_end_thread(mut fe: Frontend<OpenCvOps>, jobs: Receiver<Job>, results: S
         if let Some(ex) = job.extrinsic {
             fe.extrinsic = ex;
         }
-        let out = fe.process(job.t, &job.img, job.prior);
-        if results.send((job.t, out)).is_err() {
+        let out = fe.process_deferred(job.t, &job.img, job.prior);
+        if results.send(JobResult { t: job.t, out, late: late.take() }).is_err() {
             return;
         }
+        late = fe.detect_pending();
     }
 }
 
@@ -142,8 +153,21 @@ impl VisualRunner {
         r
     }
 
-    /// Inserts a front-end result as a node (the optimization runs here).
-    fn insert(&mut self, nav: &mut Navigator, (t, res): JobResult) {
+    /// Inserts a front-end result as a node (the optimization runs here), after completing the
+    /// previous frame with its late detection.
+    fn insert(&mut self, nav: &mut Navigator, JobResult { t, out: res, late }: JobResult) {
+        if let Some(late) = late {
+            if let (Some(log), Some(ms)) = (self.log.last_mut(), self.frontend_ms.last_mut()) {
+                log.2.new = late.new;
+                log.2.features = late.features;
+                log.2.detect_ms += late.detect_ms;
+                log.2.total_ms += late.detect_ms;
+                *ms += late.detect_ms;
+            }
+            if late.keyframe {
+                nav.add_late_observations(&late.observations);
+            }
+        }
         let out = match res {
             Ok(o) => o,
             Err(e) => {
