@@ -77,6 +77,35 @@ fn a_bag_without_its_index_reads_in_file_order() {
     assert_eq!(gnss.len(), 10);
 }
 
+/// The same for bags recorded compressed (`rosbag record --lz4 / --bz2`; made here with Debian's
+/// `rosbag compress`): their chunks decompress in the fallback too.
+#[test]
+fn a_compressed_bag_without_its_index_reads_too() {
+    if !common::tool_available("rosbag", "help") {
+        return;
+    }
+    let out = out_dir("bag_active_compressed");
+    let plain = out.join("plain.bag");
+    write_test_bag(&plain);
+    let (indexed, _) = BagReader::read(&plain, &[]).unwrap();
+    for kind in ["lz4", "bz2"] {
+        let path = out.join(format!("{kind}.bag"));
+        std::fs::copy(&plain, &path).unwrap();
+        let o = Command::new("rosbag").args(["compress", "-q", &format!("--{kind}")]).arg(&path).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let mut data = std::fs::read(&path).unwrap();
+        assert!(data.windows(kind.len() + 12).any(|w| w == format!("compression={kind}").as_bytes()), "{kind}: rosbag compressed it");
+        let at = data.windows(10).position(|w| w == b"index_pos=").unwrap() + 10;
+        data[at..at + 8].copy_from_slice(&0u64.to_le_bytes());
+        let active = out.join(format!("{kind}.bag.active"));
+        std::fs::write(&active, &data).unwrap();
+        let (m, w) = BagReader::read(&active, &[]).unwrap();
+        assert!(w.is_some_and(|w| w.contains("no index") && !w.contains("unknown")), "{kind}");
+        assert_eq!(m.len(), indexed.len(), "{kind}");
+        assert!(m.iter().zip(&indexed).all(|(a, b)| a.topic == b.topic && a.time == b.time && a.data == b.data), "{kind}");
+    }
+}
+
 #[test]
 fn debian_rosbag_accepts_our_bags() {
     if !common::tool_available("rosbag", "help") {

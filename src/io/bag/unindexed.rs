@@ -1,8 +1,7 @@
 //! Reading a bag without its index, record by record in file order: what a recorder leaves when it
 //! is killed (`rosbag record`'s `.bag.active`, whose header still says `index_pos=0`) or when the
 //! file was cut off. The `rosbag` crate needs the index; `rosbag reindex` needs a ROS install. Chunks
-//! are read up to the last complete message; compressed chunks (recorded with `--bz2`/`--lz4`) are
-//! counted and skipped, with a message saying so.
+//! (uncompressed, lz4 or bz2) are read up to the last complete message.
 use super::reader::BagMessage;
 use std::collections::HashMap;
 use std::io::{BufReader, Read};
@@ -56,7 +55,30 @@ fn next_record(r: &mut impl Read) -> Option<(Vec<u8>, Vec<u8>, bool)> {
     Some((header, data, cut))
 }
 
-/// Records inside an uncompressed chunk's data.
+/// A chunk's records, decompressed: what decompresses of a cut-off chunk. None for an unknown
+/// compression.
+fn decompress(compression: &[u8], data: Vec<u8>) -> Option<Vec<u8>> {
+    let mut out = Vec::new();
+    let mut read_all = |mut r: Box<dyn Read + '_>| {
+        // Keep what decoded before an error (the end of a cut-off chunk).
+        let mut buf = [0u8; 1 << 16];
+        while let Ok(n) = r.read(&mut buf) {
+            if n == 0 {
+                break;
+            }
+            out.extend_from_slice(&buf[..n]);
+        }
+    };
+    match compression {
+        b"none" => return Some(data),
+        b"lz4" => read_all(Box::new(lz4::Decoder::new(&data[..]).ok()?)),
+        b"bz2" => read_all(Box::new(bzip2::read::BzDecoder::new(&data[..]))),
+        _ => return None,
+    }
+    Some(out)
+}
+
+/// Records inside a chunk's (decompressed) data.
 fn chunk_records(data: &[u8]) -> Vec<(&[u8], &[u8])> {
     let mut out = Vec::new();
     let mut i = 0;
@@ -84,7 +106,7 @@ pub fn stream(path: &Path, topics: &[&str], mut f: impl FnMut(BagMessage) -> boo
         return Err(format!("{name} is not a ROS 1 bag (format 2.0)"));
     }
     let mut conns: HashMap<u32, (String, String)> = HashMap::new();
-    let (mut chunks, mut compressed, mut n) = (0usize, 0usize, 0usize);
+    let (mut chunks, mut unknown, mut n) = (0usize, 0usize, 0usize);
     let mut cut = false;
     while let Some((header, data, cut_here)) = next_record(&mut r) {
         cut = cut_here;
@@ -92,10 +114,10 @@ pub fn stream(path: &Path, topics: &[&str], mut f: impl FnMut(BagMessage) -> boo
         if h.get(&b"op"[..]).copied() != Some(&[OP_CHUNK][..]) {
             continue;
         }
-        if h.get(&b"compression"[..]).copied() != Some(&b"none"[..]) {
-            compressed += 1;
+        let Some(data) = h.get(&b"compression"[..]).and_then(|c| decompress(c, data)) else {
+            unknown += 1;
             continue;
-        }
+        };
         chunks += 1;
         for (rh, rd) in chunk_records(&data) {
             let rh = fields(rh);
@@ -125,8 +147,8 @@ pub fn stream(path: &Path, topics: &[&str], mut f: impl FnMut(BagMessage) -> boo
     if cut {
         warning += ", the last one cut off";
     }
-    if compressed > 0 {
-        warning += &format!("; {compressed} compressed chunks skipped (`rosbag reindex` makes them readable)");
+    if unknown > 0 {
+        warning += &format!("; {unknown} chunks of an unknown compression skipped");
     }
     Ok(Some(warning))
 }
