@@ -3,8 +3,9 @@
 mod common;
 
 use common::{data_file, out_dir};
-use icgvins::io::bag::{BagReader, BagWriter};
+use icgvins::io::bag::{BagMessage, BagReader, BagWriter};
 use icgvins::io::ros_msgs::{self, Header, Imu, NavSatFix};
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn write_test_bag(path: &std::path::Path) {
@@ -52,27 +53,36 @@ fn written_bags_read_back_and_repeat_byte_for_byte() {
     std::fs::write(&cut, &data[..data.len() / 2]).unwrap();
     let (m, w) = BagReader::read(&cut, &[]).unwrap();
     assert!(w.is_some_and(|w| w.contains("no index")) && !m.is_empty() && m.len() < 2010, "a cut bag reads its complete chunks, with a warning");
-    let same = m.iter().zip(&msgs).all(|(a, b)| a.topic == b.topic && a.time == b.time && a.data == b.data);
-    assert!(same, "what a cut bag gives is the start of the bag");
+    assert!(same_messages(&m, &msgs[..m.len()]), "what a cut bag gives is the start of the bag");
 }
 
-/// A recorder that is killed leaves `index_pos=0` in the header and no index (`.bag.active`): the bag
-/// reads record by record, every message as from the indexed bag.
+/// What a killed recorder leaves (`.bag.active`): the bag with `index_pos=0` in its header, as
+/// `rosbag record` writes it first; `path` with `.active` appended.
+fn without_index(path: &Path) -> PathBuf {
+    let mut data = std::fs::read(path).unwrap();
+    let at = data.windows(10).position(|w| w == b"index_pos=").unwrap() + 10;
+    data[at..at + 8].copy_from_slice(&0u64.to_le_bytes());
+    let active = PathBuf::from(format!("{}.active", path.display()));
+    std::fs::write(&active, &data).unwrap();
+    active
+}
+
+fn same_messages(a: &[BagMessage], b: &[BagMessage]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(a, b)| a.topic == b.topic && a.msg_type == b.msg_type && a.time == b.time && a.data == b.data)
+}
+
+/// A recorder that is killed leaves no index: the bag reads record by record, every message as from
+/// the indexed bag.
 #[test]
 fn a_bag_without_its_index_reads_in_file_order() {
     let out = out_dir("bag_active");
     let path = out.join("a.bag");
     write_test_bag(&path);
     let (indexed, _) = BagReader::read(&path, &[]).unwrap();
-    let mut data = std::fs::read(&path).unwrap();
-    let at = data.windows(10).position(|w| w == b"index_pos=").unwrap() + 10;
-    data[at..at + 8].copy_from_slice(&0u64.to_le_bytes());
-    let active = out.join("a.bag.active");
-    std::fs::write(&active, &data).unwrap();
+    let active = without_index(&path);
     let (m, w) = BagReader::read(&active, &[]).unwrap();
     assert!(w.is_some_and(|w| w.contains("no index")));
-    assert_eq!(m.len(), indexed.len());
-    assert!(m.iter().zip(&indexed).all(|(a, b)| a.topic == b.topic && a.msg_type == b.msg_type && a.time == b.time && a.data == b.data));
+    assert!(same_messages(&m, &indexed), "{} messages against {}", m.len(), indexed.len());
     let (gnss, _) = BagReader::read(&active, &["/gnss0"]).unwrap();
     assert_eq!(gnss.len(), 10);
 }
@@ -93,16 +103,11 @@ fn a_compressed_bag_without_its_index_reads_too() {
         std::fs::copy(&plain, &path).unwrap();
         let o = Command::new("rosbag").args(["compress", "-q", &format!("--{kind}")]).arg(&path).output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let mut data = std::fs::read(&path).unwrap();
+        let data = std::fs::read(&path).unwrap();
         assert!(data.windows(kind.len() + 12).any(|w| w == format!("compression={kind}").as_bytes()), "{kind}: rosbag compressed it");
-        let at = data.windows(10).position(|w| w == b"index_pos=").unwrap() + 10;
-        data[at..at + 8].copy_from_slice(&0u64.to_le_bytes());
-        let active = out.join(format!("{kind}.bag.active"));
-        std::fs::write(&active, &data).unwrap();
-        let (m, w) = BagReader::read(&active, &[]).unwrap();
+        let (m, w) = BagReader::read(&without_index(&path), &[]).unwrap();
         assert!(w.is_some_and(|w| w.contains("no index") && !w.contains("unknown")), "{kind}");
-        assert_eq!(m.len(), indexed.len(), "{kind}");
-        assert!(m.iter().zip(&indexed).all(|(a, b)| a.topic == b.topic && a.time == b.time && a.data == b.data), "{kind}");
+        assert!(same_messages(&m, &indexed), "{kind}: {} messages against {}", m.len(), indexed.len());
     }
 }
 

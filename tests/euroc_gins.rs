@@ -117,6 +117,10 @@ fn bad_input_is_counted_not_fatal() {
     }
     bad.swap(20001, 20002);
     bad.insert(9000, "this is not a number".into());
+    // A stamp thrown 1e6 s ahead (a damaged message): bridging it would take 2e8 samples.
+    let f: Vec<&str> = lines[25000].split(',').collect();
+    let far = f[0].parse::<u64>().unwrap() + 1_000_000_000_000_000;
+    bad.insert(25000, std::iter::once(far.to_string()).chain(f[1..].iter().map(|x| x.to_string())).collect::<Vec<_>>().join(","));
     let bad_imu = out.join("imu_bad.csv");
     std::fs::write(&bad_imu, bad.join("\n") + "\n").unwrap();
     // GNSS: zero-std rows and a 100 m jump.
@@ -130,13 +134,17 @@ fn bad_input_is_counted_not_fatal() {
     let lat: f64 = f[1].parse().unwrap();
     f[1] = format!("{:.10}", lat + 100.0 / 111_200.0);
     g[700] = f.join(" ");
+    // A fix stamped 1e6 s ahead: it is never reached, and the run says so.
+    let mut f: Vec<String> = g[900].split_whitespace().map(str::to_string).collect();
+    f[0] = format!("{:.3}", f[0].parse::<f64>().unwrap() + 1e6);
+    g.insert(900, f.join(" "));
     let bad_gnss = out.join("gnss_bad.txt");
     std::fs::write(&bad_gnss, g.join("\n") + "\n").unwrap();
 
     let s = run(&bad_imu, &bad_gnss, &out);
     let an = &s["anomalies"];
     println!("anomalies: {an}");
-    for kind in ["imu_non_finite", "imu_time_backwards", "imu_gap", "imu_malformed_line", "gnss_zero_std", "gnss_jump"] {
+    for kind in ["imu_non_finite", "imu_time_backwards", "imu_gap", "imu_malformed_line", "imu_time_jump", "gnss_zero_std", "gnss_jump", "gnss_after_imu_end"] {
         assert!(an[kind].as_u64().unwrap_or(0) >= 1, "{kind} not counted: {an}");
     }
     let m = metrics(&truth, &out.join("trajectory.tum"));

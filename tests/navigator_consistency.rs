@@ -21,12 +21,15 @@ struct Run {
     max_p: f64,
     max_att: f64,
     nodes: Vec<Node>,
+    gnss_used: usize,
+    time_jumps: u64,
 }
 
 /// `live`: each optimization's outcome applied as soon as the optimizer thread has it (real time),
 /// instead of at the next node (the deterministic replay). `frame_lead`: a keyframe (without
 /// features) this long before every fix, as a camera on a slightly different clock gives.
-fn run(heading: &str, lever: [f64; 3], live: bool, frame_lead: Option<f64>) -> Run {
+/// `damaged_fix`: at 20 s, a fix stamped 1e6 s ahead comes before the real one.
+fn run(heading: &str, lever: [f64; 3], live: bool, frame_lead: Option<f64>, damaged_fix: bool) -> Run {
     let frame = LocalFrame::new(Geodetic::from_degrees(30.5, 114.3, 20.0));
     let earth = EarthModel { frame: frame.clone(), with_earth_rate: true };
     let s0 = NavState { t: 0.0, p_wb: Vec3::zeros(), q_wb: Quat::from_euler_angles(0.01, -0.02, 0.8), v_wb: Vec3::zeros(), bg: Vec3::zeros(), ba: Vec3::zeros() };
@@ -66,6 +69,9 @@ fn run(heading: &str, lever: [f64; 3], live: bool, frame_lead: Option<f64>) -> R
         let fix_here = (k + 1) % 20 == 0;
         if fix_here {
             let ant = st.p_wb + st.q_wb * lever;
+            if damaged_fix && k + 1 == 4000 {
+                nav.feed_gnss(&GeodeticFix { t: st.t + 1e6, pos: frame.to_geodetic(&ant), std_ned: Vec3::repeat(0.02) });
+            }
             nav.feed_gnss(&GeodeticFix { t: st.t, pos: frame.to_geodetic(&ant), std_ned: Vec3::repeat(0.02) });
         }
         match frame_lead.filter(|_| fix_here) {
@@ -89,13 +95,13 @@ fn run(heading: &str, lever: [f64; 3], live: bool, frame_lead: Option<f64>) -> R
     }
     assert!(nav.initialized(), "initialization: {}", nav.init_status());
     nav.finish();
-    Run { max_p, max_att, nodes: std::mem::take(&mut nav.finished) }
+    Run { max_p, max_att, nodes: std::mem::take(&mut nav.finished), gnss_used: nav.gnss_used, time_jumps: nav.anomalies.count("gnss_time_jump") }
 }
 
 #[test]
 fn estimator_reproduces_ins_generated_truth() {
     for (heading, lever, live) in [("velocity", [0.0, 0.0, 0.0], false), ("velocity", [0.3, -0.2, -0.5], false), ("alignment", [0.0, 0.0, 0.0], false), ("alignment", [0.3, -0.2, -0.5], false), ("velocity", [0.3, -0.2, -0.5], true)] {
-        let Run { max_p: p, max_att: att, .. } = run(heading, lever, live, None);
+        let Run { max_p: p, max_att: att, .. } = run(heading, lever, live, None, false);
         println!("{heading} (live {live}): max position error {p:.2e} m, attitude {att:.2e} deg over the last 10 s");
         assert!(p < 5e-3, "{heading}: position error {p} m");
         assert!(att < 0.05, "{heading}: attitude error {att} deg");
@@ -107,12 +113,24 @@ fn estimator_reproduces_ins_generated_truth() {
 /// so a wrong shift would show), instead of making a node of its own 8 ms later.
 #[test]
 fn a_fix_just_after_a_keyframe_joins_its_node() {
-    let r = run("velocity", [0.3, -0.2, -0.5], false, Some(0.008));
+    let r = run("velocity", [0.3, -0.2, -0.5], false, Some(0.008), false);
     let joined = r.nodes.iter().filter(|n| n.gnss.is_some() && n.visual.is_some()).count();
     // After the initialization (its batch has nodes of its own at the start of the motion).
     let closest = r.nodes.windows(2).filter(|w| w[0].t > 11.0).map(|w| w[1].t - w[0].t).fold(f64::INFINITY, f64::min);
     println!("{} nodes, {joined} with a fix and a frame, closest {closest:.4} s apart; max position error {:.2e} m, attitude {:.2e} deg", r.nodes.len(), r.max_p, r.max_att);
     assert!(joined > 400, "only {joined} fixes joined a keyframe's node");
     assert!(closest > 0.01, "nodes {closest} s apart");
+    assert!(r.max_p < 5e-3 && r.max_att < 0.05, "error {} m / {} deg", r.max_p, r.max_att);
+}
+
+/// Live, fixes come as they arrive: one stamped far ahead (a damaged message) is skipped and counted,
+/// not queued in front of every later fix (which would then all look like time going backwards).
+#[test]
+fn a_fix_stamped_far_ahead_does_not_hold_back_the_others() {
+    let clean = run("velocity", [0.3, -0.2, -0.5], true, None, false);
+    let r = run("velocity", [0.3, -0.2, -0.5], true, None, true);
+    println!("fixes used: {} clean, {} with the damaged one; {} counted", clean.gnss_used, r.gnss_used, r.time_jumps);
+    assert_eq!(r.time_jumps, 1);
+    assert_eq!(r.gnss_used, clean.gnss_used, "every real fix is still used");
     assert!(r.max_p < 5e-3 && r.max_att < 0.05, "error {} m / {} deg", r.max_p, r.max_att);
 }

@@ -111,3 +111,34 @@ fn robot_hard_starts_slowly_with_a_13_mg_bias_and_converges() {
     assert!((ba - ta).amax() < 0.5 * mg, "accel bias {ba} vs {ta}");
     assert!((bg - tg).amax() < 10.0 * dph, "gyro bias {bg} vs {tg}");
 }
+
+/// One image stamped 1e6 s ahead (a damaged header, written with Debian's rosbag): it is skipped and
+/// counted, not waited for, which would hold back every image after it (the camera would stop).
+#[test]
+fn an_image_stamped_far_ahead_does_not_stop_the_camera() {
+    if data_file("euroc_v101/mav0/cam0/data").is_none() || !common::tool_available("rosbag", "help") {
+        return;
+    }
+    let dir = out_dir("robust_image_stamp");
+    let o = Command::new(bin()).args(["sim", "--scenario", "robot", "--duration", "16", "--seed", "5", "--out"]).arg(&dir).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let script = "import rosbag, rospy, sys\n\
+        src, dst = rosbag.Bag(sys.argv[1]), rosbag.Bag(sys.argv[2], 'w')\n\
+        n = 0\n\
+        for topic, msg, t in src.read_messages():\n\
+        \x20   if topic == '/cam0':\n\
+        \x20       n += 1\n\
+        \x20       if n == 100: msg.header.stamp = rospy.Time(msg.header.stamp.to_sec() + 1e6)\n\
+        \x20   dst.write(topic, msg, t)\n\
+        dst.close()\n";
+    let damaged = dir.join("damaged.bag");
+    let o = Command::new("/usr/bin/python3").arg("-c").arg(script).arg(dir.join("sequence.bag")).arg(&damaged).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = Command::new(bin()).args(["run", "--mode", "gvins", "--config"]).arg(dir.join("config.yaml")).arg("--bag").arg(&damaged).arg("--out").arg(dir.join("run")).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("run/summary.json")).unwrap()).unwrap();
+    println!("{}", s["anomalies"]);
+    assert_eq!(s["anomalies"]["image_time_jump"].as_u64(), Some(1), "{s}");
+    // 321 images: all but the damaged one reach the front end (without the check only the 99 before it).
+    assert!(s["frames"].as_u64().unwrap() >= 315, "{s}");
+}

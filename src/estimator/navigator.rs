@@ -365,6 +365,12 @@ impl Navigator {
             self.anomalies.record("gnss_std_above_threshold", || format!("GNSS fix at t={} has std {:.2} m > gnssthreshold {}; skipped", f.t, f.std_ned.max(), self.gnss_threshold));
             return;
         }
+        if let Some(imu_t) = self.last_imu.map(|s| s.t).filter(|t| f.t > t + crate::imu::sanitize::MAX_BRIDGE_S) {
+            // Live, a fix thrown far ahead (a damaged stamp) would sit at the head of the queue and
+            // make every later fix look like time going backwards.
+            self.anomalies.record("gnss_time_jump", || format!("GNSS fix at t={} is {:.1} s ahead of the IMU (a damaged stamp); skipped", f.t, f.t - imu_t));
+            return;
+        }
         if let Some(last) = self.last_fix_t {
             if f.t <= last {
                 self.anomalies.record("gnss_time_backwards", || format!("GNSS time {} is not after {}; skipped", f.t, last));

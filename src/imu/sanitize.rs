@@ -1,6 +1,6 @@
 //! Turns raw IMU readings (rates or increments, in sensor axes) into clean body-frame `ImuSample`s.
-//! Non-finite or out-of-range readings, duplicates and time going backwards are skipped; gaps are
-//! bridged at the nominal rate with the rates held (what IC-GVINS does by duplicating samples), so the
+//! Non-finite or out-of-range readings, duplicates, time going backwards and stamps thrown more than a
+//! minute ahead are skipped; gaps are bridged at the nominal rate with the rates held (what IC-GVINS does by duplicating samples), so the
 //! INS never takes one giant step. Each case is counted in `Anomalies`.
 use super::sample::{ImuSample, SensorToBody};
 use crate::anomaly::Anomalies;
@@ -27,6 +27,10 @@ const MAX_RATE: f64 = 35.0;
 const MAX_ACCEL: f64 = 490.0;
 /// An interval longer than this many nominal periods is a gap (IC-GVINS: 1.5).
 const GAP_FACTOR: f64 = 1.5;
+/// The longest gap bridged (s). A reading further ahead is a damaged stamp (a bit flip gave one 3e9 s
+/// ahead, whose bridge would have allocated 45 TB): skipped like time going backwards; an IMU that
+/// really went silent this long left nothing an INS could bridge.
+pub const MAX_BRIDGE_S: f64 = 60.0;
 
 pub struct ImuSanitizer {
     r_bs: SensorToBody,
@@ -83,6 +87,10 @@ impl ImuSanitizer {
             anomalies.record("imu_time_backwards", || format!("IMU time goes back from {last_t} to {t}; skipped"));
             return Vec::new();
         }
+        if t - last_t > MAX_BRIDGE_S {
+            anomalies.record("imu_time_jump", || format!("IMU time jumps {:.1} s ahead, from {last_t} to {t} (more than {MAX_BRIDGE_S} s: a damaged stamp); skipped", t - last_t));
+            return Vec::new();
+        }
         let dt = t - last_t;
         let (w0, f0) = self.last_rates.unwrap_or((w, f));
         self.last_t = Some(t);
@@ -124,14 +132,18 @@ mod tests {
         out.extend(s.push(&rate(0.005), &mut an));
         out.extend(s.push(&rate(0.01), &mut an));
         out.extend(s.push(&rate(2.01), &mut an));
+        // A stamp thrown far ahead (a damaged message) is skipped, not bridged; the stream goes on.
+        out.extend(s.push(&rate(3.1e9), &mut an));
+        out.extend(s.push(&rate(2.02), &mut an));
+        assert_eq!(an.count("imu_time_jump"), 1);
         assert_eq!(an.count("imu_non_finite"), 1);
         assert_eq!(an.count("imu_time_backwards"), 1);
         assert_eq!(an.count("imu_duplicate"), 1);
         assert_eq!(an.count("imu_gap"), 1);
-        // One real interval, then 200 bridged steps of 10 ms across the 2 s gap.
-        assert_eq!(out.len(), 201);
-        assert!((out.last().unwrap().t - 2.01).abs() < 1e-12);
+        // One real interval, 200 bridged steps of 10 ms across the 2 s gap, one after the jump.
+        assert_eq!(out.len(), 202);
+        assert!((out.last().unwrap().t - 2.02).abs() < 1e-12);
         let total: f64 = out.iter().map(|x| x.dt).sum();
-        assert!((total - 2.01).abs() < 1e-9);
+        assert!((total - 2.02).abs() < 1e-9);
     }
 }

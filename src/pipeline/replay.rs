@@ -55,7 +55,10 @@ pub fn run_files(cfg: &Config, imu_path: &Path, gnss_path: &Path, out: &Path, mo
     let wall = Instant::now();
     let mut anomalies = Anomalies::default();
     let imu = read_imu_file(imu_path, &mut anomalies)?;
-    let gnss = i2nav::read_gnss(gnss_path, &mut anomalies)?;
+    let mut gnss = i2nav::read_gnss(gnss_path, &mut anomalies)?;
+    // In time order, as from a bag: a fix out of place (a damaged stamp) must not hold back the ones
+    // after it.
+    gnss.sort_by(|a, b| a.t.total_cmp(&b.t));
     if imu.is_empty() {
         return Err(format!("{}: no IMU data rows", imu_path.display()));
     }
@@ -131,11 +134,13 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
                 std::thread::sleep(std::time::Duration::from_secs_f64(ahead.min(1.0)));
             }
         }
-        while gi < gnss.len() && gnss[gi].t <= raw.t() {
-            nav.feed_gnss(&gnss[gi]);
-            gi += 1;
-        }
+        // Fixes up to each clean sample's time: a damaged IMU stamp far ahead (skipped by the
+        // sanitizer) must not release every later fix at once.
         for s in sanitizer.push(raw, &mut nav.anomalies) {
+            while gi < gnss.len() && gnss[gi].t <= s.t {
+                nav.feed_gnss(&gnss[gi]);
+                gi += 1;
+            }
             match vis.as_mut() {
                 Some(v) => v.feed_imu(&mut nav, &s),
                 None => nav.feed_imu(&s),
@@ -148,6 +153,11 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
         progress.update(raw.t(), outputs.keyframe_count);
     }
     progress.finish();
+    // Fixes stamped well after the IMU ended are never reached: say so rather than lose them.
+    let t_imu_end = imu.iter().rev().map(|r| r.t()).find(|t| t.is_finite());
+    for f in gnss[gi..].iter().filter(|f| t_imu_end.is_some_and(|e| f.t > e + 1.0)) {
+        nav.anomalies.record("gnss_after_imu_end", || format!("GNSS fix at t={} comes after the IMU data ended (a damaged stamp or a shorter IMU log); unused", f.t));
+    }
     let (frames, frontend_ms, dropped) = finish_run(&mut nav, vis, &mut outputs, out)?;
     if !nav.initialized() {
         eprintln!("warning: the initialization did not complete: {last_status}");

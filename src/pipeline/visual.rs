@@ -295,6 +295,13 @@ impl VisualRunner {
     pub fn feed_imu(&mut self, nav: &mut Navigator, s: &crate::imu::ImuSample) {
         let mut rest = *s;
         while let Some(t_img) = self.next_time(nav) {
+            if t_img > rest.t + crate::imu::sanitize::MAX_BRIDGE_S {
+                // A stamp thrown far ahead (a damaged message): waiting for the IMU to reach it would
+                // hold back every image after it.
+                nav.anomalies.record("image_time_jump", || format!("image stamped {t_img:.3}, {:.1} s ahead of the IMU (a damaged stamp); skipped", t_img - rest.t));
+                self.next = None;
+                continue;
+            }
             if t_img > rest.t {
                 break;
             }

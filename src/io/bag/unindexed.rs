@@ -55,11 +55,13 @@ fn next_record(r: &mut impl Read) -> Option<(Vec<u8>, Vec<u8>, bool)> {
     Some((header, data, cut))
 }
 
-/// A chunk's records, decompressed: what decompresses of a cut-off chunk. None for an unknown
-/// compression.
-fn decompress(compression: &[u8], data: Vec<u8>) -> Option<Vec<u8>> {
+/// A chunk's records, decompressed: what decompresses of a cut-off chunk, at most `size` bytes (the
+/// chunk header's own figure, so that a damaged chunk cannot inflate without end). None for an
+/// unknown compression.
+fn decompress(compression: &[u8], data: Vec<u8>, size: u64) -> Option<Vec<u8>> {
     let mut out = Vec::new();
-    let mut read_all = |mut r: Box<dyn Read + '_>| {
+    let mut read_all = |r: Box<dyn Read + '_>| {
+        let mut r = r.take(size);
         // Keep what decoded before an error (the end of a cut-off chunk).
         let mut buf = [0u8; 1 << 16];
         while let Ok(n) = r.read(&mut buf) {
@@ -114,7 +116,8 @@ pub fn stream(path: &Path, topics: &[&str], mut f: impl FnMut(BagMessage) -> boo
         if h.get(&b"op"[..]).copied() != Some(&[OP_CHUNK][..]) {
             continue;
         }
-        let Some(data) = h.get(&b"compression"[..]).and_then(|c| decompress(c, data)) else {
+        let size = u32_of(h.get(&b"size"[..])).map(u64::from).unwrap_or(1 << 31);
+        let Some(data) = h.get(&b"compression"[..]).and_then(|c| decompress(c, data, size)) else {
             unknown += 1;
             continue;
         };
