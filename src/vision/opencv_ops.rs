@@ -1,6 +1,6 @@
 //! The OpenCV adapter: Shi-Tomasi corners per grid cell (`goodFeaturesToTrack`), pyramidal
-//! Lucas-Kanade (`calcOpticalFlowPyrLK` on pyramids built once per frame and reused for the forward and
-//! the backward pass), RANSAC on the fundamental matrix, CLAHE and compressed-image decoding. No OpenCV
+//! Lucas-Kanade (`calcOpticalFlowPyrLK` on pyramids built once per frame with their derivatives and reused
+//! for the forward and the backward pass), RANSAC on the fundamental matrix, CLAHE and compressed-image decoding. No OpenCV
 //! type leaves this file.
 use super::{GrayImage, ImageError, Vec2};
 use crate::frontend::ops::{CellRequest, ImageOps};
@@ -62,7 +62,9 @@ impl OpenCvOps {
     fn pyramid_of(&self, image: &impl core::ToInputArray) -> opencv::Result<Prepared> {
         let mut pyramid = Vector::<Mat>::new();
         // Input not reused: level 0 is a bordered copy, so the pyramid outlives the borrowed image.
-        video::build_optical_flow_pyramid(image, &mut pyramid, Size::new(self.window, self.window), self.levels, false, core::BORDER_REFLECT_101, core::BORDER_CONSTANT, false)?;
+        // With its derivatives: every frame is the previous image of two passes (its own backward
+        // one, the next frame's forward one), which would each compute them again.
+        video::build_optical_flow_pyramid(image, &mut pyramid, Size::new(self.window, self.window), self.levels, true, core::BORDER_REFLECT_101, core::BORDER_CONSTANT, false)?;
         Ok(Prepared { pyramid })
     }
 
