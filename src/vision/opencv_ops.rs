@@ -1,7 +1,7 @@
 //! The OpenCV adapter: Shi-Tomasi corners per grid cell (`goodFeaturesToTrack`), pyramidal
-//! Lucas-Kanade (`calcOpticalFlowPyrLK` on pyramids built once per frame with their derivatives and reused
-//! for the forward and the backward pass), RANSAC on the fundamental matrix, CLAHE and compressed-image decoding. No OpenCV
-//! type leaves this file.
+//! Lucas-Kanade (`calcOpticalFlowPyrLK` on pyramids built once per frame with their derivatives
+//! and reused for the forward and the backward pass), RANSAC on the fundamental matrix, CLAHE and
+//! compressed-image decoding. No OpenCV type leaves this file.
 use super::{GrayImage, ImageError, Vec2};
 use crate::frontend::ops::{CellRequest, ImageOps};
 use opencv::core::{self, Mat, Point2f, Rect, Scalar, Size, TermCriteria, Vector};
