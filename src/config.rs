@@ -268,6 +268,12 @@ impl Config {
         positive("node_max_interval", self.node_max_interval)?;
         positive("init.zupt_window", self.init.zupt_window)?;
         positive("gnss.chi2", self.gnss.chi2)?;
+        // 0 leaves the in-run `imumodel` figure; a negative or NaN prior would do so silently.
+        for (name, v) in [("init.gyro_bias_prior", self.init.gyro_bias_prior), ("init.accel_bias_prior", self.init.accel_bias_prior)] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(format!("field `{name}` must be finite and not negative, got {v}"));
+            }
+        }
         if self.optimize_windows_size < 2 {
             return Err(format!("field `optimize_windows_size` must be at least 2, got {}", self.optimize_windows_size));
         }
@@ -353,5 +359,9 @@ mod tests {
         assert!(e.contains("arw") || e.contains("imumodel"), "{e}");
         let e = Config::from_yaml(&IC_GVINS.replace("imudatarate: 200", "imudatarate: -5")).unwrap_err();
         assert!(e.contains("imudatarate"), "{e}");
+        for bad in ["-1", ".nan"] {
+            let e = Config::from_yaml(&format!("{IC_GVINS}init:\n  accel_bias_prior: {bad}\n")).unwrap_err();
+            assert!(e.contains("init.accel_bias_prior") && !e.contains('\n'), "{e}");
+        }
     }
 }

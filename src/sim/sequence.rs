@@ -172,8 +172,9 @@ fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile, calib:
     });
     let body = format!(
         "# Estimator configuration for this simulated sequence (IC-GVINS field names). The IMU figures\n\
-         # are the profile's datasheet values a user would configure; the lever arm and the camera\n\
-         # calibration carry the scenario's calibration_error; nothing here comes from the truth.\n\
+         # are the profile's datasheet values a user would configure (turn-on biases as the start's\n\
+         # bias prior); the lever arm and the camera calibration carry the scenario's\n\
+         # calibration_error; nothing here comes from the truth.\n\
          imudatarate: {rate}\n\
          iswithearth: true\n\
          antlever: [{l0}, {l1}, {l2}]\n\
@@ -184,7 +185,7 @@ fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile, calib:
          imu_topic: /imu0\n\
          gnss_topic: /gnss0\n\
          image_topic: /cam0\n\
-         init:\n  heading: {heading}\n{align}",
+         init:\n  heading: {heading}\n  gyro_bias_prior: {gb_on}\n  accel_bias_prior: {ab_on}\n{align}",
         rate = s.imu_rate_hz,
         l0 = calib.lever_arm[0],
         l1 = calib.lever_arm[1],
@@ -194,6 +195,12 @@ fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile, calib:
         gb = p.gb_std,
         ab = p.ab_std,
         ct = p.corr_time_h,
+        // The datasheet's turn-on spread, not IC-GVINS's 7200 deg/h / 20 mg: with 20 mg the roll (or
+        // pitch) and the accelerometer bias that a straight start cannot tell apart wandered by 1.3
+        // deg before the first turn (`robot` seed 2; ARE 0.36 against 0.17 deg). A unit beyond its
+        // datasheet (robot-hard's 13 mg) is still found: the turns observe it.
+        gb_on = p.gb_turn_on,
+        ab_on = p.ab_turn_on,
         // A free-moving body has no forward axis to trust: align positions instead.
         heading = if free_body { "alignment" } else { "velocity" },
         // Its zero-velocity thresholds from the sensor's own noise (3 sigma per sample), and the
