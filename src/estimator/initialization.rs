@@ -409,7 +409,8 @@ fn start_velocity_fit(nodes: &[(NavState, Option<GnssFix>)], lever_b: &Vec3, t0:
 const HEADING_BASELINE_S: f64 = 5.0;
 
 /// Heading from the GNSS track against the yaw-free INS track, once the GNSS speed over the last
-/// second is above `min_speed` and the yaw std below `max_std_yaw` (rad). The track runs from the
+/// second is above `min_speed` and the yaw std below `max_std_yaw` (rad), or the track is as long
+/// as it gets (metre-level fixes never give a degree: the Husky's 1.2 m). The track runs from the
 /// earliest fix of the last `HEADING_BASELINE_S`: one second of it at 0.7 m/s left 2.3 deg (a 4.7 deg
 /// yaw error in the first second of output, `robot` seed 1).
 fn velocity_heading(pairs: &[(f64, Vec3, Vec3, f64)], min_speed: f64, max_std_yaw: f64, status: &mut String) -> Option<(f64, f64)> {
@@ -426,7 +427,9 @@ fn velocity_heading(pairs: &[(f64, Vec3, Vec3, f64)], min_speed: f64, max_std_ya
     let (dg, di) = (last.2 - first.2, last.1 - first.1);
     let std_yaw = (2.0f64.sqrt() * last.3.max(first.3) / dg.xy().norm()).atan();
     *status = format!("heading from {:.1} m of GNSS track: std {:.2} deg (accept below {:.2} deg)", dg.xy().norm(), std_yaw.to_degrees(), max_std_yaw.to_degrees());
-    if !(std_yaw <= max_std_yaw) {
+    // A fix interval short of the whole baseline: waiting longer would not lengthen the track.
+    let full = last.0 - first.0 >= HEADING_BASELINE_S - 1.0;
+    if !(std_yaw <= max_std_yaw || full && std_yaw.is_finite()) {
         return None;
     }
     Some((dg.y.atan2(dg.x) - di.y.atan2(di.x), std_yaw))
@@ -521,5 +524,11 @@ mod tests {
         assert_eq!(n, 3, "accepted after {n} fixes ({status})");
         assert!((est - yaw).abs() < 1e-9 && std <= 1f64.to_radians(), "{est} {std}");
         assert!(velocity_heading(&pairs[..2], 0.5, 1f64.to_radians(), &mut status).is_none(), "{status}");
+        // Fixes of 1.2 m (no RTK): the heading comes once the track spans the baseline, with its std.
+        let coarse: Vec<_> = pairs.iter().map(|p| (p.0, p.1, p.2, 1.2)).collect();
+        let n = (2..=coarse.len()).find(|&n| velocity_heading(&coarse[..n], 0.5, 1f64.to_radians(), &mut status).is_some()).unwrap();
+        let (est, std) = velocity_heading(&coarse[..n], 0.5, 1f64.to_radians(), &mut status).unwrap();
+        assert_eq!(n, 5, "accepted after {n} fixes ({status})");
+        assert!((est - yaw).abs() < 1e-9 && std > 10f64.to_radians(), "{est} {std}");
     }
 }
