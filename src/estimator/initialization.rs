@@ -312,8 +312,7 @@ impl Initializer {
         let (yaw, std_yaw, std_p, method) = match self.cfg.heading {
             HeadingSource::Velocity => {
                 let (yaw, std_yaw) = velocity_heading(&a.pairs, self.cfg.min_speed, self.cfg.yaw_std_deg.to_radians(), &mut self.last_status)?;
-                // Loose as after an alignment: the batch holds the fixes the heading came from.
-                (yaw, std_yaw.max(ALIGNED_YAW_PRIOR), Vec3::repeat(fix.std.amax()), "GNSS velocity heading")
+                (yaw, std_yaw, Vec3::repeat(fix.std.amax()), "GNSS velocity heading")
             }
             HeadingSource::Alignment => {
                 let al = align_4dof(&a.pairs, &self.noise)?;
