@@ -103,7 +103,7 @@ struct Aligning {
     gyro_mean: Option<Vec3>,
     static_time: f64,
     /// INS antenna positions (yaw-zero frame) and GNSS antenna positions at the same epochs, with time
-    /// since the start and the fix's horizontal std (the heading needs no more).
+    /// since the start and the fix std.
     pairs: Vec<(f64, Vec3, Vec3, f64)>,
     /// Yaw-free INS states at the start and at each fix since, with the fix.
     nodes: Vec<(NavState, Option<GnssFix>)>,
@@ -116,7 +116,7 @@ impl Aligning {
     /// A fix taken at the INS's current time: a pair for the alignment and a node for the batch.
     fn record(&mut self, fix: &GnssFix, lever_b: &Vec3) {
         let s = self.ins.state;
-        self.pairs.push((fix.t - self.t_start, s.p_wb + s.q_wb * lever_b, fix.p_w, fix.std.x.max(fix.std.y)));
+        self.pairs.push((fix.t - self.t_start, s.p_wb + s.q_wb * lever_b, fix.p_w, fix.std.amax()));
         self.nodes.push((s, Some(*fix)));
     }
 }
@@ -271,7 +271,7 @@ impl Initializer {
         let mut pairs: Vec<(f64, Vec3, Vec3, f64)> = Vec::new();
         // Fixes taken at rest pair with the INS at rest.
         for f in &self.static_fixes {
-            pairs.push((0.0, q_level * self.lever_b, f.p_w, f.std.x.max(f.std.y)));
+            pairs.push((0.0, q_level * self.lever_b, f.p_w, f.std.amax()));
         }
         let nodes = vec![(state, None)];
         // Moving starts do not know their velocity: a loose prior lets the batch find it.
@@ -311,7 +311,7 @@ impl Initializer {
         a.record(fix, &self.lever_b);
         let (yaw, std_yaw, std_p, method) = match self.cfg.heading {
             HeadingSource::Velocity => {
-                let (yaw, std_yaw) = velocity_heading(&a.pairs, self.cfg.min_speed, self.cfg.yaw_std_deg.to_radians(), &mut self.last_status)?;
+                let (yaw, std_yaw) = velocity_heading(&a.pairs, self.cfg.min_speed, &mut self.last_status)?;
                 (yaw, std_yaw, Vec3::repeat(fix.std.amax()), "GNSS velocity heading")
             }
             HeadingSource::Alignment => {
@@ -402,17 +402,8 @@ fn start_velocity_fit(nodes: &[(NavState, Option<GnssFix>)], lever_b: &Vec3, t0:
     Some((d0, v0))
 }
 
-/// GNSS track used for the velocity heading, s: long enough that 1 Hz fixes of 2 cm give the yaw to
-/// a degree at walking speed, short enough that the yaw-free INS track (its levelling tilt holds the
-/// turn-on bias) stays straight and true.
-const HEADING_BASELINE_S: f64 = 5.0;
-
-/// Heading from the GNSS track against the yaw-free INS track, once the GNSS speed over the last
-/// second is above `min_speed` and the yaw std below `max_std_yaw` (rad), or the track is as long
-/// as it gets (metre-level fixes never give a degree: the Husky's 1.2 m). The track runs from the
-/// earliest fix of the last `HEADING_BASELINE_S`: one second of it at 0.7 m/s left 2.3 deg (a 4.7 deg
-/// yaw error in the first second of output, `robot` seed 1).
-fn velocity_heading(pairs: &[(f64, Vec3, Vec3, f64)], min_speed: f64, max_std_yaw: f64, status: &mut String) -> Option<(f64, f64)> {
+/// Heading from the GNSS velocity against the yaw-free INS velocity over the last second.
+fn velocity_heading(pairs: &[(f64, Vec3, Vec3, f64)], min_speed: f64, status: &mut String) -> Option<(f64, f64)> {
     let last = pairs.last()?;
     let prev = pairs.iter().rev().find(|p| last.0 - p.0 >= 0.9)?;
     let dt = last.0 - prev.0;
@@ -422,16 +413,9 @@ fn velocity_heading(pairs: &[(f64, Vec3, Vec3, f64)], min_speed: f64, max_std_ya
     if vg.xy().norm() < min_speed || vi.xy().norm() < 0.5 * min_speed {
         return None;
     }
-    let first = pairs.iter().find(|p| last.0 - p.0 <= HEADING_BASELINE_S)?;
-    let (dg, di) = (last.2 - first.2, last.1 - first.1);
-    let std_yaw = (2.0f64.sqrt() * last.3.max(first.3) / dg.xy().norm()).atan();
-    *status = format!("heading from {:.1} m of GNSS track: std {:.2} deg (accept below {:.2} deg)", dg.xy().norm(), std_yaw.to_degrees(), max_std_yaw.to_degrees());
-    // A fix interval short of the whole baseline: waiting longer would not lengthen the track.
-    let full = last.0 - first.0 >= HEADING_BASELINE_S - 1.0;
-    if !(std_yaw <= max_std_yaw || full && std_yaw.is_finite()) {
-        return None;
-    }
-    Some((dg.y.atan2(dg.x) - di.y.atan2(di.x), std_yaw))
+    let yaw = vg.y.atan2(vg.x) - vi.y.atan2(vi.x);
+    let std_v = 2.0f64.sqrt() * last.3.max(prev.3) / dt;
+    Some((yaw, (std_v / vg.xy().norm()).atan()))
 }
 
 pub struct Alignment {
@@ -508,26 +492,5 @@ mod tests {
         let long = align_4dof(&make(10.0), &noise).unwrap();
         assert!((long.yaw - yaw).abs() < 1e-9);
         assert!(long.std_yaw < short.std_yaw / 5.0);
-    }
-
-    #[test]
-    fn velocity_heading_waits_for_a_track_that_gives_the_yaw_to_its_std() {
-        // From rest at 0.5 m/s^2 to 1.5 m/s along INS x, fixes at 1 Hz of 2 cm, the world 60 deg off.
-        let yaw = 60f64.to_radians();
-        let dist = |t: f64| if t < 3.0 { 0.25 * t * t } else { 2.25 + 1.5 * (t - 3.0) };
-        let pairs: Vec<(f64, Vec3, Vec3, f64)> = (1..=8).map(|k| k as f64).map(|t| (t, Vec3::new(dist(t), 0.0, 0.0), rot_z(yaw) * Vec3::new(dist(t), 0.0, 0.0), 0.02)).collect();
-        let mut status = String::new();
-        let first = (2..=pairs.len()).find_map(|n| velocity_heading(&pairs[..n], 0.5, 1f64.to_radians(), &mut status).map(|h| (n, h))).unwrap();
-        let (n, (est, std)) = first;
-        // At 2 s the track is 0.75 m (2.2 deg): it waits; at 3 s, 2 m give 0.8 deg.
-        assert_eq!(n, 3, "accepted after {n} fixes ({status})");
-        assert!((est - yaw).abs() < 1e-9 && std <= 1f64.to_radians(), "{est} {std}");
-        assert!(velocity_heading(&pairs[..2], 0.5, 1f64.to_radians(), &mut status).is_none(), "{status}");
-        // Fixes of 1.2 m (no RTK): the heading comes once the track spans the baseline, with its std.
-        let coarse: Vec<_> = pairs.iter().map(|p| (p.0, p.1, p.2, 1.2)).collect();
-        let n = (2..=coarse.len()).find(|&n| velocity_heading(&coarse[..n], 0.5, 1f64.to_radians(), &mut status).is_some()).unwrap();
-        let (est, std) = velocity_heading(&coarse[..n], 0.5, 1f64.to_radians(), &mut status).unwrap();
-        assert_eq!(n, 5, "accepted after {n} fixes ({status})");
-        assert!((est - yaw).abs() < 1e-9 && std > 10f64.to_radians(), "{est} {std}");
     }
 }
