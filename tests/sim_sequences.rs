@@ -134,4 +134,7 @@ fn robot_camera_renders_textured_frames() {
     println!("config calibration off the truth by {:.1} mm, {dq:.3} deg, lever arm {:.1} mm, intrinsics {dk:.2} px, distortion {dd:?}", dt * 1e3, dl * 1e3);
     assert!(dt > 1e-4 && dt < 0.02 && dq > 1e-3 && dq < 0.7 && dl > 1e-4 && dl < 0.04, "{dt} m {dq} deg {dl} m");
     assert!(dk > 1e-3 && dk < 2.0 && dd[0] > 1e-6 && dd[0] < 2e-3 && dd[1] > 1e-6 && dd[1] < 2e-3 && dd[2] == 0.0 && dd[3] == 0.0, "{dk} px {dd:?}");
+    // The start's bias prior is the IMU's datasheet turn-on spread, not IC-GVINS's 7200 deg/h / 20 mg.
+    let imu = icgvins::sim::imu_errors::ImuErrorProfile::named("adis16465").unwrap();
+    assert_eq!((cfg.init.gyro_bias_prior, cfg.init.accel_bias_prior), (imu.gb_turn_on, imu.ab_turn_on));
 }

@@ -1,7 +1,8 @@
 //! Turns raw IMU readings (rates or increments, in sensor axes) into clean body-frame `ImuSample`s.
-//! Non-finite or out-of-range readings, duplicates, time going backwards and stamps thrown more than a
-//! minute ahead are skipped; gaps are bridged at the nominal rate with the rates held (what IC-GVINS does by duplicating samples), so the
-//! INS never takes one giant step. Each case is counted in `Anomalies`.
+//! Non-finite or out-of-range readings, duplicates, time going backwards and stamps thrown more than
+//! a minute ahead are skipped; gaps are bridged at the nominal rate with the rates held (what
+//! IC-GVINS does by duplicating samples), so the INS never takes one giant step. Each case is
+//! counted in `Anomalies`.
 use super::sample::{ImuSample, SensorToBody};
 use crate::anomaly::Anomalies;
 use crate::geometry::Vec3;

@@ -121,6 +121,8 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
         None => None,
     };
     let mut gi = 0;
+    // The last clean sample's time (a damaged last stamp, skipped, is not the IMU's end).
+    let mut t_clean_end = None;
     let mut last_status = String::new();
     let t0 = imu.iter().map(|r| r.t()).find(|t| t.is_finite()).unwrap_or(0.0);
     let pace = Instant::now();
@@ -137,6 +139,7 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
         // Fixes up to each clean sample's time: a damaged IMU stamp far ahead (skipped by the
         // sanitizer) must not release every later fix at once.
         for s in sanitizer.push(raw, &mut nav.anomalies) {
+            t_clean_end = Some(s.t);
             while gi < gnss.len() && gnss[gi].t <= s.t {
                 nav.feed_gnss(&gnss[gi]);
                 gi += 1;
@@ -154,8 +157,7 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
     }
     progress.finish();
     // Fixes stamped well after the IMU ended are never reached: say so rather than lose them.
-    let t_imu_end = imu.iter().rev().map(|r| r.t()).find(|t| t.is_finite());
-    for f in gnss[gi..].iter().filter(|f| t_imu_end.is_some_and(|e| f.t > e + 1.0)) {
+    for f in gnss[gi..].iter().filter(|f| t_clean_end.is_some_and(|e: f64| f.t > e + 1.0)) {
         nav.anomalies.record("gnss_after_imu_end", || format!("GNSS fix at t={} comes after the IMU data ended (a damaged stamp or a shorter IMU log); unused", f.t));
     }
     let (frames, frontend_ms, dropped) = finish_run(&mut nav, vis, &mut outputs, out)?;

@@ -52,8 +52,9 @@ pub struct Scenario {
 
 /// A user's calibration is never the truth: the camera extrinsic and intrinsics come from a
 /// calibration tool (Kalibr on a good dataset: millimetres and a tenth of a degree, a few tenths of a
-/// pixel), the antenna lever arm from a tape measure. config.yaml gets the simulated values perturbed by these 1-sigma errors per axis, drawn
-/// from the seed (the sensor data do not change with them).
+/// pixel), the antenna lever arm from a tape measure. config.yaml gets the simulated values
+/// perturbed by these 1-sigma errors per axis, drawn from the seed (the sensor data do not change
+/// with them).
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct CalibrationError {
