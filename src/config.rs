@@ -262,7 +262,8 @@ impl Config {
     }
 
     fn validate(&self) -> Result<(), String> {
-        let positive = |name: &str, v: f64| if v > 0.0 && v.is_finite() { Ok(()) } else { Err(format!("field `{name}` must be positive, got {v}")) };
+        let positive =
+            |name: &str, v: f64| if v > 0.0 && v.is_finite() { Ok(()) } else { Err(format!("field `{name}` must be positive, got {v}")) };
         positive("imudatarate", self.imudatarate)?;
         positive("gnssthreshold", self.gnssthreshold)?;
         positive("node_max_interval", self.node_max_interval)?;

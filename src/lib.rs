@@ -5,8 +5,8 @@
 pub mod anomaly;
 pub mod config;
 pub mod estimator;
-pub mod frontend;
 pub mod eval;
+pub mod frontend;
 pub mod geo;
 pub mod geometry;
 pub mod imu;
@@ -14,5 +14,5 @@ pub mod io;
 pub mod pipeline;
 pub mod ros;
 pub mod sim;
-pub mod vision;
 pub mod solver;
+pub mod vision;

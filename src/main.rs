@@ -159,7 +159,14 @@ fn timing_table(s: &icgvins::pipeline::summary::Summary) -> String {
     let mut t = format!("{:<22}{:>9}{:>9}{:>9}\n", "stage", "median", "p95", "count");
     t += &format!("{:<22}{}{}{:>9}\n", "front end (ms/frame)", ms(s.frontend_ms.median), ms(s.frontend_ms.p95), s.frames);
     t += &format!("{:<22}{}{}{:>9}\n", "FGO (ms/node)", ms(s.fgo_ms.median), ms(s.fgo_ms.p95), s.keyframes);
-    t += &format!("{:<22}{:>9.2} s for {:.1} s of data: {:.1}x real time, {} frames dropped\n", "wall", s.wall_s, s.data_s, s.data_s / s.wall_s.max(1e-9), s.dropped_frames);
+    t += &format!(
+        "{:<22}{:>9.2} s for {:.1} s of data: {:.1}x real time, {} frames dropped\n",
+        "wall",
+        s.wall_s,
+        s.data_s,
+        s.data_s / s.wall_s.max(1e-9),
+        s.dropped_frames
+    );
     t
 }
 
@@ -209,7 +216,8 @@ fn run(cli: Cli) -> Result<(), String> {
                     eprintln!("warning: {w}");
                 }
                 if let Some(p) = plot {
-                    std::fs::write(&p, eval::plot_svg(&reference, &estimate, Alignment::Se3)?).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+                    std::fs::write(&p, eval::plot_svg(&reference, &estimate, Alignment::Se3)?)
+                        .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
                     println!("plot: {}", p.display());
                 }
             }
@@ -217,7 +225,8 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Cmd::Sim { scenario, spec, seed, duration, no_camera, out } => {
             let mut s = match (scenario, spec) {
-                (Some(name), _) => Scenario::builtin(&name).ok_or_else(|| format!("unknown scenario `{name}` (built in: {})", Scenario::BUILTINS.join(", ")))?,
+                (Some(name), _) => Scenario::builtin(&name)
+                    .ok_or_else(|| format!("unknown scenario `{name}` (built in: {})", Scenario::BUILTINS.join(", ")))?,
                 (None, Some(path)) => {
                     let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
                     Scenario::from_yaml(&text).map_err(|e| format!("spec {}: {e}", path.display()))?
@@ -242,7 +251,15 @@ fn run(cli: Cli) -> Result<(), String> {
         }
         Cmd::Kaist { root, out, start, duration, no_images } => {
             let r = icgvins::io::kaist::convert(&root, &out, &icgvins::io::kaist::Options { start, duration, images: !no_images })?;
-            println!("{:.0} s: {} IMU samples, {} GPS fixes, {} images, {} truth poses in {}", r.duration, r.imu, r.fixes, r.images, r.truth, out.display());
+            println!(
+                "{:.0} s: {} IMU samples, {} GPS fixes, {} images, {} truth poses in {}",
+                r.duration,
+                r.imu,
+                r.fixes,
+                r.images,
+                r.truth,
+                out.display()
+            );
             if !r.anomalies.counts().is_empty() {
                 println!("skipped: {:?}", r.anomalies.counts());
             }
@@ -254,13 +271,28 @@ fn run(cli: Cli) -> Result<(), String> {
             if mode != Mode::Gins {
                 cfg.camera()?;
             }
-            let out = out.unwrap_or_else(|| if cfg.outputpath.is_empty() { PathBuf::from("icgvins_output") } else { PathBuf::from(&cfg.outputpath) });
+            let out = out.unwrap_or_else(|| {
+                if cfg.outputpath.is_empty() {
+                    PathBuf::from("icgvins_output")
+                } else {
+                    PathBuf::from(&cfg.outputpath)
+                }
+            });
             let s = icgvins::ros::node::run(&cfg, &out, mode)?;
-            println!("{} IMU samples, {} GNSS fixes, {} frames ({} dropped), {} nodes; outputs in {}", s.imu_samples, s.gnss_fixes, s.frames, s.dropped_frames, s.keyframes, out.display());
+            println!(
+                "{} IMU samples, {} GNSS fixes, {} frames ({} dropped), {} nodes; outputs in {}",
+                s.imu_samples,
+                s.gnss_fixes,
+                s.frames,
+                s.dropped_frames,
+                s.keyframes,
+                out.display()
+            );
             Ok(())
         }
         Cmd::Bench { what: BenchArg::Frontend, scenario, seed, from, to, measure_from, features, json } => {
-            let s = Scenario::builtin(&scenario).ok_or_else(|| format!("unknown scenario `{scenario}` (built in: {})", Scenario::BUILTINS.join(", ")))?;
+            let s = Scenario::builtin(&scenario)
+                .ok_or_else(|| format!("unknown scenario `{scenario}` (built in: {})", Scenario::BUILTINS.join(", ")))?;
             let n = features.unwrap_or(if scenario == "urban" { 200 } else { 120 });
             let variants = [
                 frontend_sim::Variant { name: "ins-aided".into(), ins_aided: true, max_features: n },
@@ -268,7 +300,9 @@ fn run(cli: Cli) -> Result<(), String> {
             ];
             let reports = frontend_sim::run(&s, seed, from, to, measure_from, &variants)?;
             let res = s.camera.as_ref().map(|c| format!("{}x{}", c.resolution[0], c.resolution[1])).unwrap_or_default();
-            println!("front end on `{scenario}` {res}, {n} features, camera time {from}-{to} s (measured from {measure_from} s), truth priors:");
+            println!(
+                "front end on `{scenario}` {res}, {n} features, camera time {from}-{to} s (measured from {measure_from} s), truth priors:"
+            );
             for r in &reports {
                 println!(
                     "  {:<10} {} frames, {} keyframes | ms/frame median {:.2} p95 {:.2} (track {:.2}, detect {:.2}) | tracked/frame {:.1} of {:.1} | track length {:.1} keyframes | landmarks/keyframe min {} mean {:.1} | depth error median {:.2} % p90 {:.2} % ({} landmarks)",
@@ -276,7 +310,8 @@ fn run(cli: Cli) -> Result<(), String> {
                 );
             }
             if let Some(j) = json {
-                std::fs::write(&j, serde_json::to_string_pretty(&reports).map_err(|e| e.to_string())?).map_err(|e| format!("cannot write {}: {e}", j.display()))?;
+                std::fs::write(&j, serde_json::to_string_pretty(&reports).map_err(|e| e.to_string())?)
+                    .map_err(|e| format!("cannot write {}: {e}", j.display()))?;
             }
             Ok(())
         }
@@ -290,12 +325,16 @@ fn run(cli: Cli) -> Result<(), String> {
             let m = eval::evaluate(&reference, &estimate, alignment)?;
             // A truth that never moves has no distance to quote the error against.
             let share = m.ate_percent.map(|p| format!("; {p:.2} % of {:.0} m travelled", m.distance_m)).unwrap_or_default();
-            println!("ATE {:.4} m  ARE {:.4} deg  ({} pairs, alignment {}, max {:.4} m{share})", m.ate_m, m.are_deg, m.pairs, m.alignment, m.ate_max_m);
+            println!(
+                "ATE {:.4} m  ARE {:.4} deg  ({} pairs, alignment {}, max {:.4} m{share})",
+                m.ate_m, m.are_deg, m.pairs, m.alignment, m.ate_max_m
+            );
             if let Some(w) = &m.warning {
                 eprintln!("warning: {w}");
             }
             if let Some(j) = json {
-                std::fs::write(&j, serde_json::to_string_pretty(&m).map_err(|e| e.to_string())?).map_err(|e| format!("cannot write {}: {e}", j.display()))?;
+                std::fs::write(&j, serde_json::to_string_pretty(&m).map_err(|e| e.to_string())?)
+                    .map_err(|e| format!("cannot write {}: {e}", j.display()))?;
             }
             if let Some(p) = plot {
                 let svg = eval::plot_svg(&reference, &estimate, alignment)?;

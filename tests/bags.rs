@@ -25,7 +25,16 @@ fn write_test_bag(path: &std::path::Path) {
         };
         w.write(imu, t, &m.serialize()).unwrap();
         if k % 200 == 0 {
-            let f = NavSatFix { header: Header { seq: k / 200, stamp: t, frame_id: "gnss".into() }, status: 2, service: 1, latitude: 30.5, longitude: 114.3, altitude: 20.0, position_covariance: [4e-4, 0.0, 0.0, 0.0, 4e-4, 0.0, 0.0, 0.0, 1.6e-3], position_covariance_type: 2 };
+            let f = NavSatFix {
+                header: Header { seq: k / 200, stamp: t, frame_id: "gnss".into() },
+                status: 2,
+                service: 1,
+                latitude: 30.5,
+                longitude: 114.3,
+                altitude: 20.0,
+                position_covariance: [4e-4, 0.0, 0.0, 0.0, 4e-4, 0.0, 0.0, 0.0, 1.6e-3],
+                position_covariance_type: 2,
+            };
             w.write(gnss, t, &f.serialize()).unwrap();
         }
     }
@@ -52,7 +61,10 @@ fn written_bags_read_back_and_repeat_byte_for_byte() {
     let cut = out.join("cut.bag");
     std::fs::write(&cut, &data[..data.len() / 2]).unwrap();
     let (m, w) = BagReader::read(&cut, &[]).unwrap();
-    assert!(w.is_some_and(|w| w.contains("no index")) && !m.is_empty() && m.len() < 2010, "a cut bag reads its complete chunks, with a warning");
+    assert!(
+        w.is_some_and(|w| w.contains("no index")) && !m.is_empty() && m.len() < 2010,
+        "a cut bag reads its complete chunks, with a warning"
+    );
     assert!(same_messages(&m, &msgs[..m.len()]), "what a cut bag gives is the start of the bag");
 }
 
@@ -68,7 +80,8 @@ fn without_index(path: &Path) -> PathBuf {
 }
 
 fn same_messages(a: &[BagMessage], b: &[BagMessage]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(a, b)| a.topic == b.topic && a.msg_type == b.msg_type && a.time == b.time && a.data == b.data)
+    a.len() == b.len()
+        && a.iter().zip(b).all(|(a, b)| a.topic == b.topic && a.msg_type == b.msg_type && a.time == b.time && a.data == b.data)
 }
 
 /// A recorder that is killed leaves no index: the bag reads record by record, every message as from
@@ -127,7 +140,11 @@ fn debian_rosbag_accepts_our_bags() {
     assert!(text.contains("/gnss0") && text.contains("10 msgs"), "{text}");
     let check = Command::new("rosbag").arg("check").arg(&bag).output().unwrap();
     let text = String::from_utf8_lossy(&check.stdout);
-    assert!(check.status.success() && text.contains("Bag file does not need any migrations"), "{text} {}", String::from_utf8_lossy(&check.stderr));
+    assert!(
+        check.status.success() && text.contains("Bag file does not need any migrations"),
+        "{text} {}",
+        String::from_utf8_lossy(&check.stderr)
+    );
 }
 
 #[test]
@@ -156,18 +173,36 @@ fn rosbag_play_delivers_a_simulated_sequence() {
         return;
     }
     let out = out_dir("bag_play");
-    let sim = Command::new(common::bin()).args(["sim", "--scenario", "robot", "--duration", "3", "--out"]).arg(&out).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+    let sim = Command::new(common::bin())
+        .args(["sim", "--scenario", "robot", "--duration", "3", "--out"])
+        .arg(&out)
+        .env("ICGVINS_DATA", common::data_dir())
+        .output()
+        .unwrap();
     assert!(sim.status.success(), "{}", String::from_utf8_lossy(&sim.stderr));
     let port = 11000 + (std::process::id() % 500) as u16;
     let master = common::RosMaster::start(port);
     let env = master.env.clone();
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ros/count_messages.py");
     let result = (|| {
-        let mut sub = Command::new("/usr/bin/python3").arg(&script).arg("25").envs(env.clone()).stdin(Stdio::null()).stdout(Stdio::piped()).spawn().unwrap();
+        let mut sub = Command::new("/usr/bin/python3")
+            .arg(&script)
+            .arg("25")
+            .envs(env.clone())
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap();
         let mut lines = BufReader::new(sub.stdout.take().unwrap()).lines();
         assert_eq!(lines.next().and_then(|l| l.ok()).as_deref(), Some("ready"));
         std::thread::sleep(std::time::Duration::from_secs(2));
-        let play = Command::new("rosbag").args(["play", "-q"]).arg(out.join("sequence.bag")).envs(env.clone()).stdin(Stdio::null()).output().unwrap();
+        let play = Command::new("rosbag")
+            .args(["play", "-q"])
+            .arg(out.join("sequence.bag"))
+            .envs(env.clone())
+            .stdin(Stdio::null())
+            .output()
+            .unwrap();
         assert!(play.status.success(), "{}", String::from_utf8_lossy(&play.stderr));
         let last = lines.filter_map(|l| l.ok()).last();
         let _ = sub.wait();

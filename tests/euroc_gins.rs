@@ -46,7 +46,10 @@ fn gins_accuracy_on_real_imu() {
     let s = run(&imu, &gnss, &out);
     let rt = metrics(&truth, &out.join("trajectory.tum"));
     let kf = metrics(&truth, &out.join("keyframes.tum"));
-    println!("trajectory.tum: ATE {:.4} m ARE {:.3} deg; keyframes.tum: ATE {:.4} m ARE {:.3} deg; init after {} s", rt.ate_m, rt.are_deg, kf.ate_m, kf.are_deg, s["init_time_s"]);
+    println!(
+        "trajectory.tum: ATE {:.4} m ARE {:.3} deg; keyframes.tum: ATE {:.4} m ARE {:.3} deg; init after {} s",
+        rt.ate_m, rt.are_deg, kf.ate_m, kf.are_deg, s["init_time_s"]
+    );
     assert_eq!(s["imu_samples"], 29120);
     assert_eq!(s["gnss_fixes"], 1448);
     assert!(s["init_time_s"].as_f64().is_some(), "initialization never completed");
@@ -56,7 +59,11 @@ fn gins_accuracy_on_real_imu() {
     // The real-time output covers everything after the initialization, at IMU rate.
     let init = s["init_time_s"].as_f64().unwrap();
     let expected = ((s["data_s"].as_f64().unwrap() - init) * 200.0) as i64;
-    assert!((s["realtime_poses"].as_i64().unwrap() - expected).abs() < 400, "{} real-time poses, expected ~{expected}", s["realtime_poses"]);
+    assert!(
+        (s["realtime_poses"].as_i64().unwrap() - expected).abs() < 400,
+        "{} real-time poses, expected ~{expected}",
+        s["realtime_poses"]
+    );
 }
 
 /// Position errors after aligning on the poses outside `gaps` (seconds from the first IMU sample).
@@ -79,7 +86,14 @@ fn gins_survives_gnss_outages() {
     let text = std::fs::read_to_string(&gnss).unwrap();
     let kept: String = text
         .lines()
-        .filter(|l| l.starts_with('#') || l.split_whitespace().next().and_then(|t| t.parse::<f64>().ok()).map(|t| !gaps.iter().any(|(a, b)| t - t0 >= *a && t - t0 < *b)).unwrap_or(true))
+        .filter(|l| {
+            l.starts_with('#')
+                || l.split_whitespace()
+                    .next()
+                    .and_then(|t| t.parse::<f64>().ok())
+                    .map(|t| !gaps.iter().any(|(a, b)| t - t0 >= *a && t - t0 < *b))
+                    .unwrap_or(true)
+        })
         .map(|l| format!("{l}\n"))
         .collect();
     let cut = out.join("gnss_outages.txt");
@@ -144,7 +158,16 @@ fn bad_input_is_counted_not_fatal() {
     let s = run(&bad_imu, &bad_gnss, &out);
     let an = &s["anomalies"];
     println!("anomalies: {an}");
-    for kind in ["imu_non_finite", "imu_time_backwards", "imu_gap", "imu_malformed_line", "imu_time_jump", "gnss_zero_std", "gnss_jump", "gnss_after_imu_end"] {
+    for kind in [
+        "imu_non_finite",
+        "imu_time_backwards",
+        "imu_gap",
+        "imu_malformed_line",
+        "imu_time_jump",
+        "gnss_zero_std",
+        "gnss_jump",
+        "gnss_after_imu_end",
+    ] {
         assert!(an[kind].as_u64().unwrap_or(0) >= 1, "{kind} not counted: {an}");
     }
     let m = metrics(&truth, &out.join("trajectory.tum"));
@@ -160,7 +183,15 @@ fn wrong_config_and_missing_files_give_one_line_errors() {
     let cfg = out.join("bad.yaml");
     let text = std::fs::read_to_string(config()).unwrap().replace("gnssthreshold", "gnss_treshold");
     std::fs::write(&cfg, text).unwrap();
-    let run = |cfg: &Path, imu: &str| Command::new(bin()).args(["run", "--config"]).arg(cfg).args(["--imu", imu, "--gnss", "/nonexistent/gnss.txt", "--out"]).arg(&out).output().unwrap();
+    let run = |cfg: &Path, imu: &str| {
+        Command::new(bin())
+            .args(["run", "--config"])
+            .arg(cfg)
+            .args(["--imu", imu, "--gnss", "/nonexistent/gnss.txt", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
     let o = run(&cfg, "/nonexistent/imu.csv");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());

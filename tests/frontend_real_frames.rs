@@ -14,7 +14,11 @@ fn euroc_frames_are_covered_and_tracked_to_the_end() {
     let cfg = Config::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/euroc.yaml"))).unwrap();
     let (camera, ex) = cfg.camera().unwrap();
     let mut fe = Frontend::new(OpenCvOps::default(), camera, ex, cfg.tracking());
-    let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().map(|x| x == "png").unwrap_or(false)).collect();
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().map(|x| x == "png").unwrap_or(false))
+        .collect();
     files.sort();
     assert_eq!(files.len(), 95);
     let mut first: Option<HashSet<u64>> = None;
@@ -27,7 +31,13 @@ fn euroc_frames_are_covered_and_tracked_to_the_end() {
         if first.is_none() {
             let cells: HashSet<usize> = out.observations.iter().filter_map(|o| fe.grid().cell_of(&o.px)).collect();
             let covered = cells.len() as f64 / fe.grid().cells() as f64;
-            println!("first frame: {} features in {} of {} grid cells ({:.0} %)", out.observations.len(), cells.len(), fe.grid().cells(), 100.0 * covered);
+            println!(
+                "first frame: {} features in {} of {} grid cells ({:.0} %)",
+                out.observations.len(),
+                cells.len(),
+                fe.grid().cells(),
+                100.0 * covered
+            );
             assert!(out.observations.len() >= 100, "{} features", out.observations.len());
             assert!(covered >= 0.8, "{:.0} % of the cells", 100.0 * covered);
             first = Some(out.observations.iter().map(|o| o.id).collect());
@@ -37,7 +47,12 @@ fn euroc_frames_are_covered_and_tracked_to_the_end() {
     let alive = fe.features().iter().filter(|o| first.contains(&o.id)).count();
     let frac = alive as f64 / first.len() as f64;
     ms.sort_by(|a, b| a.total_cmp(b));
-    println!("after 95 frames {alive} of the first {} features still tracked ({:.0} %); median {:.2} ms/frame", first.len(), 100.0 * frac, ms[ms.len() / 2]);
+    println!(
+        "after 95 frames {alive} of the first {} features still tracked ({:.0} %); median {:.2} ms/frame",
+        first.len(),
+        100.0 * frac,
+        ms[ms.len() / 2]
+    );
     assert!(frac >= 0.8, "{:.0} % still tracked", 100.0 * frac);
 }
 
@@ -55,7 +70,16 @@ fn bad_images_are_errors_not_panics() {
     assert!(icgvins::vision::decode_compressed(&[]).is_err());
     assert!(GrayImage::from_raw(752, 480, 752, "yuv422", false, &[0; 100]).is_err());
     // A good image after the bad ones is processed.
-    let texture: Vec<u8> = (0..752 * 480).map(|i| { let (x, y) = (i % 752, i / 752); if (x / 16 + y / 16) % 2 == 0 { 40 } else { 200 } }).collect();
+    let texture: Vec<u8> = (0..752 * 480)
+        .map(|i| {
+            let (x, y) = (i % 752, i / 752);
+            if (x / 16 + y / 16) % 2 == 0 {
+                40
+            } else {
+                200
+            }
+        })
+        .collect();
     let ok = fe.process(0.1, &GrayImage::new(752, 480, texture).unwrap(), None).unwrap();
     assert!(ok.stats.features > 50, "{}", ok.stats.features);
 }
@@ -69,7 +93,11 @@ fn deferred_detection_gives_the_same_front_end() {
     let (camera, ex) = cfg.camera().unwrap();
     let mut whole = Frontend::new(OpenCvOps::default(), camera.clone(), ex, cfg.tracking());
     let mut split = Frontend::new(OpenCvOps::default(), camera, ex, cfg.tracking());
-    let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().map(|x| x == "png").unwrap_or(false)).collect();
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().map(|x| x == "png").unwrap_or(false))
+        .collect();
     files.sort();
     let (mut inserted, mut late_new) = (0, 0);
     for f in &files {

@@ -19,11 +19,15 @@ fn robot_over_speed_bumps_keeps_landmarks_with_ins_aiding() {
         return;
     }
     let s = Scenario::builtin("robot").unwrap();
-    let variants = [Variant { name: "ins-aided".into(), ins_aided: true, max_features: 120 }, Variant { name: "no-aiding".into(), ins_aided: false, max_features: 120 }];
+    let variants = [
+        Variant { name: "ins-aided".into(), ins_aided: true, max_features: 120 },
+        Variant { name: "no-aiding".into(), ins_aided: false, max_features: 120 },
+    ];
     // Camera time 12-52 s: moving from 13 s, the bumps at about 40-48 s.
     let r = run(&s, 1, 12.0, 52.0, 17.0, &variants).unwrap();
     r.iter().for_each(print);
-    let bumps = |r: &VariantReport| r.landmarks_by_time.iter().filter(|(t, _)| (39.0..49.0).contains(t)).map(|(_, n)| *n).min().unwrap_or(0);
+    let bumps =
+        |r: &VariantReport| r.landmarks_by_time.iter().filter(|(t, _)| (39.0..49.0).contains(t)).map(|(_, n)| *n).min().unwrap_or(0);
     println!("over the bumps: landmarks/keyframe min {} with aiding, {} without", bumps(&r[0]), bumps(&r[1]));
     let aided = &r[0];
     assert!(aided.keyframes > 50);

@@ -8,7 +8,15 @@ use std::path::Path;
 use std::process::Command;
 
 fn run(dir: &Path, mode: &str, out: &str) -> serde_json::Value {
-    let o = Command::new(bin()).args(["run", "--mode", mode, "--config"]).arg(dir.join("config.yaml")).arg("--bag").arg(dir.join("sequence.bag")).arg("--out").arg(dir.join(out)).output().unwrap();
+    let o = Command::new(bin())
+        .args(["run", "--mode", mode, "--config"])
+        .arg(dir.join("config.yaml"))
+        .arg("--bag")
+        .arg(dir.join("sequence.bag"))
+        .arg("--out")
+        .arg(dir.join(out))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     serde_json::from_str(&std::fs::read_to_string(dir.join(out).join("summary.json")).unwrap()).unwrap()
 }
@@ -25,7 +33,12 @@ fn robot_gvins_and_vins_track_the_truth_deterministically() {
         return;
     }
     let dir = out_dir("gvins_robot");
-    let o = Command::new(bin()).args(["sim", "--scenario", "robot", "--duration", "60", "--seed", "3", "--out"]).arg(&dir).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+    let o = Command::new(bin())
+        .args(["sim", "--scenario", "robot", "--duration", "60", "--seed", "3", "--out"])
+        .arg(&dir)
+        .env("ICGVINS_DATA", common::data_dir())
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = run(&dir, "gvins", "gvins");
     let m = ate(&dir, "gvins");
@@ -49,13 +62,27 @@ fn robot_gvins_and_vins_track_the_truth_deterministically() {
     run(&dir, "vins", "vins");
     let m = ate(&dir, "vins");
     let init_t = 1000.0 + s["init_time_s"].as_f64().unwrap();
-    let cfg = std::fs::read_to_string(dir.join("config.yaml")).unwrap() + &format!("isusegnssoutage: true\ngnssoutagetime: {}\n", init_t + 5.0);
+    let cfg =
+        std::fs::read_to_string(dir.join("config.yaml")).unwrap() + &format!("isusegnssoutage: true\ngnssoutagetime: {}\n", init_t + 5.0);
     std::fs::write(dir.join("ins_only.yaml"), cfg).unwrap();
-    let o = Command::new(bin()).args(["run", "--mode", "gins", "--config"]).arg(dir.join("ins_only.yaml")).arg("--bag").arg(dir.join("sequence.bag")).arg("--out").arg(dir.join("ins_only")).output().unwrap();
+    let o = Command::new(bin())
+        .args(["run", "--mode", "gins", "--config"])
+        .arg(dir.join("ins_only.yaml"))
+        .arg("--bag")
+        .arg(dir.join("sequence.bag"))
+        .arg("--out")
+        .arg(dir.join("ins_only"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let ins = ate(&dir, "ins_only");
     let gt = icgvins::eval::read_trajectory(&dir.join("groundtruth.tum")).unwrap();
     let dist: f64 = gt.windows(2).map(|w| (w[1].1 - w[0].1).norm()).sum();
-    println!("robot 60 s vins: ATE {:.4} m over {dist:.0} m ({:.2} %); INS alone after the same GNSS cut: {:.3} m", m.ate_m, 100.0 * m.ate_m / dist, ins.ate_m);
+    println!(
+        "robot 60 s vins: ATE {:.4} m over {dist:.0} m ({:.2} %); INS alone after the same GNSS cut: {:.3} m",
+        m.ate_m,
+        100.0 * m.ate_m / dist,
+        ins.ate_m
+    );
     assert!(m.ate_m < 0.75 * ins.ate_m, "vins ATE {} m is not below the INS alone ({} m)", m.ate_m, ins.ate_m);
 }

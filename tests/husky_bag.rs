@@ -15,7 +15,15 @@ fn husky_gins_follows_its_gps() {
     let Some(bag) = data_file("bags/robot_localization_test1_husky_imu_gps_odom.bag") else { return };
     let out = out_dir("husky");
     let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/husky.yaml");
-    let o = Command::new(bin()).args(["run", "--mode", "gins", "--config"]).arg(&cfg).arg("--bag").arg(&bag).arg("--out").arg(&out).output().unwrap();
+    let o = Command::new(bin())
+        .args(["run", "--mode", "gins", "--config"])
+        .arg(&cfg)
+        .arg("--bag")
+        .arg(&bag)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["imu_samples"], 11865, "every Imu message counted");

@@ -27,7 +27,11 @@ fn ns(t: f64) -> i64 {
 
 fn extrinsic_file(path: &Path, r: &Mat3, t: &Vec3) {
     let rs: Vec<String> = (0..3).flat_map(|i| (0..3).map(move |j| (i, j))).map(|(i, j)| format!("{}", r[(i, j)])).collect();
-    std::fs::write(path, format!("Vehicle2Sensor extrinsic calibration parameter\nRPY: 0 0 0\nR: {}\nT: {} {} {}\n", rs.join(" "), t.x, t.y, t.z)).unwrap();
+    std::fs::write(
+        path,
+        format!("Vehicle2Sensor extrinsic calibration parameter\nRPY: 0 0 0\nR: {}\nT: {} {} {}\n", rs.join(" "), t.x, t.y, t.z),
+    )
+    .unwrap();
 }
 
 /// The sample: everything in KAIST's files from the simulated sequence in `sim`.
@@ -81,7 +85,21 @@ fn write_sample(sim: &Path, root: &Path) {
                 first_fix.get_or_insert(Geodetic::from_degrees(g.latitude, g.longitude, g.altitude));
                 // stamp, lat, lon, x, y, alt, fix 4, sats, hdop, lat std, lon std, alt std, heading
                 // valid, heading, knots, km/h, GNVTG mode, orthometric altitude.
-                writeln!(vrs, "{},{:.10},{:.10},{:.4},{:.4},{:.4},4,14,0.7,{:.4},{:.4},{:.4},0,0.0,0.0,0.0,A,{:.4}", ns(g.header.stamp), g.latitude, g.longitude, e, n, g.altitude, c[4].sqrt(), c[0].sqrt(), c[8].sqrt(), g.altitude - 20.0).unwrap();
+                writeln!(
+                    vrs,
+                    "{},{:.10},{:.10},{:.4},{:.4},{:.4},4,14,0.7,{:.4},{:.4},{:.4},0,0.0,0.0,0.0,A,{:.4}",
+                    ns(g.header.stamp),
+                    g.latitude,
+                    g.longitude,
+                    e,
+                    n,
+                    g.altitude,
+                    c[4].sqrt(),
+                    c[0].sqrt(),
+                    c[8].sqrt(),
+                    g.altitude - 20.0
+                )
+                .unwrap();
             }
             _ => {
                 let img = Image::deserialize(&m.data).unwrap();
@@ -97,13 +115,34 @@ fn write_sample(sim: &Path, root: &Path) {
 
     // The truth: the vehicle's pose on the UTM grid, 3x4 row-major.
     let origin = first_fix.unwrap();
-    let frames = KaistFrames { imu: Extrinsic { r: Mat3::identity(), t: t_vi }, zone: UtmZone::of(origin.lat.to_degrees(), origin.lon.to_degrees()), world: LocalFrame::new(origin) };
+    let frames = KaistFrames {
+        imu: Extrinsic { r: Mat3::identity(), t: t_vi },
+        zone: UtmZone::of(origin.lat.to_degrees(), origin.lon.to_degrees()),
+        world: LocalFrame::new(origin),
+    };
     let gt = icgvins::eval::read_trajectory(&sim.join("groundtruth.tum")).unwrap();
     let mut poses = String::new();
     for (t, p, q) in &gt {
         let v = frames.vehicle_pose(*t, p, q);
         let (r, x) = (v.r_gv, v.p_gv);
-        writeln!(poses, "{},{},{},{},{:.6},{},{},{},{:.6},{},{},{},{:.6}", ns(*t), r[(0, 0)], r[(0, 1)], r[(0, 2)], x.x, r[(1, 0)], r[(1, 1)], r[(1, 2)], x.y, r[(2, 0)], r[(2, 1)], r[(2, 2)], x.z).unwrap();
+        writeln!(
+            poses,
+            "{},{},{},{},{:.6},{},{},{},{:.6},{},{},{},{:.6}",
+            ns(*t),
+            r[(0, 0)],
+            r[(0, 1)],
+            r[(0, 2)],
+            x.x,
+            r[(1, 0)],
+            r[(1, 1)],
+            r[(1, 2)],
+            x.y,
+            r[(2, 0)],
+            r[(2, 1)],
+            r[(2, 2)],
+            x.z
+        )
+        .unwrap();
     }
     std::fs::write(root.join("global_pose.csv"), poses).unwrap();
 }
@@ -125,7 +164,15 @@ fn write_bayer_png(path: &Path, img: &Image) {
 }
 
 fn run(config: &Path, bag: &Path, out: &Path) {
-    let o = Command::new(bin()).args(["run", "--mode", "gvins", "--config"]).arg(config).arg("--bag").arg(bag).arg("--out").arg(out).output().unwrap();
+    let o = Command::new(bin())
+        .args(["run", "--mode", "gvins", "--config"])
+        .arg(config)
+        .arg("--bag")
+        .arg(bag)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
@@ -142,7 +189,12 @@ fn a_kaist_layout_converts_back_to_the_simulated_sequence() {
     }
     let dir = out_dir("kaist_convert");
     let sim = dir.join("sim");
-    let o = Command::new(bin()).args(["sim", "--scenario", "urban", "--duration", "40", "--seed", "2", "--out"]).arg(&sim).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+    let o = Command::new(bin())
+        .args(["sim", "--scenario", "urban", "--duration", "40", "--seed", "2", "--out"])
+        .arg(&sim)
+        .env("ICGVINS_DATA", common::data_dir())
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let root = dir.join("urban_sample");
     write_sample(&sim, &root);
@@ -163,16 +215,25 @@ fn a_kaist_layout_converts_back_to_the_simulated_sequence() {
     for topic in ["/imu0", "/gnss0", "/cam0"] {
         assert_eq!(a.iter().filter(|m| m.topic == topic).count(), b.iter().filter(|m| m.topic == topic).count(), "{topic} count");
     }
-    let imu = |v: &[icgvins::io::bag::BagMessage]| v.iter().filter(|m| m.topic == "/imu0").map(|m| Imu::deserialize(&m.data).unwrap()).collect::<Vec<_>>();
+    let imu = |v: &[icgvins::io::bag::BagMessage]| {
+        v.iter().filter(|m| m.topic == "/imu0").map(|m| Imu::deserialize(&m.data).unwrap()).collect::<Vec<_>>()
+    };
     for (x, y) in imu(&a).iter().zip(imu(&b).iter()) {
         assert!((x.header.stamp - y.header.stamp).abs() < 1e-9);
         for k in 0..3 {
-            assert!((x.angular_velocity[k] - y.angular_velocity[k]).abs() < 1e-12 && (x.linear_acceleration[k] - y.linear_acceleration[k]).abs() < 1e-12);
+            assert!(
+                (x.angular_velocity[k] - y.angular_velocity[k]).abs() < 1e-12
+                    && (x.linear_acceleration[k] - y.linear_acceleration[k]).abs() < 1e-12
+            );
         }
     }
-    let fix = |v: &[icgvins::io::bag::BagMessage]| v.iter().filter(|m| m.topic == "/gnss0").map(|m| NavSatFix::deserialize(&m.data).unwrap()).collect::<Vec<_>>();
+    let fix = |v: &[icgvins::io::bag::BagMessage]| {
+        v.iter().filter(|m| m.topic == "/gnss0").map(|m| NavSatFix::deserialize(&m.data).unwrap()).collect::<Vec<_>>()
+    };
     for (x, y) in fix(&a).iter().zip(fix(&b).iter()) {
-        assert!((x.latitude - y.latitude).abs() < 1e-9 && (x.longitude - y.longitude).abs() < 1e-9 && (x.altitude - y.altitude).abs() < 1e-3);
+        assert!(
+            (x.latitude - y.latitude).abs() < 1e-9 && (x.longitude - y.longitude).abs() < 1e-9 && (x.altitude - y.altitude).abs() < 1e-3
+        );
         for k in [0, 4, 8] {
             assert!((x.position_covariance[k].sqrt() - y.position_covariance[k].sqrt()).abs() < 1e-4, "std {k}");
         }
@@ -200,7 +261,12 @@ fn a_kaist_layout_converts_back_to_the_simulated_sequence() {
     // The estimator on the converted bag, with the simulated IMU's error model (the converter writes
     // the MTi-300's, which this simulated IMU is not), against the run on the simulator's own bag.
     let own = std::fs::read_to_string(sim.join("config.yaml")).unwrap();
-    let imumodel: String = own.lines().skip_while(|l| !l.starts_with("imumodel:")).take_while(|l| l.starts_with("imumodel:") || l.starts_with("  ")).map(|l| format!("{l}\n")).collect();
+    let imumodel: String = own
+        .lines()
+        .skip_while(|l| !l.starts_with("imumodel:"))
+        .take_while(|l| l.starts_with("imumodel:") || l.starts_with("  "))
+        .map(|l| format!("{l}\n"))
+        .collect();
     let converted = std::fs::read_to_string(conv.join("config.yaml")).unwrap();
     let mut kept = String::new();
     let mut skipping = false;
@@ -224,7 +290,10 @@ fn a_kaist_layout_converts_back_to_the_simulated_sequence() {
     // nearly straight: an SE3 alignment could not fix the roll about it).
     let ms = metrics(&sim.join("groundtruth.tum"), &dir.join("run_sim/trajectory.tum"), icgvins::eval::Alignment::None);
     let mk = metrics(&conv.join("groundtruth.tum"), &dir.join("run_kaist/trajectory.tum"), icgvins::eval::Alignment::None);
-    println!("gvins on the simulator's bag: ATE {:.3} m, ARE {:.3} deg; on the converted KAIST bag: ATE {:.3} m, ARE {:.3} deg", ms.ate_m, ms.are_deg, mk.ate_m, mk.are_deg);
+    println!(
+        "gvins on the simulator's bag: ATE {:.3} m, ARE {:.3} deg; on the converted KAIST bag: ATE {:.3} m, ARE {:.3} deg",
+        ms.ate_m, ms.are_deg, mk.ate_m, mk.are_deg
+    );
     assert!(mk.ate_m <= 1.5 * ms.ate_m + 0.02, "converted {} m vs original {} m", mk.ate_m, ms.ate_m);
     assert!(mk.are_deg <= 1.5 * ms.are_deg + 0.1, "converted {} deg vs original {} deg", mk.are_deg, ms.are_deg);
     let se3 = metrics(&conv.join("groundtruth.tum"), &dir.join("run_kaist/trajectory.tum"), icgvins::eval::Alignment::Se3);

@@ -5,12 +5,12 @@
 use icgvins::anomaly::Anomalies;
 use icgvins::config::Config;
 use icgvins::estimator::navigator::{GeodeticFix, Navigator};
-use icgvins::geo::{Geodetic, LocalFrame};
-use icgvins::geometry::{Quat, Vec3};
-use icgvins::imu::ins::{EarthModel, Ins, NavState};
 use icgvins::estimator::state::Node;
 use icgvins::frontend::tracker::{FrameOutput, FrameStats};
 use icgvins::frontend::{Extrinsic, FrameKind};
+use icgvins::geo::{Geodetic, LocalFrame};
+use icgvins::geometry::{Quat, Vec3};
+use icgvins::imu::ins::{EarthModel, Ins, NavState};
 use icgvins::imu::ImuSample;
 use icgvins::pipeline::visual::visual_config;
 
@@ -32,7 +32,14 @@ struct Run {
 fn run(heading: &str, lever: [f64; 3], live: bool, frame_lead: Option<f64>, damaged_fix: bool) -> Run {
     let frame = LocalFrame::new(Geodetic::from_degrees(30.5, 114.3, 20.0));
     let earth = EarthModel { frame: frame.clone(), with_earth_rate: true };
-    let s0 = NavState { t: 0.0, p_wb: Vec3::zeros(), q_wb: Quat::from_euler_angles(0.01, -0.02, 0.8), v_wb: Vec3::zeros(), bg: Vec3::zeros(), ba: Vec3::zeros() };
+    let s0 = NavState {
+        t: 0.0,
+        p_wb: Vec3::zeros(),
+        q_wb: Quat::from_euler_angles(0.01, -0.02, 0.8),
+        v_wb: Vec3::zeros(),
+        bg: Vec3::zeros(),
+        ba: Vec3::zeros(),
+    };
     let mut truth = Ins::new(earth.clone(), s0);
     let dt = 0.005;
     let (mut imu, mut states) = (Vec::new(), Vec::new());
@@ -42,7 +49,10 @@ fn run(heading: &str, lever: [f64; 3], live: bool, frame_lead: Option<f64>, dama
         let (w_b, a_b) = if t < 5.0 {
             (Vec3::zeros(), Vec3::zeros())
         } else {
-            (Vec3::new(0.0, 0.01 * (0.7 * t).sin(), 0.1 * (0.3 * t).sin()), Vec3::new(0.5 * (0.2 * t).cos(), 0.2 * (0.5 * t).sin(), 0.05 * t.sin()))
+            (
+                Vec3::new(0.0, 0.01 * (0.7 * t).sin(), 0.1 * (0.3 * t).sin()),
+                Vec3::new(0.5 * (0.2 * t).cos(), 0.2 * (0.5 * t).sin(), 0.05 * t.sin()),
+            )
         };
         let st = truth.state;
         let w_ie = earth.earth_rate();
@@ -79,7 +89,15 @@ fn run(heading: &str, lever: [f64; 3], live: bool, frame_lead: Option<f64>, dama
                 // As the camera side does: the INS is brought to the image time for the frame.
                 let t_f = st.t - lead;
                 nav.feed_imu_head(&s.head(t_f));
-                let out = FrameOutput { t: t_f, kind: FrameKind::Keyframe, keyframe: Some(k as u64), pose: None, observations: Vec::new(), new_landmarks: Vec::new(), stats: FrameStats::default() };
+                let out = FrameOutput {
+                    t: t_f,
+                    kind: FrameKind::Keyframe,
+                    keyframe: Some(k as u64),
+                    pose: None,
+                    observations: Vec::new(),
+                    new_landmarks: Vec::new(),
+                    stats: FrameStats::default(),
+                };
                 assert!(nav.add_frame(&out), "frame at {t_f} dropped");
                 nav.feed_imu(&s.tail(t_f));
             }
@@ -95,12 +113,24 @@ fn run(heading: &str, lever: [f64; 3], live: bool, frame_lead: Option<f64>, dama
     }
     assert!(nav.initialized(), "initialization: {}", nav.init_status());
     nav.finish();
-    Run { max_p, max_att, nodes: std::mem::take(&mut nav.finished), gnss_used: nav.gnss_used, time_jumps: nav.anomalies.count("gnss_time_jump") }
+    Run {
+        max_p,
+        max_att,
+        nodes: std::mem::take(&mut nav.finished),
+        gnss_used: nav.gnss_used,
+        time_jumps: nav.anomalies.count("gnss_time_jump"),
+    }
 }
 
 #[test]
 fn estimator_reproduces_ins_generated_truth() {
-    for (heading, lever, live) in [("velocity", [0.0, 0.0, 0.0], false), ("velocity", [0.3, -0.2, -0.5], false), ("alignment", [0.0, 0.0, 0.0], false), ("alignment", [0.3, -0.2, -0.5], false), ("velocity", [0.3, -0.2, -0.5], true)] {
+    for (heading, lever, live) in [
+        ("velocity", [0.0, 0.0, 0.0], false),
+        ("velocity", [0.3, -0.2, -0.5], false),
+        ("alignment", [0.0, 0.0, 0.0], false),
+        ("alignment", [0.3, -0.2, -0.5], false),
+        ("velocity", [0.3, -0.2, -0.5], true),
+    ] {
         let Run { max_p: p, max_att: att, .. } = run(heading, lever, live, None, false);
         println!("{heading} (live {live}): max position error {p:.2e} m, attitude {att:.2e} deg over the last 10 s");
         assert!(p < 5e-3, "{heading}: position error {p} m");
@@ -117,7 +147,12 @@ fn a_fix_just_after_a_keyframe_joins_its_node() {
     let joined = r.nodes.iter().filter(|n| n.gnss.is_some() && n.visual.is_some()).count();
     // After the initialization (its batch has nodes of its own at the start of the motion).
     let closest = r.nodes.windows(2).filter(|w| w[0].t > 11.0).map(|w| w[1].t - w[0].t).fold(f64::INFINITY, f64::min);
-    println!("{} nodes, {joined} with a fix and a frame, closest {closest:.4} s apart; max position error {:.2e} m, attitude {:.2e} deg", r.nodes.len(), r.max_p, r.max_att);
+    println!(
+        "{} nodes, {joined} with a fix and a frame, closest {closest:.4} s apart; max position error {:.2e} m, attitude {:.2e} deg",
+        r.nodes.len(),
+        r.max_p,
+        r.max_att
+    );
     assert!(joined > 400, "only {joined} fixes joined a keyframe's node");
     assert!(closest > 0.01, "nodes {closest} s apart");
     assert!(r.max_p < 5e-3 && r.max_att < 0.05, "error {} m / {} deg", r.max_p, r.max_att);

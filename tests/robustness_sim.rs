@@ -9,12 +9,27 @@ use std::path::Path;
 use std::process::Command;
 
 fn sim(spec: &Path, duration: &str, seed: &str, out: &Path) {
-    let o = Command::new(bin()).args(["sim", "--spec"]).arg(spec).args(["--duration", duration, "--seed", seed, "--out"]).arg(out).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+    let o = Command::new(bin())
+        .args(["sim", "--spec"])
+        .arg(spec)
+        .args(["--duration", duration, "--seed", seed, "--out"])
+        .arg(out)
+        .env("ICGVINS_DATA", common::data_dir())
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 fn run(dir: &Path) -> (serde_json::Value, String) {
-    let o = Command::new(bin()).args(["run", "--mode", "gvins", "--config"]).arg(dir.join("config.yaml")).arg("--bag").arg(dir.join("sequence.bag")).arg("--out").arg(dir.join("run")).output().unwrap();
+    let o = Command::new(bin())
+        .args(["run", "--mode", "gvins", "--config"])
+        .arg(dir.join("config.yaml"))
+        .arg("--bag")
+        .arg(dir.join("sequence.bag"))
+        .arg("--out")
+        .arg(dir.join("run"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = serde_json::from_str(&std::fs::read_to_string(dir.join("run/summary.json")).unwrap()).unwrap();
     (s, String::from_utf8_lossy(&o.stderr).into_owned())
@@ -58,7 +73,8 @@ fn a_camera_blackout_and_50_m_gnss_jumps_leave_no_mark() {
     sim(&dir.join("spec.yaml"), "60", "3", &dir);
     let (s, _) = run(&dir);
     let e = errors(&dir);
-    let max_in = |a: f64, b: f64, k: usize| e.iter().filter(|x| x.0 >= a && x.0 < b).map(|x| if k == 1 { x.1 } else { x.2 }).fold(0.0, f64::max);
+    let max_in =
+        |a: f64, b: f64, k: usize| e.iter().filter(|x| x.0 >= a && x.0 < b).map(|x| if k == 1 { x.1 } else { x.2 }).fold(0.0, f64::max);
     let rms = (e.iter().map(|x| x.1 * x.1).sum::<f64>() / e.len() as f64).sqrt();
     println!("robot 60 s, blackout [25, 35) s, 50 m jumps [45, 48) s: RMS {rms:.3} m; max error in the blackout {:.3} m, around the jumps {:.3} m; largest step error {:.3} m; anomalies {}", max_in(25.0, 35.0, 1), max_in(44.0, 50.0, 1), max_in(0.0, 61.0, 2), s["anomalies"]);
     // Every black frame is counted and skipped; every jump is seen.
@@ -73,7 +89,8 @@ fn a_camera_blackout_and_50_m_gnss_jumps_leave_no_mark() {
     // keyframes carry landmarks again.
     let csv = std::fs::read_to_string(dir.join("run/frontend.csv")).unwrap();
     let rows: Vec<Vec<String>> = csv.lines().skip(1).map(|l| l.split(',').map(String::from).collect()).collect();
-    let after: Vec<&Vec<String>> = rows.iter().filter(|r| r[0].parse::<f64>().map(|t| (1036.0..1040.0).contains(&t)).unwrap_or(false)).collect();
+    let after: Vec<&Vec<String>> =
+        rows.iter().filter(|r| r[0].parse::<f64>().map(|t| (1036.0..1040.0).contains(&t)).unwrap_or(false)).collect();
     let tracked = after.iter().map(|r| r[3].parse::<f64>().unwrap()).sum::<f64>() / after.len().max(1) as f64;
     let landmarks = after.iter().filter(|r| r[1] == "keyframe").map(|r| r[6].parse::<u64>().unwrap()).max().unwrap_or(0);
     println!("after the blackout: {tracked:.0} features tracked per frame, keyframes with up to {landmarks} landmarks");
@@ -107,7 +124,13 @@ fn robot_hard_starts_slowly_with_a_13_mg_bias_and_converges() {
     let (_, tg, ta) = *truth.iter().min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs())).unwrap();
     let mg = 9.80665e-3;
     let dph = std::f64::consts::PI / 180.0 / 3600.0;
-    println!("final biases: accel {:.2?} mg (truth {:.2?}), gyro {:.1?} deg/h (truth {:.1?})", (ba / mg).as_slice(), (ta / mg).as_slice(), (bg / dph).as_slice(), (tg / dph).as_slice());
+    println!(
+        "final biases: accel {:.2?} mg (truth {:.2?}), gyro {:.1?} deg/h (truth {:.1?})",
+        (ba / mg).as_slice(),
+        (ta / mg).as_slice(),
+        (bg / dph).as_slice(),
+        (tg / dph).as_slice()
+    );
     assert!((ba - ta).amax() < 0.5 * mg, "accel bias {ba} vs {ta}");
     assert!((bg - tg).amax() < 10.0 * dph, "gyro bias {bg} vs {tg}");
 }
@@ -120,7 +143,12 @@ fn an_image_stamped_far_ahead_does_not_stop_the_camera() {
         return;
     }
     let dir = out_dir("robust_image_stamp");
-    let o = Command::new(bin()).args(["sim", "--scenario", "robot", "--duration", "16", "--seed", "5", "--out"]).arg(&dir).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+    let o = Command::new(bin())
+        .args(["sim", "--scenario", "robot", "--duration", "16", "--seed", "5", "--out"])
+        .arg(&dir)
+        .env("ICGVINS_DATA", common::data_dir())
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let script = "import rosbag, rospy, sys\n\
         src, dst = rosbag.Bag(sys.argv[1]), rosbag.Bag(sys.argv[2], 'w')\n\
@@ -134,7 +162,15 @@ fn an_image_stamped_far_ahead_does_not_stop_the_camera() {
     let damaged = dir.join("damaged.bag");
     let o = Command::new("/usr/bin/python3").arg("-c").arg(script).arg(dir.join("sequence.bag")).arg(&damaged).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let o = Command::new(bin()).args(["run", "--mode", "gvins", "--config"]).arg(dir.join("config.yaml")).arg("--bag").arg(&damaged).arg("--out").arg(dir.join("run")).output().unwrap();
+    let o = Command::new(bin())
+        .args(["run", "--mode", "gvins", "--config"])
+        .arg(dir.join("config.yaml"))
+        .arg("--bag")
+        .arg(&damaged)
+        .arg("--out")
+        .arg(dir.join("run"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("run/summary.json")).unwrap()).unwrap();
     println!("{}", s["anomalies"]);

@@ -38,10 +38,25 @@ fn wait_for(child: &mut std::process::Child, secs: u64) -> Option<std::process::
 /// Simulates a sequence (seed 2) into `dir` and replays it deterministically in `mode`: the config, the
 /// bag and the replay's ATE.
 fn sim_and_replay(dir: &Path, sim_args: &[&str], mode: &str) -> (std::path::PathBuf, std::path::PathBuf, f64) {
-    let o = Command::new(bin()).arg("sim").args(sim_args).args(["--seed", "2", "--out"]).arg(dir).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+    let o = Command::new(bin())
+        .arg("sim")
+        .args(sim_args)
+        .args(["--seed", "2", "--out"])
+        .arg(dir)
+        .env("ICGVINS_DATA", common::data_dir())
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (cfg, bag) = (dir.join("config.yaml"), dir.join("sequence.bag"));
-    let o = Command::new(bin()).args(["run", "--mode", mode, "--config"]).arg(&cfg).arg("--bag").arg(&bag).arg("--out").arg(dir.join("replay")).output().unwrap();
+    let o = Command::new(bin())
+        .args(["run", "--mode", mode, "--config"])
+        .arg(&cfg)
+        .arg("--bag")
+        .arg(&bag)
+        .arg("--out")
+        .arg(dir.join("replay"))
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let replay_ate = ate(&dir.join("groundtruth.tum"), &dir.join("replay/trajectory.tum"));
     (cfg, bag, replay_ate)
@@ -52,11 +67,28 @@ fn sim_and_replay(dir: &Path, sim_args: &[&str], mode: &str) -> (std::path::Path
 fn play_live(cfg: &Path, bag: &Path, mode: &str, live: &Path, port: u16, echo: bool) -> usize {
     let master = RosMaster::start(port);
     let env = master.env.clone();
-    let mut node = Command::new(bin()).args(["ros", "--mode", mode, "--config"]).arg(cfg).arg("--out").arg(live).envs(env.clone()).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
+    let mut node = Command::new(bin())
+        .args(["ros", "--mode", mode, "--config"])
+        .arg(cfg)
+        .arg("--out")
+        .arg(live)
+        .envs(env.clone())
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
     let odom_path = live.with_extension("odometry.csv");
     let mut recorder = echo.then(|| {
         let odom_csv = std::fs::File::create(&odom_path).unwrap();
-        Command::new("rostopic").args(["echo", "-p", "/icgvins/odometry"]).envs(env.clone()).stdin(Stdio::null()).stdout(odom_csv).stderr(Stdio::null()).spawn().unwrap()
+        Command::new("rostopic")
+            .args(["echo", "-p", "/icgvins/odometry"])
+            .envs(env.clone())
+            .stdin(Stdio::null())
+            .stdout(odom_csv)
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap()
     });
     // The node and the recorder register with the master before the data starts.
     std::thread::sleep(Duration::from_secs(3));
@@ -145,10 +177,25 @@ fn roslaunch_starts_the_node_with_a_config() {
     env.push(("ROS_PACKAGE_PATH".into(), format!("{repo}/launch:/usr/share")));
     let cfg = Path::new(repo).join("config/husky.yaml");
     let out = dir.join("out");
-    let mut launch = Command::new("roslaunch").args(["icgvins", "icgvins.launch"]).arg(format!("config:={}", cfg.display())).arg(format!("out:={}", out.display())).arg("mode:=gins").envs(env.clone()).stdin(Stdio::null()).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    let mut launch = Command::new("roslaunch")
+        .args(["icgvins", "icgvins.launch"])
+        .arg(format!("config:={}", cfg.display()))
+        .arg(format!("out:={}", out.display()))
+        .arg("mode:=gins")
+        .envs(env.clone())
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
     let up = (0..100).any(|_| {
         std::thread::sleep(Duration::from_millis(200));
-        Command::new("rostopic").arg("list").envs(env.clone()).output().map(|o| String::from_utf8_lossy(&o.stdout).contains("/icgvins/odometry")).unwrap_or(false)
+        Command::new("rostopic")
+            .arg("list")
+            .envs(env.clone())
+            .output()
+            .map(|o| String::from_utf8_lossy(&o.stdout).contains("/icgvins/odometry"))
+            .unwrap_or(false)
     });
     sigint(&launch);
     wait_for(&mut launch, 20);

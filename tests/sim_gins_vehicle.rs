@@ -31,7 +31,10 @@ fn vehicle_with_adis16465_and_rtk() {
     let lever = Vec3::new(-0.073, 0.302, 0.087);
     let clean = increments(&motion, &earth, 200.0);
     let mut imu = ImuCorruptor::new(ImuErrorProfile::named("adis16465").unwrap(), 11);
-    let model = GnssModel { zones: vec![Zone { time: Some([120.0, 150.0]), region: None, kind: ZoneKind::Outage, offset_m: 0.0 }], ..GnssModel::default() };
+    let model = GnssModel {
+        zones: vec![Zone { time: Some([120.0, 150.0]), region: None, kind: ZoneKind::Outage, offset_m: 0.0 }],
+        ..GnssModel::default()
+    };
     let fixes = model.generate(&motion, &frame, &lever, 12);
     let yaml = "imudatarate: 200\nantlever: [-0.073, 0.302, 0.087]\norigin: [30.53, 114.35, 25.0]\n\
         imumodel: {arw: 0.1, vrw: 0.1, gbstd: 25, abstd: 2000, corrtime: 1}\noptimize_windows_size: 10\n";

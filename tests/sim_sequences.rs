@@ -14,7 +14,12 @@ fn robot_sequence_is_deterministic_and_gins_tracks_its_truth() {
     // Images included, a short run twice: the same seed gives the same bytes.
     let (a, b) = (out_dir("sim_robot_a"), out_dir("sim_robot_b"));
     for d in [&a, &b] {
-        let o = Command::new(bin()).args(["sim", "--scenario", "robot", "--duration", "2", "--seed", "5", "--out"]).arg(d).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+        let o = Command::new(bin())
+            .args(["sim", "--scenario", "robot", "--duration", "2", "--seed", "5", "--out"])
+            .arg(d)
+            .env("ICGVINS_DATA", common::data_dir())
+            .output()
+            .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     assert_eq!(std::fs::read(a.join("sequence.bag")).unwrap(), std::fs::read(b.join("sequence.bag")).unwrap(), "same seed, same bag");
@@ -29,7 +34,15 @@ fn robot_sequence_is_deterministic_and_gins_tracks_its_truth() {
     assert_eq!(imu, 90 * 200 + 1);
     assert!((90..=91).contains(&gnss), "{gnss} fixes");
     let run = a.join("run");
-    let o = Command::new(bin()).args(["run", "--mode", "gins", "--config"]).arg(a.join("config.yaml")).arg("--bag").arg(a.join("sequence.bag")).arg("--out").arg(&run).output().unwrap();
+    let o = Command::new(bin())
+        .args(["run", "--mode", "gins", "--config"])
+        .arg(a.join("config.yaml"))
+        .arg("--bag")
+        .arg(a.join("sequence.bag"))
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let gt = icgvins::eval::read_trajectory(&a.join("groundtruth.tum")).unwrap();
     let est = icgvins::eval::read_trajectory(&run.join("trajectory.tum")).unwrap();
@@ -57,7 +70,12 @@ fn unknown_scenarios_and_bad_specs_are_one_line_errors() {
 fn euroc_scenario_follows_the_real_track() {
     let Some(truth) = data_file("euroc_v101/groundtruth.tum") else { return };
     let out = out_dir("sim_euroc");
-    let o = Command::new(bin()).args(["sim", "--scenario", "euroc", "--no-camera", "--out"]).arg(&out).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+    let o = Command::new(bin())
+        .args(["sim", "--scenario", "euroc", "--no-camera", "--out"])
+        .arg(&out)
+        .env("ICGVINS_DATA", common::data_dir())
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let sim = icgvins::eval::read_trajectory(&out.join("groundtruth.tum")).unwrap();
     let real = icgvins::eval::read_trajectory(&truth).unwrap();
@@ -106,7 +124,12 @@ fn builtin_scenarios_give_clean_imu_streams() {
 #[test]
 fn robot_camera_renders_textured_frames() {
     let out = out_dir("sim_camera");
-    let o = Command::new(bin()).args(["sim", "--scenario", "robot", "--duration", "2", "--out"]).arg(&out).env("ICGVINS_DATA", common::data_dir()).output().unwrap();
+    let o = Command::new(bin())
+        .args(["sim", "--scenario", "robot", "--duration", "2", "--out"])
+        .arg(&out)
+        .env("ICGVINS_DATA", common::data_dir())
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (msgs, _) = icgvins::io::bag::BagReader::read(&out.join("sequence.bag"), &["/cam0"]).unwrap();
     assert_eq!(msgs.len(), 41, "20 Hz for 2 s");
@@ -131,9 +154,16 @@ fn robot_camera_renders_textured_frames() {
     // Intrinsics 0.5 px and distortion k1 / k2 5e-4 per coefficient; the tangential terms as simulated.
     let dk = cam.intrinsic.iter().zip(&spec.intrinsic).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     let dd: Vec<f64> = cam.distortion.iter().zip(&spec.distortion).map(|(a, b)| (a - b).abs()).collect();
-    println!("config calibration off the truth by {:.1} mm, {dq:.3} deg, lever arm {:.1} mm, intrinsics {dk:.2} px, distortion {dd:?}", dt * 1e3, dl * 1e3);
+    println!(
+        "config calibration off the truth by {:.1} mm, {dq:.3} deg, lever arm {:.1} mm, intrinsics {dk:.2} px, distortion {dd:?}",
+        dt * 1e3,
+        dl * 1e3
+    );
     assert!(dt > 1e-4 && dt < 0.02 && dq > 1e-3 && dq < 0.7 && dl > 1e-4 && dl < 0.04, "{dt} m {dq} deg {dl} m");
-    assert!(dk > 1e-3 && dk < 2.0 && dd[0] > 1e-6 && dd[0] < 2e-3 && dd[1] > 1e-6 && dd[1] < 2e-3 && dd[2] == 0.0 && dd[3] == 0.0, "{dk} px {dd:?}");
+    assert!(
+        dk > 1e-3 && dk < 2.0 && dd[0] > 1e-6 && dd[0] < 2e-3 && dd[1] > 1e-6 && dd[1] < 2e-3 && dd[2] == 0.0 && dd[3] == 0.0,
+        "{dk} px {dd:?}"
+    );
     // The start's bias prior is the IMU's datasheet turn-on spread, not IC-GVINS's 7200 deg/h / 20 mg.
     let imu = icgvins::sim::imu_errors::ImuErrorProfile::named("adis16465").unwrap();
     assert_eq!((cfg.init.gyro_bias_prior, cfg.init.accel_bias_prior), (imu.gb_turn_on, imu.ab_turn_on));

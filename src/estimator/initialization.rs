@@ -201,10 +201,16 @@ impl Initializer {
             }
             return;
         }
-        self.last_status = format!("not stationary (gyro std {sw:.4} rad/s, accel std {sf:.3} m/s^2 over {:.1} s; thresholds {} / {})", self.cfg.zupt_window, self.cfg.zupt_gyro_std, self.cfg.zupt_accel_std);
+        self.last_status = format!(
+            "not stationary (gyro std {sw:.4} rad/s, accel std {sf:.3} m/s^2 over {:.1} s; thresholds {} / {})",
+            self.cfg.zupt_window, self.cfg.zupt_gyro_std, self.cfg.zupt_accel_std
+        );
         if let (Some(e), Some(t0)) = (earth, self.first_fix_t) {
             if s.t - t0 > self.cfg.static_timeout {
-                eprintln!("initialization: no stationary period within {:.0} s; levelling on the mean specific force while moving", self.cfg.static_timeout);
+                eprintln!(
+                    "initialization: no stationary period within {:.0} s; levelling on the mean specific force while moving",
+                    self.cfg.static_timeout
+                );
                 let replay: Vec<ImuSample> = self.detector.samples.iter().copied().collect();
                 self.start_aligning(e, false, replay, &[]);
             }
@@ -239,7 +245,11 @@ impl Initializer {
         self.sums.t_end = self.still.back().map(|b| b.t).unwrap_or(t_still);
         let moving: Vec<GnssFix> = self.static_fixes.iter().filter(|f| f.t > self.sums.t_end).copied().collect();
         self.static_fixes.retain(|f| f.t <= self.sums.t_end);
-        eprintln!("initialization: the GNSS moved while the IMU looked still; the stationary period ends at t={:.2}, {:.1} s back", self.sums.t_end, moving.last().map(|f| f.t - self.sums.t_end).unwrap_or(0.0));
+        eprintln!(
+            "initialization: the GNSS moved while the IMU looked still; the stationary period ends at t={:.2}, {:.1} s back",
+            self.sums.t_end,
+            moving.last().map(|f| f.t - self.sums.t_end).unwrap_or(0.0)
+        );
         let from_static = self.sums.time >= self.cfg.zupt_window;
         self.start_aligning(earth, from_static, replay, &moving);
         if let Some(a) = self.aligning.as_mut() {
@@ -317,7 +327,13 @@ impl Initializer {
             HeadingSource::Alignment => {
                 let al = align_4dof(&a.pairs, &self.noise)?;
                 let dist = a.pairs.iter().map(|p| (p.2 - a.pairs[0].2).xy().norm()).fold(0.0, f64::max);
-                self.last_status = format!("4-DoF alignment: yaw std {:.2} deg after {:.1} m (accept below {} deg, from {} m)", al.std_yaw.to_degrees(), dist, self.cfg.yaw_std_deg, self.cfg.min_distance);
+                self.last_status = format!(
+                    "4-DoF alignment: yaw std {:.2} deg after {:.1} m (accept below {} deg, from {} m)",
+                    al.std_yaw.to_degrees(),
+                    dist,
+                    self.cfg.yaw_std_deg,
+                    self.cfg.min_distance
+                );
                 if al.std_yaw.to_degrees() > self.cfg.yaw_std_deg || dist < self.cfg.min_distance {
                     return None;
                 }

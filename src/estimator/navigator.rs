@@ -6,17 +6,17 @@
 //! one is still being optimized waits for it, so each node enters the window after its predecessor
 //! was optimized. Live, the INS goes on meanwhile and applies the outcome when it comes; a replay
 //! waits for each outcome at the node that caused it, so its files are the same on every run.
-use super::factors::LinearPrior;
-use super::initialization::{InitResult, Initializer};
 use super::factors::FeatureObs;
-use super::state::{GnssFix, Key, Node, VisualFrame};
-use super::optimizer::{Job, Optimizer, OptimizerThread, Outcome, VisualInput};
-use super::visual_map::{VisualConfig, VisualMap};
-use crate::frontend::{Extrinsic, FrameKind, FrameOutput, Observation};
-use super::window::{SlidingWindow, WindowConfig};
+use super::factors::LinearPrior;
 use super::gnss_outliers::GnssTest;
+use super::initialization::{InitResult, Initializer};
+use super::optimizer::{Job, Optimizer, OptimizerThread, Outcome, VisualInput};
+use super::state::{GnssFix, Key, Node, VisualFrame};
+use super::visual_map::{VisualConfig, VisualMap};
+use super::window::{SlidingWindow, WindowConfig};
 use crate::anomaly::Anomalies;
 use crate::config::Config;
+use crate::frontend::{Extrinsic, FrameKind, FrameOutput, Observation};
 use crate::geo::{Geodetic, LocalFrame};
 use crate::geometry::Vec3;
 use crate::imu::ins::{EarthModel, Ins, NavState};
@@ -139,10 +139,9 @@ impl Navigator {
             iterations: cfg.optimize_num_iterations,
             gnss_test: GnssTest { chi2: cfg.gnss.chi2 },
         };
-        let earth = cfg.origin.map(|o| EarthModel {
-            frame: LocalFrame::new(Geodetic::from_degrees(o[0], o[1], o[2])),
-            with_earth_rate: cfg.iswithearth,
-        });
+        let earth = cfg
+            .origin
+            .map(|o| EarthModel { frame: LocalFrame::new(Geodetic::from_degrees(o[0], o[1], o[2])), with_earth_rate: cfg.iswithearth });
         Self {
             noise,
             with_earth_rate: cfg.iswithearth,
@@ -292,7 +291,10 @@ impl Navigator {
             return true;
         }
         let td_obs = if joins { td - after_node.max(0.0) } else { td };
-        let frame = VisualFrame { keyframe, obs: out.observations.iter().map(|o| (o.id, FeatureObs { uv: o.uv, velocity: o.velocity, td: td_obs })).collect() };
+        let frame = VisualFrame {
+            keyframe,
+            obs: out.observations.iter().map(|o| (o.id, FeatureObs { uv: o.uv, velocity: o.velocity, td: td_obs })).collect(),
+        };
         let input = VisualInput { frame, landmarks: out.new_landmarks.clone() };
         if joins {
             if let Some(r) = self.run.as_mut() {
@@ -362,13 +364,17 @@ impl Navigator {
             return;
         }
         if f.std_ned.max() > self.gnss_threshold {
-            self.anomalies.record("gnss_std_above_threshold", || format!("GNSS fix at t={} has std {:.2} m > gnssthreshold {}; skipped", f.t, f.std_ned.max(), self.gnss_threshold));
+            self.anomalies.record("gnss_std_above_threshold", || {
+                format!("GNSS fix at t={} has std {:.2} m > gnssthreshold {}; skipped", f.t, f.std_ned.max(), self.gnss_threshold)
+            });
             return;
         }
         if let Some(imu_t) = self.last_imu.map(|s| s.t).filter(|t| f.t > t + crate::imu::sanitize::MAX_BRIDGE_S) {
             // Live, a fix thrown far ahead (a damaged stamp) would sit at the head of the queue and
             // make every later fix look like time going backwards.
-            self.anomalies.record("gnss_time_jump", || format!("GNSS fix at t={} is {:.1} s ahead of the IMU (a damaged stamp); skipped", f.t, f.t - imu_t));
+            self.anomalies.record("gnss_time_jump", || {
+                format!("GNSS fix at t={} is {:.1} s ahead of the IMU (a damaged stamp); skipped", f.t, f.t - imu_t)
+            });
             return;
         }
         if let Some(last) = self.last_fix_t {
@@ -410,7 +416,8 @@ impl Navigator {
                 // Older than this interval: the IMU went past it already (a late message).
                 let late = rest.t - rest.dt - fix.t;
                 if late > 1e-6 {
-                    self.anomalies.record("gnss_late", || format!("GNSS fix at t={} arrived {late:.3} s after the IMU passed it; skipped", fix.t));
+                    self.anomalies
+                        .record("gnss_late", || format!("GNSS fix at t={} arrived {late:.3} s after the IMU passed it; skipped", fix.t));
                     continue;
                 }
             } else if fix.t < rest.t {
@@ -468,9 +475,17 @@ impl Navigator {
                     // Enters at the chi-square threshold: too weak to drag the window along, and the
                     // test after the solve gives it its weight back if the estimate comes to agree.
                     inflation = d / (fix.std.max() * self.window_cfg.gnss_test.chi2.sqrt());
-                    self.anomalies.record("gnss_jump", || format!("GNSS fix at t={} is {d:.1} m from the INS prediction (std {:.2} m); down-weighted", fix.t, fix.std.max()));
+                    self.anomalies.record("gnss_jump", || {
+                        format!("GNSS fix at t={} is {d:.1} m from the INS prediction (std {:.2} m); down-weighted", fix.t, fix.std.max())
+                    });
                 } else {
-                    self.anomalies.record("gnss_jump_after_gap", || format!("GNSS fix at t={} is {d:.1} m from the INS prediction, {:.0} s after the last consistent fix; taken as it is", fix.t, self.last_consistent_fix_t.map(|t| fix.t - t).unwrap_or(f64::INFINITY)));
+                    self.anomalies.record("gnss_jump_after_gap", || {
+                        format!(
+                            "GNSS fix at t={} is {d:.1} m from the INS prediction, {:.0} s after the last consistent fix; taken as it is",
+                            fix.t,
+                            self.last_consistent_fix_t.map(|t| fix.t - t).unwrap_or(f64::INFINITY)
+                        )
+                    });
                 }
             }
         }
@@ -542,7 +557,19 @@ impl Navigator {
                 None
             }
         };
-        self.run = Some(Running { ins, optimizer, in_flight: false, anchor: newest, anchor_visual: false, anchor_gnss, pre, since_node: Vec::new(), prev_at_node: self.last_imu, last_node_t: newest.t, camera });
+        self.run = Some(Running {
+            ins,
+            optimizer,
+            in_flight: false,
+            anchor: newest,
+            anchor_visual: false,
+            anchor_gnss,
+            pre,
+            since_node: Vec::new(),
+            prev_at_node: self.last_imu,
+            last_node_t: newest.t,
+            camera,
+        });
         self.init_done_t = Some(res.state.t);
         self.init_method = Some(res.method);
         eprintln!("initialized at t={:.3} by {} over {} nodes", res.state.t, res.method, res.nodes.len());
@@ -573,7 +600,10 @@ impl Navigator {
             return self.submit(Job::Attach { gnss: Some((at_node, inflation)), visual: None });
         }
         let state = r.ins.state;
-        let pre = std::mem::replace(&mut r.pre, Preintegration::new(state.t, state.bg, state.ba, earth.gravity(&state.p_wb), earth.earth_rate(), noise, r.ins.prev));
+        let pre = std::mem::replace(
+            &mut r.pre,
+            Preintegration::new(state.t, state.bg, state.ba, earth.gravity(&state.p_wb), earth.earth_rate(), noise, r.ins.prev),
+        );
         r.anchor = state;
         r.anchor_visual = visual.is_some();
         r.anchor_gnss = gnss.is_some();

@@ -98,7 +98,8 @@ impl Optimizer {
                 if keyframe == Some(false) {
                     // An observation frame's node: its one use is over (its preintegration goes
                     // back to the INS, which joins it to the next node's).
-                    out.joined_pre = self.window.remove_newest_observation().map(|p| std::sync::Arc::try_unwrap(p).unwrap_or_else(|p| (*p).clone()));
+                    out.joined_pre =
+                        self.window.remove_newest_observation().map(|p| std::sync::Arc::try_unwrap(p).unwrap_or_else(|p| (*p).clone()));
                 }
                 if let (Some(true), Some(ids)) = (keyframe, ids) {
                     out.landmarks_in_keyframe = Some(self.landmarks_seen(&ids));

@@ -1,7 +1,7 @@
 //! Window nodes and the keys of their parameter blocks.
+use super::factors::FeatureObs;
 use crate::geometry::{quat_from_xyzw, quat_to_xyzw, vec3, Vec3};
 use crate::imu::NavState;
-use super::factors::FeatureObs;
 use crate::solver::BlockKind;
 use std::collections::BTreeMap;
 

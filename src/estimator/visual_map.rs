@@ -99,7 +99,9 @@ impl VisualMap {
         if self.landmarks.contains_key(&id) {
             return false;
         }
-        let Some(anchor) = nodes.iter().find(|n| n.visual.as_ref().map(|v| v.keyframe && v.obs.contains_key(&id)).unwrap_or(false)) else { return false };
+        let Some(anchor) = nodes.iter().find(|n| n.visual.as_ref().map(|v| v.keyframe && v.obs.contains_key(&id)).unwrap_or(false)) else {
+            return false;
+        };
         let (q_wc, p_wc) = self.camera(anchor);
         let z = (q_wc.inverse() * (p_w - p_wc)).z;
         if !(z >= self.cfg.depth_range.0 && z <= self.cfg.depth_range.1) {
@@ -116,7 +118,12 @@ impl VisualMap {
             let Some(i) = node_of(nodes, l.anchor).and_then(|n| obs_of(n, id)) else { continue };
             for n in nodes.iter().filter(|n| n.id != l.anchor && !l.outliers.contains(&n.id)) {
                 if let Some(j) = obs_of(n, id) {
-                    out.push(VisualFactor { id, anchor: l.anchor, node: n.id, factor: ReprojectionFactor::new(i, j, self.cfg.focal_px, self.cfg.sigma_px) });
+                    out.push(VisualFactor {
+                        id,
+                        anchor: l.anchor,
+                        node: n.id,
+                        factor: ReprojectionFactor::new(i, j, self.cfg.focal_px, self.cfg.sigma_px),
+                    });
                 }
             }
         }
@@ -146,7 +153,9 @@ impl VisualMap {
         let td = [self.td];
         let mut err: BTreeMap<u64, (f64, usize)> = BTreeMap::new();
         for f in &factors {
-            let (Some(a), Some(b), Some(l)) = (node_of(nodes, f.anchor), node_of(nodes, f.node), self.landmarks.get(&f.id)) else { continue };
+            let (Some(a), Some(b), Some(l)) = (node_of(nodes, f.anchor), node_of(nodes, f.node), self.landmarks.get(&f.id)) else {
+                continue;
+            };
             let rho = [l.rho];
             let params: [&[f64]; 5] = [&a.pose, &b.pose, &self.extrinsic, &rho, &td];
             let depth = f.factor.point_in_j(&params).z;

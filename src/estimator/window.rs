@@ -64,7 +64,17 @@ struct Built {
 
 impl SlidingWindow {
     pub fn new(cfg: WindowConfig) -> Self {
-        Self { cfg, nodes: VecDeque::new(), preints: VecDeque::new(), prior: None, next_id: 0, last_keyframe_node: None, visual: None, retired: BTreeSet::new(), retired_points: Vec::new() }
+        Self {
+            cfg,
+            nodes: VecDeque::new(),
+            preints: VecDeque::new(),
+            prior: None,
+            next_id: 0,
+            last_keyframe_node: None,
+            visual: None,
+            retired: BTreeSet::new(),
+            retired_points: Vec::new(),
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -243,7 +253,13 @@ impl SlidingWindow {
         let mut visual = Vec::new();
         let huber = self.visual.as_ref().map(|v| v.cfg.huber).unwrap_or(1.0);
         for f in factors {
-            let ids = [blocks[&Key::Pose(f.anchor)], blocks[&Key::Pose(f.node)], blocks[&Key::Extrinsic], blocks[&Key::Landmark(f.id)], blocks[&Key::TimeOffset]];
+            let ids = [
+                blocks[&Key::Pose(f.anchor)],
+                blocks[&Key::Pose(f.node)],
+                blocks[&Key::Extrinsic],
+                blocks[&Key::Landmark(f.id)],
+                blocks[&Key::TimeOffset],
+            ];
             let rid = problem.add_residual(Box::new(f.factor), &ids, Loss::Huber(huber));
             visual.push((f.id, f.node, rid));
         }
@@ -393,7 +409,8 @@ impl SlidingWindow {
         if let Some(v) = &self.visual {
             let anchored: BTreeSet<u64> = v.anchored_at(oldest.id).into_iter().collect();
             // An observation frame is used once and removed: its factors are not kept in the prior.
-            let once: BTreeSet<NodeId> = self.nodes.iter().filter(|n| n.visual.as_ref().map(|v| !v.keyframe).unwrap_or(false)).map(|n| n.id).collect();
+            let once: BTreeSet<NodeId> =
+                self.nodes.iter().filter(|n| n.visual.as_ref().map(|v| !v.keyframe).unwrap_or(false)).map(|n| n.id).collect();
             for f in v.factors(&self.nodes).into_iter().filter(|f| anchored.contains(&f.id) && !once.contains(&f.node)) {
                 let keys = vec![Key::Pose(f.anchor), Key::Pose(f.node), Key::Extrinsic, Key::Landmark(f.id), Key::TimeOffset];
                 push(&f.factor, keys, Loss::Huber(v.cfg.huber), self);
@@ -431,7 +448,6 @@ impl SlidingWindow {
         }
         out
     }
-
 
     /// The node's GNSS observations currently reweighted as outliers.
     pub fn reweighted_fixes(&self) -> usize {

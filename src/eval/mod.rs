@@ -118,7 +118,8 @@ pub fn evaluate(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> 
     let e = errors(reference, estimate, alignment)?;
     let n = e.len() as f64;
     let ate_m = (e.iter().map(|x| x.1 * x.1).sum::<f64>() / n).sqrt();
-    let truth_path: Vec<(f64, Vec3)> = associate(reference, estimate, MAX_DIFF_S).iter().map(|&(i, _)| (reference[i].0, reference[i].1)).collect();
+    let truth_path: Vec<(f64, Vec3)> =
+        associate(reference, estimate, MAX_DIFF_S).iter().map(|&(i, _)| (reference[i].0, reference[i].1)).collect();
     let distance_m = path_length(&truth_path);
     let warning = match alignment {
         Alignment::Se3 => {
@@ -157,11 +158,12 @@ pub fn read_trajectory(path: &Path) -> Result<Vec<Pose>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let first = text.lines().map(str::trim).find(|l| !l.is_empty() && !l.starts_with('#')).unwrap_or("");
     let mut an = Anomalies::default();
-    let mut poses = if first.contains(',') && first.split(',').next().and_then(|s| s.trim().parse::<f64>().ok()).map(|t| t > 1e12).unwrap_or(false) {
-        crate::io::euroc::read_groundtruth(path, &mut an)?
-    } else {
-        crate::io::tum::read(path, &mut an)?
-    };
+    let mut poses =
+        if first.contains(',') && first.split(',').next().and_then(|s| s.trim().parse::<f64>().ok()).map(|t| t > 1e12).unwrap_or(false) {
+            crate::io::euroc::read_groundtruth(path, &mut an)?
+        } else {
+            crate::io::tum::read(path, &mut an)?
+        };
     poses.sort_by(|a, b| a.0.total_cmp(&b.0));
     if poses.is_empty() {
         return Err(format!("{}: no poses", path.display()));

@@ -124,8 +124,26 @@ pub struct Frontend<O: ImageOps> {
 impl<O: ImageOps> Frontend<O> {
     pub fn new(ops: O, camera: Camera, extrinsic: Extrinsic, params: TrackingParams) -> Self {
         let grid = Grid::new(camera.width as usize, camera.height as usize, params.cfg.grid_px);
-        let policy = KeyframePolicy { parallax: params.keyframe_parallax, max_interval: params.max_interval, min_interval: params.cfg.min_keyframe_interval };
-        Self { ops, camera, extrinsic, params, grid, policy, prev: None, features: Vec::new(), next_id: 0, next_keyframe: 0, last_keyframe: None, last_inserted: None, pending: None }
+        let policy = KeyframePolicy {
+            parallax: params.keyframe_parallax,
+            max_interval: params.max_interval,
+            min_interval: params.cfg.min_keyframe_interval,
+        };
+        Self {
+            ops,
+            camera,
+            extrinsic,
+            params,
+            grid,
+            policy,
+            prev: None,
+            features: Vec::new(),
+            next_id: 0,
+            next_keyframe: 0,
+            last_keyframe: None,
+            last_inserted: None,
+            pending: None,
+        }
     }
 
     pub fn grid(&self) -> &Grid {
@@ -266,7 +284,17 @@ impl<O: ImageOps> Frontend<O> {
             }
             let Some(uv) = self.uv_of(&px) else { continue };
             let first = keyframe.map(|(k, pose)| FirstSight { keyframe: k, uv, pose });
-            self.features.push(Feature { id: self.next_id, px, uv, velocity: Vec2::zeros(), kf_uv: first.map(|_| uv), first, p_w: None, landmark: false, frames: 1 });
+            self.features.push(Feature {
+                id: self.next_id,
+                px,
+                uv,
+                velocity: Vec2::zeros(),
+                kf_uv: first.map(|_| uv),
+                first,
+                p_w: None,
+                landmark: false,
+                frames: 1,
+            });
             self.next_id += 1;
             added += 1;
         }
@@ -370,8 +398,19 @@ impl<O: ImageOps> Frontend<O> {
         let first_new = self.next_id;
         let new = self.detect(&prev.image, keyframe);
         self.prev = Some(prev);
-        let observations = self.features.iter().filter(|f| f.id >= first_new).map(|f| Observation { id: f.id, px: f.px, uv: f.uv, velocity: f.velocity }).collect();
-        Some(LateDetection { keyframe: keyframe.is_some(), observations, new, features: self.features.len(), detect_ms: t0.elapsed().as_secs_f64() * 1e3 })
+        let observations = self
+            .features
+            .iter()
+            .filter(|f| f.id >= first_new)
+            .map(|f| Observation { id: f.id, px: f.px, uv: f.uv, velocity: f.velocity })
+            .collect();
+        Some(LateDetection {
+            keyframe: keyframe.is_some(),
+            observations,
+            new,
+            features: self.features.len(),
+            detect_ms: t0.elapsed().as_secs_f64() * 1e3,
+        })
     }
 
     /// The window's refined landmark positions (better flow predictions).

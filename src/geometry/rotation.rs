@@ -46,9 +46,7 @@ pub fn right_jacobian_inv(v: &Vec3) -> Mat3 {
     if t < 1e-8 {
         return Mat3::identity() + 0.5 * s;
     }
-    Mat3::identity()
-        + 0.5 * s
-        + (1.0 / (t * t) - (1.0 + t.cos()) / (2.0 * t * t.sin())) * s * s
+    Mat3::identity() + 0.5 * s + (1.0 / (t * t) - (1.0 + t.cos()) / (2.0 * t * t.sin())) * s * s
 }
 
 /// d vec(q (x) [1, a/2]) / d a times 2, i.e. the lower-right block of the left-product matrix of `q`:

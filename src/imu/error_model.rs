@@ -91,13 +91,7 @@ mod tests {
 
     #[test]
     fn ic_gvins_units_convert() {
-        let m = ImuErrorModel::from_ic_gvins(&IcGvinsImuModel {
-            arw: 0.1,
-            vrw: 0.1,
-            gbstd: 50.0,
-            abstd: 50.0,
-            corrtime: 1.0,
-        });
+        let m = ImuErrorModel::from_ic_gvins(&IcGvinsImuModel { arw: 0.1, vrw: 0.1, gbstd: 50.0, abstd: 50.0, corrtime: 1.0 });
         assert!((m.arw - 0.1 * DEG / 60.0).abs() < 1e-15);
         assert!((m.vrw - 0.1 / 60.0).abs() < 1e-15);
         assert!((m.gb_std - 50.0 * DEG / 3600.0).abs() < 1e-15);

@@ -45,9 +45,7 @@ pub fn mechanize(earth: &EarthModel, s: &NavState, prev: Option<&ImuSample>, imu
     let dt = imu.dt;
     let dth = imu.dtheta - s.bg * dt;
     let dvel = imu.dvel - s.ba * dt;
-    let prev_c = prev.and_then(|p| {
-        scale_previous(&(p.dtheta - s.bg * p.dt), &(p.dvel - s.ba * p.dt), p.dt, dt)
-    });
+    let prev_c = prev.and_then(|p| scale_previous(&(p.dtheta - s.bg * p.dt), &(p.dvel - s.ba * p.dt), p.dt, dt));
     let inc = compensate(prev_c, &dth, &dvel);
     let w_ie = earth.earth_rate();
     let g = earth.gravity(&s.p_wb);

@@ -94,9 +94,7 @@ impl Preintegration {
         }
         let dth = s.dtheta - self.bg_lin * dt;
         let dvel = s.dvel - self.ba_lin * dt;
-        let prev_c = prev.and_then(|p| {
-            scale_previous(&(p.dtheta - self.bg_lin * p.dt), &(p.dvel - self.ba_lin * p.dt), p.dt, dt)
-        });
+        let prev_c = prev.and_then(|p| scale_previous(&(p.dtheta - self.bg_lin * p.dt), &(p.dvel - self.ba_lin * p.dt), p.dt, dt));
         let inc = compensate(prev_c, &dth, &dvel);
         let r = self.dq.to_rotation_matrix().into_inner();
         let rdv = r * inc.dv;

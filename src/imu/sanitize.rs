@@ -68,7 +68,9 @@ impl ImuSanitizer {
             (self.r_bs.apply(&a) / dt, self.r_bs.apply(&b) / dt)
         };
         if w.amax() > MAX_RATE || f.amax() > MAX_ACCEL {
-            anomalies.record("imu_out_of_range", || format!("IMU reading at t={t} out of range (|w|={:.1} rad/s, |f|={:.1} m/s^2); skipped", w.amax(), f.amax()));
+            anomalies.record("imu_out_of_range", || {
+                format!("IMU reading at t={t} out of range (|w|={:.1} rad/s, |f|={:.1} m/s^2); skipped", w.amax(), f.amax())
+            });
             return Vec::new();
         }
         let Some(last_t) = self.last_t else {
@@ -89,7 +91,12 @@ impl ImuSanitizer {
             return Vec::new();
         }
         if t - last_t > MAX_BRIDGE_S {
-            anomalies.record("imu_time_jump", || format!("IMU time jumps {:.1} s ahead, from {last_t} to {t} (more than {MAX_BRIDGE_S} s: a damaged stamp); skipped", t - last_t));
+            anomalies.record("imu_time_jump", || {
+                format!(
+                    "IMU time jumps {:.1} s ahead, from {last_t} to {t} (more than {MAX_BRIDGE_S} s: a damaged stamp); skipped",
+                    t - last_t
+                )
+            });
             return Vec::new();
         }
         let dt = t - last_t;

@@ -16,10 +16,9 @@ pub struct CompensatedIncrement {
 pub fn compensate(prev: Option<(Vec3, Vec3)>, dtheta: &Vec3, dvel: &Vec3) -> CompensatedIncrement {
     let rot = 0.5 * dtheta.cross(dvel);
     match prev {
-        Some((pth, pdv)) => CompensatedIncrement {
-            phi: dtheta + pth.cross(dtheta) / 12.0,
-            dv: dvel + rot + (pth.cross(dvel) + pdv.cross(dtheta)) / 12.0,
-        },
+        Some((pth, pdv)) => {
+            CompensatedIncrement { phi: dtheta + pth.cross(dtheta) / 12.0, dv: dvel + rot + (pth.cross(dvel) + pdv.cross(dtheta)) / 12.0 }
+        }
         None => CompensatedIncrement { phi: *dtheta, dv: dvel + rot },
     }
 }

@@ -15,7 +15,11 @@ pub fn read_gray_png(path: &Path) -> Result<GrayImage, String> {
     let data = (0..w * h)
         .map(|i| {
             let px = &buf[i * ch..i * ch + ch.min(3)];
-            if px.len() >= 3 { (0.299 * px[0] as f32 + 0.587 * px[1] as f32 + 0.114 * px[2] as f32).round() as u8 } else { px[0] }
+            if px.len() >= 3 {
+                (0.299 * px[0] as f32 + 0.587 * px[1] as f32 + 0.114 * px[2] as f32).round() as u8
+            } else {
+                px[0]
+            }
         })
         .collect();
     GrayImage::new(w, h, data).map_err(|e| format!("{}: {e}", path.display()))

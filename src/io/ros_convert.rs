@@ -37,7 +37,8 @@ pub fn image(msg_type: &str, data: &[u8]) -> Result<(f64, crate::vision::GrayIma
         Ok((m.header.stamp, img))
     } else {
         let m = super::ros_msgs::Image::deserialize(data).map_err(|e| e.to_string())?;
-        let img = GrayImage::from_raw(m.width as usize, m.height as usize, m.step as usize, &m.encoding, m.is_bigendian != 0, &m.data).map_err(|e| e.to_string())?;
+        let img = GrayImage::from_raw(m.width as usize, m.height as usize, m.step as usize, &m.encoding, m.is_bigendian != 0, &m.data)
+            .map_err(|e| e.to_string())?;
         Ok((m.header.stamp, img))
     }
 }

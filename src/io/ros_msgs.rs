@@ -8,10 +8,23 @@ pub struct MsgType {
     pub definition: &'static str,
 }
 
-pub const IMU: MsgType = MsgType { name: "sensor_msgs/Imu", md5: "6a62c6daae103f4ff57a132d6f95cec2", definition: include_str!("msg_defs/sensor_msgs_Imu.txt") };
-pub const NAVSATFIX: MsgType = MsgType { name: "sensor_msgs/NavSatFix", md5: "2d3a8cd499b9b4a0249fb98fd05cfa48", definition: include_str!("msg_defs/sensor_msgs_NavSatFix.txt") };
-pub const IMAGE: MsgType = MsgType { name: "sensor_msgs/Image", md5: "060021388200f6f0f447d0fcd9c64743", definition: include_str!("msg_defs/sensor_msgs_Image.txt") };
-pub const COMPRESSED_IMAGE: MsgType = MsgType { name: "sensor_msgs/CompressedImage", md5: "8f7a12909da2c9d3332d540a0977563f", definition: include_str!("msg_defs/sensor_msgs_CompressedImage.txt") };
+pub const IMU: MsgType =
+    MsgType { name: "sensor_msgs/Imu", md5: "6a62c6daae103f4ff57a132d6f95cec2", definition: include_str!("msg_defs/sensor_msgs_Imu.txt") };
+pub const NAVSATFIX: MsgType = MsgType {
+    name: "sensor_msgs/NavSatFix",
+    md5: "2d3a8cd499b9b4a0249fb98fd05cfa48",
+    definition: include_str!("msg_defs/sensor_msgs_NavSatFix.txt"),
+};
+pub const IMAGE: MsgType = MsgType {
+    name: "sensor_msgs/Image",
+    md5: "060021388200f6f0f447d0fcd9c64743",
+    definition: include_str!("msg_defs/sensor_msgs_Image.txt"),
+};
+pub const COMPRESSED_IMAGE: MsgType = MsgType {
+    name: "sensor_msgs/CompressedImage",
+    md5: "8f7a12909da2c9d3332d540a0977563f",
+    definition: include_str!("msg_defs/sensor_msgs_CompressedImage.txt"),
+};
 
 /// ROS time from seconds (rounded to the nanosecond).
 pub fn to_ros_time(t: f64) -> (u32, u32) {
@@ -123,7 +136,11 @@ impl<'a> De<'a> {
         Self { data, pos: 0 }
     }
     fn take(&mut self, n: usize) -> DeResult<&'a [u8]> {
-        let end = self.pos.checked_add(n).filter(|e| *e <= self.data.len()).ok_or_else(|| format!("message truncated at byte {} (needs {n} more)", self.pos))?;
+        let end = self
+            .pos
+            .checked_add(n)
+            .filter(|e| *e <= self.data.len())
+            .ok_or_else(|| format!("message truncated at byte {} (needs {n} more)", self.pos))?;
         let s = &self.data[self.pos..end];
         self.pos = end;
         Ok(s)
@@ -248,7 +265,15 @@ impl Image {
     }
     pub fn deserialize(data: &[u8]) -> DeResult<Self> {
         let mut d = De::new(data);
-        Ok(Self { header: d.header()?, height: d.u32()?, width: d.u32()?, encoding: d.string()?, is_bigendian: d.u8()?, step: d.u32()?, data: d.bytes()? })
+        Ok(Self {
+            header: d.header()?,
+            height: d.u32()?,
+            width: d.u32()?,
+            encoding: d.string()?,
+            is_bigendian: d.u8()?,
+            step: d.u32()?,
+            data: d.bytes()?,
+        })
     }
 }
 
@@ -273,14 +298,31 @@ mod tests {
     #[test]
     fn round_trips_and_truncation_is_an_error() {
         let h = Header { seq: 3, stamp: 1403715273.262142976, frame_id: "imu".into() };
-        let imu = Imu { header: h.clone(), orientation: [0.0, 0.0, 0.0, 1.0], orientation_covariance: [-1.0; 9], angular_velocity: [0.1, 0.2, 0.3], angular_velocity_covariance: [0.0; 9], linear_acceleration: [0.0, 0.0, 9.8], linear_acceleration_covariance: [0.0; 9] };
+        let imu = Imu {
+            header: h.clone(),
+            orientation: [0.0, 0.0, 0.0, 1.0],
+            orientation_covariance: [-1.0; 9],
+            angular_velocity: [0.1, 0.2, 0.3],
+            angular_velocity_covariance: [0.0; 9],
+            linear_acceleration: [0.0, 0.0, 9.8],
+            linear_acceleration_covariance: [0.0; 9],
+        };
         let b = imu.serialize();
         assert_eq!(b.len(), 4 + 8 + 4 + 3 + 8 * (4 + 9 + 3 + 9 + 3 + 9));
         let back = Imu::deserialize(&b).unwrap();
         assert!((back.header.stamp - h.stamp).abs() < 1e-9);
         assert_eq!(back.angular_velocity, imu.angular_velocity);
         assert!(Imu::deserialize(&b[..b.len() - 1]).is_err());
-        let fix = NavSatFix { header: h, status: 2, service: 1, latitude: 30.5, longitude: 114.3, altitude: 20.0, position_covariance: [0.0004, 0.0, 0.0, 0.0, 0.0004, 0.0, 0.0, 0.0, 0.0016], position_covariance_type: 2 };
+        let fix = NavSatFix {
+            header: h,
+            status: 2,
+            service: 1,
+            latitude: 30.5,
+            longitude: 114.3,
+            altitude: 20.0,
+            position_covariance: [0.0004, 0.0, 0.0, 0.0, 0.0004, 0.0, 0.0, 0.0, 0.0016],
+            position_covariance_type: 2,
+        };
         assert_eq!(NavSatFix::deserialize(&fix.serialize()).unwrap().latitude, 30.5);
         assert_eq!(to_ros_time(5.9999999999), (6, 0));
     }

@@ -18,7 +18,13 @@ pub fn ns_to_s(field: &str) -> Option<f64> {
 /// Calls `f` with the numeric fields of every data line (comments `#` and `%` and blank lines
 /// skipped, separators comma or white space). Lines that are not all numbers, or have fewer than
 /// `min_fields`, are counted as `kind` and skipped.
-pub fn for_each_row(path: &Path, min_fields: usize, kind: &'static str, anomalies: &mut Anomalies, mut f: impl FnMut(&[f64], &str)) -> Result<(), String> {
+pub fn for_each_row(
+    path: &Path,
+    min_fields: usize,
+    kind: &'static str,
+    anomalies: &mut Anomalies,
+    mut f: impl FnMut(&[f64], &str),
+) -> Result<(), String> {
     let reader = open(path)?;
     for (no, line) in reader.lines().enumerate() {
         let line = line.map_err(|e| format!("cannot read {}: {e}", path.display()))?;
@@ -26,10 +32,12 @@ pub fn for_each_row(path: &Path, min_fields: usize, kind: &'static str, anomalie
         if l.is_empty() || l.starts_with('#') || l.starts_with('%') {
             continue;
         }
-        let parsed: Result<Vec<f64>, _> = l.split(|c: char| c == ',' || c.is_whitespace()).filter(|s| !s.is_empty()).map(|s| s.parse::<f64>()).collect();
+        let parsed: Result<Vec<f64>, _> =
+            l.split(|c: char| c == ',' || c.is_whitespace()).filter(|s| !s.is_empty()).map(|s| s.parse::<f64>()).collect();
         match parsed {
             Ok(v) if v.len() >= min_fields => f(&v, l),
-            _ => anomalies.record(kind, || format!("{}:{}: not a data row ({} numbers expected): {l:.60}", path.display(), no + 1, min_fields)),
+            _ => anomalies
+                .record(kind, || format!("{}:{}: not a data row ({} numbers expected): {l:.60}", path.display(), no + 1, min_fields)),
         }
     }
     Ok(())

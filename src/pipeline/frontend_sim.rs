@@ -58,7 +58,14 @@ struct Run {
 
 /// Runs the variants over camera times `[from, to)` of `scenario` (seed as for `icgvins sim`);
 /// statistics count from `measure_from` on (after the tracks have warmed up).
-pub fn run(scenario: &Scenario, seed: u64, from: f64, to: f64, measure_from: f64, variants: &[Variant]) -> Result<Vec<VariantReport>, String> {
+pub fn run(
+    scenario: &Scenario,
+    seed: u64,
+    from: f64,
+    to: f64,
+    measure_from: f64,
+    variants: &[Variant],
+) -> Result<Vec<VariantReport>, String> {
     let spec = scenario.camera.as_ref().ok_or("the scenario has no camera")?;
     let motion = scenario.motion(Some(to + 2.0))?;
     let mut cam = CameraSim::new(scenario, spec, motion.as_ref(), seed)?;
@@ -67,9 +74,22 @@ pub fn run(scenario: &Scenario, seed: u64, from: f64, to: f64, measure_from: f64
     let mut runs: Vec<Run> = variants
         .iter()
         .map(|v| {
-            let mut params = TrackingParams { max_features: v.max_features, keyframe_parallax: 20.0, max_interval: 0.5, check_histogram: false, cfg: Default::default() };
+            let mut params = TrackingParams {
+                max_features: v.max_features,
+                keyframe_parallax: 20.0,
+                max_interval: 0.5,
+                check_histogram: false,
+                cfg: Default::default(),
+            };
             params.cfg.ins_aided = v.ins_aided;
-            Run { variant: v.clone(), fe: Frontend::new(OpenCvOps::default(), cam.camera.clone(), ex, params), stats: Vec::new(), keyframe_t: BTreeMap::new(), kf_obs: BTreeMap::new(), depth_err: Vec::new() }
+            Run {
+                variant: v.clone(),
+                fe: Frontend::new(OpenCvOps::default(), cam.camera.clone(), ex, params),
+                stats: Vec::new(),
+                keyframe_t: BTreeMap::new(),
+                kf_obs: BTreeMap::new(),
+                depth_err: Vec::new(),
+            }
         })
         .collect();
     let (w, h) = (cam.camera.width as usize, cam.camera.height as usize);

@@ -30,7 +30,8 @@ impl Outputs {
         let mut keyframes = create(dir, "keyframes.tum")?;
         let nav = create(dir, "gvins.nav")?;
         let mut imu_err = create(dir, "imu_err.txt")?;
-        writeln!(imu_err, "# t bg_x bg_y bg_z [deg/h] ba_x ba_y ba_z [mGal]: each node's final IMU bias estimate (body frame)").map_err(|e| e.to_string())?;
+        writeln!(imu_err, "# t bg_x bg_y bg_z [deg/h] ba_x ba_y ba_z [mGal]: each node's final IMU bias estimate (body frame)")
+            .map_err(|e| e.to_string())?;
         let header = "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the origin)";
         writeln!(trajectory, "{header}").map_err(|e| e.to_string())?;
         writeln!(keyframes, "{header}").map_err(|e| e.to_string())?;
@@ -54,14 +55,27 @@ impl Outputs {
 
     /// `extrinsic.txt` as IC-GVINS writes it (`t tx ty tz roll pitch yaw[deg] td`) and
     /// `landmarks.txt` (`id x y z`, world frame): the calibration over time and the final map.
-    pub fn visual(dir: &Path, calibration: &[(f64, crate::frontend::Extrinsic, f64)], points: &[(u64, crate::geometry::Vec3)]) -> Result<(), String> {
+    pub fn visual(
+        dir: &Path,
+        calibration: &[(f64, crate::frontend::Extrinsic, f64)],
+        points: &[(u64, crate::geometry::Vec3)],
+    ) -> Result<(), String> {
         let mut e = create(dir, "extrinsic.txt")?;
         let mut l = create(dir, "landmarks.txt")?;
         let mut put = || -> std::io::Result<()> {
             writeln!(e, "# t tx ty tz [m] roll pitch yaw [deg] td [s]: camera in the body frame (P_b = R_bc P_c + t_bc)")?;
             for (t, ex, td) in calibration {
                 let a = crate::geometry::euler_zyx(&ex.q_bc);
-                writeln!(e, "{t:.6} {:.5} {:.5} {:.5} {:.4} {:.4} {:.4} {td:.6}", ex.t_bc.x, ex.t_bc.y, ex.t_bc.z, a.x.to_degrees(), a.y.to_degrees(), a.z.to_degrees())?;
+                writeln!(
+                    e,
+                    "{t:.6} {:.5} {:.5} {:.5} {:.4} {:.4} {:.4} {td:.6}",
+                    ex.t_bc.x,
+                    ex.t_bc.y,
+                    ex.t_bc.z,
+                    a.x.to_degrees(),
+                    a.y.to_degrees(),
+                    a.z.to_degrees()
+                )?;
             }
             writeln!(l, "# id x y z [m]: landmarks in the world frame (local NED at the origin)")?;
             for (id, p) in points {

@@ -1,7 +1,7 @@
 //! Deterministic replay of recorded IMU and GNSS files: readings go to the navigator in time order,
 //! one thread, so the same input always gives the same files.
-use super::outputs::Outputs;
 use super::camera_feed::CameraFeed;
+use super::outputs::Outputs;
 use super::summary::{Stat, Summary};
 use super::visual::VisualRunner;
 use crate::anomaly::Anomalies;
@@ -107,7 +107,18 @@ pub fn run_bag(cfg: &Config, bag: &Path, out: &Path, mode: Mode, realtime: bool)
 /// Runs the navigator over time-ordered readings and writes the outputs.
 /// `counts` are the IMU and GNSS messages (rows) received, including those that were skipped.
 #[allow(clippy::too_many_arguments)]
-pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize, usize), out: &Path, mode: Mode, anomalies: Anomalies, wall: Instant, camera: Option<CameraFeed>, realtime: bool) -> Result<Summary, String> {
+pub fn replay(
+    cfg: &Config,
+    imu: &[RawImu],
+    gnss: &[GeodeticFix],
+    counts: (usize, usize),
+    out: &Path,
+    mode: Mode,
+    anomalies: Anomalies,
+    wall: Instant,
+    camera: Option<CameraFeed>,
+    realtime: bool,
+) -> Result<Summary, String> {
     let mut outputs = Outputs::create(out)?;
     let r_bs = SensorToBody(nalgebra::Matrix3::from_row_slice(&cfg.imu_to_body));
     let mut sanitizer = ImuSanitizer::new(r_bs, cfg.imudatarate);
@@ -158,7 +169,9 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
     progress.finish();
     // Fixes stamped well after the IMU ended are never reached: say so rather than lose them.
     for f in gnss[gi..].iter().filter(|f| t_clean_end.is_some_and(|e: f64| f.t > e + 1.0)) {
-        nav.anomalies.record("gnss_after_imu_end", || format!("GNSS fix at t={} comes after the IMU data ended (a damaged stamp or a shorter IMU log); unused", f.t));
+        nav.anomalies.record("gnss_after_imu_end", || {
+            format!("GNSS fix at t={} comes after the IMU data ended (a damaged stamp or a shorter IMU log); unused", f.t)
+        });
     }
     let (frames, frontend_ms, dropped) = finish_run(&mut nav, vis, &mut outputs, out)?;
     if !nav.initialized() {
@@ -166,14 +179,27 @@ pub fn replay(cfg: &Config, imu: &[RawImu], gnss: &[GeodeticFix], counts: (usize
     }
     let t_first = imu.iter().map(|r| r.t()).find(|t| t.is_finite()).unwrap_or(0.0);
     let t_last = imu.iter().rev().map(|r| r.t()).find(|t| t.is_finite()).unwrap_or(0.0);
-    let summary = Summary::of_run(&nav, &outputs, mode.name(), counts, (frames, frontend_ms, dropped), wall.elapsed().as_secs_f64(), t_last - t_first);
+    let summary = Summary::of_run(
+        &nav,
+        &outputs,
+        mode.name(),
+        counts,
+        (frames, frontend_ms, dropped),
+        wall.elapsed().as_secs_f64(),
+        t_last - t_first,
+    );
     summary.write(out)?;
     Ok(summary)
 }
 
 /// Ends a run: the last frame, the window's last nodes, every file flushed; the front end's counts
 /// (frames, time per frame, dropped frames).
-pub(crate) fn finish_run(nav: &mut Navigator, vis: Option<VisualRunner>, outputs: &mut Outputs, out: &Path) -> Result<(usize, Stat, usize), String> {
+pub(crate) fn finish_run(
+    nav: &mut Navigator,
+    vis: Option<VisualRunner>,
+    outputs: &mut Outputs,
+    out: &Path,
+) -> Result<(usize, Stat, usize), String> {
     let mut stats = (0, Stat::default(), 0);
     let visual = vis.is_some();
     if let Some(mut v) = vis {
@@ -198,7 +224,11 @@ pub(crate) fn drain(nav: &mut Navigator, outputs: &mut Outputs) -> Result<(), St
 
 /// Writes what the navigator produced (real-time states, final nodes), handing each state to a
 /// listener too, and returns the nodes (the ROS node publishes them).
-pub(crate) fn drain_with(nav: &mut Navigator, outputs: &mut Outputs, mut on_state: impl FnMut(&crate::imu::NavState)) -> Result<Vec<crate::estimator::state::Node>, String> {
+pub(crate) fn drain_with(
+    nav: &mut Navigator,
+    outputs: &mut Outputs,
+    mut on_state: impl FnMut(&crate::imu::NavState),
+) -> Result<Vec<crate::estimator::state::Node>, String> {
     if let Some(frame) = nav.frame().cloned() {
         for s in nav.realtime.drain(..) {
             outputs.realtime(&frame, &s)?;

@@ -61,7 +61,15 @@ pub struct Summary {
 impl Summary {
     /// What a run did: `counts` are the IMU and GNSS messages received, `frames` the front end's
     /// (frames, time per frame, dropped), `data_s` the span of the data.
-    pub fn of_run(nav: &crate::estimator::navigator::Navigator, outputs: &super::outputs::Outputs, mode: &str, counts: (usize, usize), frames: (usize, Stat, usize), wall_s: f64, data_s: f64) -> Self {
+    pub fn of_run(
+        nav: &crate::estimator::navigator::Navigator,
+        outputs: &super::outputs::Outputs,
+        mode: &str,
+        counts: (usize, usize),
+        frames: (usize, Stat, usize),
+        wall_s: f64,
+        data_s: f64,
+    ) -> Self {
         Summary {
             mode: mode.into(),
             imu_samples: counts.0,

@@ -118,8 +118,27 @@ impl VisualRunner {
         let fe = Frontend::new(ops, camera, ex, cfg.tracking());
         let (jobs, job_rx) = bounded::<Job>(1);
         let (res_tx, results) = bounded::<JobResult>(1);
-        let worker = std::thread::Builder::new().name("front-end".into()).spawn(move || front_end_thread(fe, job_rx, res_tx)).map_err(|e| format!("cannot start the front-end thread: {e}"))?;
-        Ok(Self { feed, next: None, jobs: Some(jobs), results, worker: Some(worker), in_flight: false, realtime, td0, last_t: None, history: std::collections::VecDeque::new(), frames: 0, keyframes: 0, dropped: 0, frontend_ms: Vec::new(), log: Vec::new() })
+        let worker = std::thread::Builder::new()
+            .name("front-end".into())
+            .spawn(move || front_end_thread(fe, job_rx, res_tx))
+            .map_err(|e| format!("cannot start the front-end thread: {e}"))?;
+        Ok(Self {
+            feed,
+            next: None,
+            jobs: Some(jobs),
+            results,
+            worker: Some(worker),
+            in_flight: false,
+            realtime,
+            td0,
+            last_t: None,
+            history: std::collections::VecDeque::new(),
+            frames: 0,
+            keyframes: 0,
+            dropped: 0,
+            frontend_ms: Vec::new(),
+            log: Vec::new(),
+        })
     }
 
     /// IMU-clock time of the next image (`t_cam + td`, td as estimated now), waiting for the reader.
@@ -283,7 +302,11 @@ impl VisualRunner {
                     FrameKind::Observation => "observation",
                     FrameKind::Tracking => "tracking",
                 };
-                writeln!(w, "{t:.6},{kind},{},{},{},{},{},{:.2},{:.3},{:.3},{:.3}", s.features, s.tracked, s.lost, s.new, s.landmarks, s.parallax, s.track_ms, s.detect_ms, s.total_ms)?;
+                writeln!(
+                    w,
+                    "{t:.6},{kind},{},{},{},{},{},{:.2},{:.3},{:.3},{:.3}",
+                    s.features, s.tracked, s.lost, s.new, s.landmarks, s.parallax, s.track_ms, s.detect_ms, s.total_ms
+                )?;
             }
             w.flush()
         };
@@ -298,7 +321,9 @@ impl VisualRunner {
             if t_img > rest.t + crate::imu::sanitize::MAX_BRIDGE_S {
                 // A stamp thrown far ahead (a damaged message): waiting for the IMU to reach it would
                 // hold back every image after it.
-                nav.anomalies.record("image_time_jump", || format!("image stamped {t_img:.3}, {:.1} s ahead of the IMU (a damaged stamp); skipped", t_img - rest.t));
+                nav.anomalies.record("image_time_jump", || {
+                    format!("image stamped {t_img:.3}, {:.1} s ahead of the IMU (a damaged stamp); skipped", t_img - rest.t)
+                });
                 self.next = None;
                 continue;
             }

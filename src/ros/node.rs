@@ -128,7 +128,9 @@ impl Publishers {
 }
 
 fn image_of(m: &sensor_msgs::Image) -> CameraMsg {
-    let image = crate::vision::GrayImage::from_raw(m.width as usize, m.height as usize, m.step as usize, &m.encoding, m.is_bigendian != 0, &m.data).map_err(|e| e.to_string());
+    let image =
+        crate::vision::GrayImage::from_raw(m.width as usize, m.height as usize, m.step as usize, &m.encoding, m.is_bigendian != 0, &m.data)
+            .map_err(|e| e.to_string());
     CameraMsg { t: stamp(&m.header.stamp), image }
 }
 
@@ -139,7 +141,8 @@ fn compressed_of(m: &sensor_msgs::CompressedImage) -> CameraMsg {
 /// Runs the node until ROS shuts it down (SIGINT, `rosnode kill`, the master gone).
 pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, String> {
     let wall = Instant::now();
-    rosrust::try_init_with_options("icgvins", true).map_err(|e| format!("cannot reach the ROS master (is roscore running, ROS_MASTER_URI set?): {e}"))?;
+    rosrust::try_init_with_options("icgvins", true)
+        .map_err(|e| format!("cannot reach the ROS master (is roscore running, ROS_MASTER_URI set?): {e}"))?;
     let (tx, rx) = bounded::<Input>(QUEUE);
     let (cam_tx, cam_rx) = bounded::<CameraMsg>(CAMERA_QUEUE);
     let sub_err = |topic: &str| {
@@ -149,7 +152,11 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, String> {
     let imu_tx = tx.clone();
     let _imu = rosrust::subscribe(&cfg.imu_topic, QUEUE, move |m: sensor_msgs::Imu| {
         let (w, a) = (m.angular_velocity, m.linear_acceleration);
-        let raw = RawImu::Rate { t: stamp(&m.header.stamp), gyro: crate::geometry::Vec3::new(w.x, w.y, w.z), accel: crate::geometry::Vec3::new(a.x, a.y, a.z) };
+        let raw = RawImu::Rate {
+            t: stamp(&m.header.stamp),
+            gyro: crate::geometry::Vec3::new(w.x, w.y, w.z),
+            accel: crate::geometry::Vec3::new(a.x, a.y, a.z),
+        };
         let _ = imu_tx.send(Input::Imu(raw));
     })
     .map_err(sub_err(&cfg.imu_topic))?;
@@ -190,11 +197,26 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, String> {
     };
     drop(cam_tx);
     let mut pubs = Publishers::new()?;
-    eprintln!("icgvins: {} mode, listening on {} {} {}; writing to {}", mode.name(), cfg.imu_topic, cfg.gnss_topic, if visual { cfg.image_topic.as_str() } else { "(no camera)" }, out.display());
+    eprintln!(
+        "icgvins: {} mode, listening on {} {} {}; writing to {}",
+        mode.name(),
+        cfg.imu_topic,
+        cfg.gnss_topic,
+        if visual { cfg.image_topic.as_str() } else { "(no camera)" },
+        out.display()
+    );
     estimate(cfg, out, mode, rx, visual.then(|| CameraFeed::live(cam_rx)), &mut pubs, wall)
 }
 
-fn estimate(cfg: &Config, out: &Path, mode: Mode, rx: Receiver<Input>, camera: Option<CameraFeed>, pubs: &mut Publishers, wall: Instant) -> Result<Summary, String> {
+fn estimate(
+    cfg: &Config,
+    out: &Path,
+    mode: Mode,
+    rx: Receiver<Input>,
+    camera: Option<CameraFeed>,
+    pubs: &mut Publishers,
+    wall: Instant,
+) -> Result<Summary, String> {
     let mut outputs = Outputs::create(out)?;
     let r_bs = SensorToBody(nalgebra::Matrix3::from_row_slice(&cfg.imu_to_body));
     let mut sanitizer = ImuSanitizer::new(r_bs, cfg.imudatarate);
@@ -241,7 +263,15 @@ fn estimate(cfg: &Config, out: &Path, mode: Mode, rx: Receiver<Input>, camera: O
     }
     eprintln!("icgvins: shutting down; writing the outputs");
     let frames = finish_run(&mut nav, vis, &mut outputs, out)?;
-    let summary = Summary::of_run(&nav, &outputs, mode.name(), (imu_n, gnss_n), frames, wall.elapsed().as_secs_f64(), t_first.map(|f| t_last - f).unwrap_or(0.0));
+    let summary = Summary::of_run(
+        &nav,
+        &outputs,
+        mode.name(),
+        (imu_n, gnss_n),
+        frames,
+        wall.elapsed().as_secs_f64(),
+        t_first.map(|f| t_last - f).unwrap_or(0.0),
+    );
     summary.write(out)?;
     Ok(summary)
 }

@@ -26,14 +26,21 @@ fn load_textures(spec: &CameraSpec, seed: u64) -> Vec<Texture> {
     let detail: Vec<Texture> = (0..4).map(|k| Texture::procedural(256, seed.wrapping_add(100 + k))).collect();
     let Some(dir) = &spec.textures else { return detail };
     let dir = super::track::resolve(dir);
-    let mut files: Vec<_> = std::fs::read_dir(&dir).map(|r| r.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().map(|x| x == "png").unwrap_or(false)).collect()).unwrap_or_default();
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .map(|r| r.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().map(|x| x == "png").unwrap_or(false)).collect())
+        .unwrap_or_default();
     files.sort();
     if files.is_empty() {
         eprintln!("warning: no PNG textures in {}; the world gets procedural textures only", dir.display());
         return detail;
     }
     let step = (files.len() / MAX_PHOTOS).max(1);
-    let photos: Vec<Texture> = files.iter().step_by(step).take(MAX_PHOTOS).filter_map(|f| Texture::from_png(f).map_err(|e| eprintln!("warning: texture {e}")).ok()).collect();
+    let photos: Vec<Texture> = files
+        .iter()
+        .step_by(step)
+        .take(MAX_PHOTOS)
+        .filter_map(|f| Texture::from_png(f).map_err(|e| eprintln!("warning: texture {e}")).ok())
+        .collect();
     if photos.is_empty() {
         return detail;
     }

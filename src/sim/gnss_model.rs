@@ -79,7 +79,15 @@ fn d_outliers() -> f64 {
 
 impl Default for GnssModel {
     fn default() -> Self {
-        Self { rate_hz: d_rate(), std_h: d_h(), std_v: d_v(), outlier_rate: d_outliers(), zones: Vec::new(), multipath_share: d_multipath(), phase_s: 0.0 }
+        Self {
+            rate_hz: d_rate(),
+            std_h: d_h(),
+            std_v: d_v(),
+            outlier_rate: d_outliers(),
+            zones: Vec::new(),
+            multipath_share: d_multipath(),
+            phase_s: 0.0,
+        }
     }
 }
 
@@ -90,7 +98,10 @@ impl GnssModel {
     fn zone_at(&self, t_rel: f64, p: &Vec3) -> Option<&Zone> {
         self.zones.iter().find(|z| {
             let in_time = z.time.map(|[a, b]| t_rel >= a && t_rel < b).unwrap_or(true);
-            let in_region = z.region.map(|[n0, e0, n1, e1]| p.x >= n0.min(n1) && p.x <= n0.max(n1) && p.y >= e0.min(e1) && p.y <= e0.max(e1)).unwrap_or(true);
+            let in_region = z
+                .region
+                .map(|[n0, e0, n1, e1]| p.x >= n0.min(n1) && p.x <= n0.max(n1) && p.y >= e0.min(e1) && p.y <= e0.max(e1))
+                .unwrap_or(true);
             in_time && in_region && (z.time.is_some() || z.region.is_some())
         })
     }
@@ -112,7 +123,13 @@ impl GnssModel {
             let ant = p + q * lever_b;
             let h = mp_h.step(dt, &mut noise);
             let v = mp_v.step(dt, &mut noise);
-            let fixed = |noise: &mut Noise| Vec3::new(h.x + noise.gauss() * white(self.std_h), h.y + noise.gauss() * white(self.std_h), v.z + noise.gauss() * white(self.std_v));
+            let fixed = |noise: &mut Noise| {
+                Vec3::new(
+                    h.x + noise.gauss() * white(self.std_h),
+                    h.y + noise.gauss() * white(self.std_h),
+                    v.z + noise.gauss() * white(self.std_v),
+                )
+            };
             let (err, std, outlier) = match self.zone_at(t - motion.start(), &ant).map(|z| (z.kind, z.offset_m)) {
                 Some((ZoneKind::Outage, _)) => continue,
                 Some((ZoneKind::Jump, offset)) => {

@@ -77,8 +77,18 @@ mod tests {
         use crate::sim::motion::FreeBody;
         use crate::sim::so3_spline::So3Spline;
         let n = 70;
-        let pos: Vec<Vec3> = (0..n).map(|k| { let t = k as f64 * 0.5; Vec3::new(3.0 * (0.3 * t).sin(), 2.0 * (0.2 * t).cos(), 0.5 * (0.5 * t).sin()) }).collect();
-        let att: Vec<Quat> = (0..n).map(|k| { let t = k as f64 * 0.5; exp_so3(&Vec3::new(0.3 * (0.4 * t).sin(), 0.2 * (0.3 * t).cos(), 0.1 * t)) }).collect();
+        let pos: Vec<Vec3> = (0..n)
+            .map(|k| {
+                let t = k as f64 * 0.5;
+                Vec3::new(3.0 * (0.3 * t).sin(), 2.0 * (0.2 * t).cos(), 0.5 * (0.5 * t).sin())
+            })
+            .collect();
+        let att: Vec<Quat> = (0..n)
+            .map(|k| {
+                let t = k as f64 * 0.5;
+                exp_so3(&Vec3::new(0.3 * (0.4 * t).sin(), 0.2 * (0.3 * t).cos(), 0.1 * t))
+            })
+            .collect();
         let motion = FreeBody { path: CubicBSpline::new(0.0, 0.5, pos).unwrap(), attitude: So3Spline::new(0.0, 0.5, att).unwrap() };
         let earth = EarthModel { frame: LocalFrame::new(Geodetic::from_degrees(47.4, 8.5, 450.0)), with_earth_rate: true };
         let imu = increments(&motion, &earth, 200.0);

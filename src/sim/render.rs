@@ -109,7 +109,19 @@ impl Renderer {
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn fill(&self, img: &mut [f32], zbuf: &mut [f32], rows: (usize, usize), tri: [(Vec3, (f64, f64)); 3], fx: f64, fy: f64, tex: &super::texture::Texture, len: (f64, f64), off: (f64, f64), gain: f32) {
+    fn fill(
+        &self,
+        img: &mut [f32],
+        zbuf: &mut [f32],
+        rows: (usize, usize),
+        tri: [(Vec3, (f64, f64)); 3],
+        fx: f64,
+        fy: f64,
+        tex: &super::texture::Texture,
+        len: (f64, f64),
+        off: (f64, f64),
+        gain: f32,
+    ) {
         let (vw, vh) = (self.vw as i64, self.vh as i64);
         let s: Vec<(f64, f64, f64, f64, f64)> = tri
             .iter()
@@ -166,7 +178,10 @@ impl Renderer {
             let (x0, y0) = (x.floor() as usize, y.floor() as usize);
             let (ax, ay) = (x - x0 as f32, y - y0 as f32);
             let p = |xx: usize, yy: usize| virt[yy * vw + xx];
-            p(x0, y0) * (1.0 - ax) * (1.0 - ay) + p(x0 + 1, y0) * ax * (1.0 - ay) + p(x0, y0 + 1) * (1.0 - ax) * ay + p(x0 + 1, y0 + 1) * ax * ay
+            p(x0, y0) * (1.0 - ax) * (1.0 - ay)
+                + p(x0 + 1, y0) * ax * (1.0 - ay)
+                + p(x0, y0 + 1) * (1.0 - ax) * ay
+                + p(x0 + 1, y0 + 1) * ax * ay
         };
         // Sensor noise from a table of Gaussian draws indexed by a per-frame xorshift stream: a
         // Box-Muller draw per pixel would cost more than the rendering.
@@ -213,16 +228,53 @@ mod tests {
     /// symmetric).
     #[test]
     fn rendering_is_geometrically_exact() {
-        let euroc = Camera::pinhole_radtan([752, 480], &[458.654, 457.296, 367.215, 248.375], &[-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]).unwrap();
-        let pinhole = Camera { distortion: crate::vision::camera::Distortion::RadTan { k1: 0.0, k2: 0.0, p1: 0.0, p2: 0.0, k3: 0.0 }, ..euroc.clone() };
+        let euroc = Camera::pinhole_radtan(
+            [752, 480],
+            &[458.654, 457.296, 367.215, 248.375],
+            &[-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05],
+        )
+        .unwrap();
+        let pinhole = Camera {
+            distortion: crate::vision::camera::Distortion::RadTan { k1: 0.0, k2: 0.0, p1: 0.0, p2: 0.0, k3: 0.0 },
+            ..euroc.clone()
+        };
         let n = 64;
-        let blob = |sigma: f32| Texture { w: n, h: n, data: (0..n * n).map(|i| { let (x, y) = ((i % n) as f32 - 32.0, (i / n) as f32 - 32.0); 250.0 * (-(x * x + y * y) / (2.0 * sigma * sigma)).exp() }).collect() };
+        let blob = |sigma: f32| Texture {
+            w: n,
+            h: n,
+            data: (0..n * n)
+                .map(|i| {
+                    let (x, y) = ((i % n) as f32 - 32.0, (i / n) as f32 - 32.0);
+                    250.0 * (-(x * x + y * y) / (2.0 * sigma * sigma)).exp()
+                })
+                .collect(),
+        };
         // Under distortion a large blob's image is not symmetric: use a small one (about 4 px).
         for (cam, sigma, tol) in [(pinhole, 6.0, 0.03), (euroc, 1.5, 0.1)] {
             let r = Renderer::new(cam.clone());
             for centre in [Vec3::new(0.0, 0.0, 5.0), Vec3::new(1.5, -1.0, 5.0), Vec3::new(-2.5, 1.2, 6.0)] {
-                let sq = Quad { p0: centre - Vec3::new(1.0, 1.0, 0.0), du: Vec3::new(2.0, 0.0, 0.0), dv: Vec3::new(0.0, 2.0, 0.0), texture: 0, scale: 32.0, offset: (0.0, 0.0), gain: 1.0, velocity: Vec3::zeros(), t_ref: 0.0 };
-                let wall = Quad { p0: Vec3::new(-50.0, -50.0, 9.0), du: Vec3::new(100.0, 0.0, 0.0), dv: Vec3::new(0.0, 100.0, 0.0), texture: 1, scale: 1.0, offset: (0.0, 0.0), gain: 1.0, velocity: Vec3::zeros(), t_ref: 0.0 };
+                let sq = Quad {
+                    p0: centre - Vec3::new(1.0, 1.0, 0.0),
+                    du: Vec3::new(2.0, 0.0, 0.0),
+                    dv: Vec3::new(0.0, 2.0, 0.0),
+                    texture: 0,
+                    scale: 32.0,
+                    offset: (0.0, 0.0),
+                    gain: 1.0,
+                    velocity: Vec3::zeros(),
+                    t_ref: 0.0,
+                };
+                let wall = Quad {
+                    p0: Vec3::new(-50.0, -50.0, 9.0),
+                    du: Vec3::new(100.0, 0.0, 0.0),
+                    dv: Vec3::new(0.0, 100.0, 0.0),
+                    texture: 1,
+                    scale: 1.0,
+                    offset: (0.0, 0.0),
+                    gain: 1.0,
+                    velocity: Vec3::zeros(),
+                    t_ref: 0.0,
+                };
                 let world = World { quads: vec![sq, wall], textures: vec![blob(sigma), Texture { w: 2, h: 2, data: vec![0.0; 4] }] };
                 let img = r.render(&world, 0.0, &Quat::identity(), &Vec3::zeros(), 1.0, 0.0, &mut Noise::new(1));
                 let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);

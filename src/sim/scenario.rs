@@ -4,9 +4,9 @@
 use super::gnss_model::GnssModel;
 use super::imu_errors::ImuErrorProfile;
 use super::motion::{LandVehicle, Motion};
+use super::spline::CubicBSpline;
 use super::track::{self, Track};
 use super::world::WorldStyle;
-use super::spline::CubicBSpline;
 use crate::geometry::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -216,7 +216,9 @@ impl Scenario {
 
     pub fn imu_profile(&self) -> Result<ImuErrorProfile, String> {
         match &self.imu {
-            ImuChoice::Named(n) => ImuErrorProfile::named(n).ok_or_else(|| format!("unknown IMU profile `{n}` (known: {})", ImuErrorProfile::NAMES.join(", "))),
+            ImuChoice::Named(n) => {
+                ImuErrorProfile::named(n).ok_or_else(|| format!("unknown IMU profile `{n}` (known: {})", ImuErrorProfile::NAMES.join(", ")))
+            }
             ImuChoice::Profile(p) => Ok(p.clone()),
         }
     }
@@ -234,7 +236,15 @@ impl Scenario {
         if !(duration > 1.0) {
             return Err(format!("duration must be over 1 s, got {duration}"));
         }
-        let mut route = Route { p: Vec3::zeros(), heading: self.heading_deg.to_radians(), speed: 0.0, t: 0.0, points: vec![Vec3::zeros()], next_ctrl: CTRL_DT, bump_z: 0.0 };
+        let mut route = Route {
+            p: Vec3::zeros(),
+            heading: self.heading_deg.to_radians(),
+            speed: 0.0,
+            t: 0.0,
+            points: vec![Vec3::zeros()],
+            next_ctrl: CTRL_DT,
+            bump_z: 0.0,
+        };
         'outer: loop {
             for seg in &self.segments {
                 route.run(seg);
@@ -294,7 +304,11 @@ impl Route {
             let z = match bumps {
                 Some((_, h, spacing)) => {
                     let u = s % spacing;
-                    if u < BUMP_LENGTH { h * (std::f64::consts::PI * u / BUMP_LENGTH).sin().powi(2) } else { 0.0 }
+                    if u < BUMP_LENGTH {
+                        h * (std::f64::consts::PI * u / BUMP_LENGTH).sin().powi(2)
+                    } else {
+                        0.0
+                    }
                 }
                 None => 0.0,
             };

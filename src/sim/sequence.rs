@@ -2,12 +2,12 @@
 //! /gnss0; camera images come with the renderer), `groundtruth.tum` (the IMU pose at IMU rate in the
 //! world frame the estimator will use: local NED at the first fix) and `config.yaml` (the estimator's
 //! configuration, IC-GVINS field names, nothing from the truth: the calibration carries a user's errors).
+use super::camera_sim::CameraSim;
 use super::imu_errors::ImuCorruptor;
 use super::scenario::Scenario;
 use crate::geo::{Geodetic, LocalFrame};
 use crate::imu::ins::EarthModel;
 use crate::io::bag::BagWriter;
-use super::camera_sim::CameraSim;
 use crate::io::ros_msgs::{self, Header, Image, Imu, NavSatFix};
 use crate::io::tum;
 use std::io::Write;
@@ -55,8 +55,10 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
     let mut gt = std::io::BufWriter::new(std::fs::File::create(&gt_path).map_err(|e| format!("cannot create {}: {e}", gt_path.display()))?);
     writeln!(gt, "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the first GNSS fix)").map_err(|e| e.to_string())?;
     let bias_path = out.join("groundtruth_biases.txt");
-    let mut biases = std::io::BufWriter::new(std::fs::File::create(&bias_path).map_err(|e| format!("cannot create {}: {e}", bias_path.display()))?);
-    writeln!(biases, "# t bg_x bg_y bg_z [deg/h] ba_x ba_y ba_z [mGal]: the simulated IMU's biases (turn-on + instability), 1 Hz").map_err(|e| e.to_string())?;
+    let mut biases =
+        std::io::BufWriter::new(std::fs::File::create(&bias_path).map_err(|e| format!("cannot create {}: {e}", bias_path.display()))?);
+    writeln!(biases, "# t bg_x bg_y bg_z [deg/h] ba_x ba_y ba_z [mGal]: the simulated IMU's biases (turn-on + instability), 1 Hz")
+        .map_err(|e| e.to_string())?;
     let per_second = s.imu_rate_hz.round().max(1.0) as usize;
     let dt = 1.0 / s.imu_rate_hz;
     let length = duration.unwrap_or(s.duration).min(motion.end() - motion.start());
@@ -71,7 +73,16 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
         while fi < fixes.len() && fixes[fi].0.t <= t {
             let f = &fixes[fi].0;
             let cov_enu = [f.std_ned.y.powi(2), 0.0, 0.0, 0.0, f.std_ned.x.powi(2), 0.0, 0.0, 0.0, f.std_ned.z.powi(2)];
-            let msg = NavSatFix { header: Header { seq: fi as u32, stamp: stamp(f.t), frame_id: "gnss".into() }, status: 2, service: 1, latitude: f.pos.lat.to_degrees(), longitude: f.pos.lon.to_degrees(), altitude: f.pos.h, position_covariance: cov_enu, position_covariance_type: 2 };
+            let msg = NavSatFix {
+                header: Header { seq: fi as u32, stamp: stamp(f.t), frame_id: "gnss".into() },
+                status: 2,
+                service: 1,
+                latitude: f.pos.lat.to_degrees(),
+                longitude: f.pos.lon.to_degrees(),
+                altitude: f.pos.h,
+                position_covariance: cov_enu,
+                position_covariance_type: 2,
+            };
             bag.write(gnss_conn, stamp(f.t), &msg.serialize())?;
             fi += 1;
         }
@@ -82,7 +93,15 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
                 let t_cam = motion.start() + frames as f64 / rate;
                 let data = c.image(motion.as_ref(), t_cam);
                 let (w, h) = (c.camera.width, c.camera.height);
-                let msg = Image { header: Header { seq: frames as u32, stamp: stamp(t_cam), frame_id: "cam0".into() }, height: h, width: w, encoding: "mono8".into(), is_bigendian: 0, step: w, data };
+                let msg = Image {
+                    header: Header { seq: frames as u32, stamp: stamp(t_cam), frame_id: "cam0".into() },
+                    height: h,
+                    width: w,
+                    encoding: "mono8".into(),
+                    is_bigendian: 0,
+                    step: w,
+                    data,
+                };
                 bag.write(conn, stamp(t_cam), &msg.serialize())?;
                 frames += 1;
             }
@@ -106,8 +125,16 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
     bag.finish()?;
     gt.flush().map_err(|e| e.to_string())?;
     biases.flush().map_err(|e| e.to_string())?;
-    std::fs::write(out.join("config.yaml"), estimator_config(s, &profile, &Calibration::measured(s, seed))).map_err(|e| format!("cannot write config.yaml: {e}"))?;
-    Ok(SimReport { images: frames, imu_messages: n + 1, gnss_messages: fi, outliers: fixes[..fi].iter().filter(|f| f.1).count(), duration: n as f64 * dt, distance })
+    std::fs::write(out.join("config.yaml"), estimator_config(s, &profile, &Calibration::measured(s, seed)))
+        .map_err(|e| format!("cannot write config.yaml: {e}"))?;
+    Ok(SimReport {
+        images: frames,
+        imu_messages: n + 1,
+        gnss_messages: fi,
+        outliers: fixes[..fi].iter().filter(|f| f.1).count(),
+        duration: n as f64 * dt,
+        distance,
+    })
 }
 
 /// Sensor clock: sequences start at 1000 s so that no stamp is near zero.
@@ -135,7 +162,8 @@ impl Calibration {
         let lever = Vec3::from(s.lever_arm) + noise.gauss3(err.lever_arm_m);
         let (q_b_c, t_b_c) = match &s.camera {
             Some(c) => {
-                let q = crate::geometry::quat_from_xyzw(&c.q_b_c) * crate::geometry::Quat::from_scaled_axis(noise.gauss3(err.extrinsic_deg.to_radians()));
+                let q = crate::geometry::quat_from_xyzw(&c.q_b_c)
+                    * crate::geometry::Quat::from_scaled_axis(noise.gauss3(err.extrinsic_deg.to_radians()));
                 let t = Vec3::from(c.t_b_c) + noise.gauss3(err.extrinsic_m);
                 ([q.i, q.j, q.k, q.w], [t.x, t.y, t.z])
             }
@@ -146,7 +174,8 @@ impl Calibration {
         let (intrinsic, distortion) = match &s.camera {
             Some(c) => {
                 let k: Vec<f64> = c.intrinsic.iter().map(|v| v + noise.gauss() * err.intrinsic_px).collect();
-                let d: Vec<f64> = c.distortion.iter().enumerate().map(|(i, v)| if i < 2 { v + noise.gauss() * err.distortion } else { *v }).collect();
+                let d: Vec<f64> =
+                    c.distortion.iter().enumerate().map(|(i, v)| if i < 2 { v + noise.gauss() * err.distortion } else { *v }).collect();
                 (k, d)
             }
             None => (Vec::new(), Vec::new()),
@@ -209,7 +238,11 @@ fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile, calib:
             let rate = s.imu_rate_hz.sqrt();
             let gyro = 3.0 * p.arw.to_radians() / 60.0 * rate;
             let accel = 3.0 * p.vrw / 60.0 * rate;
-            format!("  zupt_gyro_std: {:.4}\n  zupt_accel_std: {:.4}\n  yaw_std_deg: 1.0\n  min_distance: 0.5\n", gyro.max(0.002), accel.max(0.1))
+            format!(
+                "  zupt_gyro_std: {:.4}\n  zupt_accel_std: {:.4}\n  yaw_std_deg: 1.0\n  min_distance: 0.5\n",
+                gyro.max(0.002),
+                accel.max(0.1)
+            )
         } else {
             String::new()
         },

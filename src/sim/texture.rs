@@ -29,7 +29,10 @@ impl Texture {
                     let (x0, y0) = (fx.floor() as usize % octave, fy.floor() as usize % octave);
                     let (x1, y1) = ((x0 + 1) % octave, (y0 + 1) % octave);
                     let (ax, ay) = (fx.fract(), fy.fract());
-                    let v = g[y0 * octave + x0] * (1.0 - ax) * (1.0 - ay) + g[y0 * octave + x1] * ax * (1.0 - ay) + g[y1 * octave + x0] * (1.0 - ax) * ay + g[y1 * octave + x1] * ax * ay;
+                    let v = g[y0 * octave + x0] * (1.0 - ax) * (1.0 - ay)
+                        + g[y0 * octave + x1] * ax * (1.0 - ay)
+                        + g[y1 * octave + x0] * (1.0 - ax) * ay
+                        + g[y1 * octave + x1] * ax * ay;
                     data[y * size + x] += amp * v;
                 }
             }
@@ -39,7 +42,9 @@ impl Texture {
 
     /// Mixes another texture in (tiled), weight `w` of `other`.
     pub fn mix(&self, other: &Texture, w: f32) -> Self {
-        let data = (0..self.w * self.h).map(|i| (1.0 - w) * self.data[i] + w * other.data[(i / self.w % other.h) * other.w + (i % self.w) % other.w]).collect();
+        let data = (0..self.w * self.h)
+            .map(|i| (1.0 - w) * self.data[i] + w * other.data[(i / self.w % other.h) * other.w + (i % self.w) % other.w])
+            .collect();
         Self { w: self.w, h: self.h, data }
     }
 

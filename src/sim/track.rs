@@ -80,7 +80,10 @@ pub fn motion(track: &Track) -> Result<Box<dyn Motion>, String> {
             let att: Vec<Quat> = samples.iter().map(|s| q_r * s.2).collect();
             // The cumulative spline at t follows the sample one knot later: start one knot early.
             let start = samples[0].0 - t0 - dt;
-            Ok(Box::new(FreeBody { path: CubicBSpline::new(start, dt, pos).ok_or("track too short")?, attitude: So3Spline::new(start, dt, att).ok_or("track too short")? }))
+            Ok(Box::new(FreeBody {
+                path: CubicBSpline::new(start, dt, pos).ok_or("track too short")?,
+                attitude: So3Spline::new(start, dt, att).ok_or("track too short")?,
+            }))
         }
         TrackFormat::I2navGnss => {
             let mut an = Anomalies::quiet();

@@ -102,7 +102,17 @@ impl World {
         let nt = textures.len().max(1);
         let mut quads = Vec::new();
         let mut add = |p0: Vec3, du: Vec3, dv: Vec3, n: &mut Noise| {
-            quads.push(Quad { p0, du, dv, texture: (n.uniform(0.0, nt as f64) as usize).min(nt - 1), scale: 150.0, offset: (n.uniform(0.0, 500.0), n.uniform(0.0, 500.0)), gain: n.uniform(0.7, 1.1) as f32, velocity: Vec3::zeros(), t_ref: 0.0 });
+            quads.push(Quad {
+                p0,
+                du,
+                dv,
+                texture: (n.uniform(0.0, nt as f64) as usize).min(nt - 1),
+                scale: 150.0,
+                offset: (n.uniform(0.0, 500.0), n.uniform(0.0, 500.0)),
+                gain: n.uniform(0.7, 1.1) as f32,
+                velocity: Vec3::zeros(),
+                t_ref: 0.0,
+            });
         };
         let (x, y, z) = (Vec3::new(d.x, 0.0, 0.0), Vec3::new(0.0, d.y, 0.0), Vec3::new(0.0, 0.0, d.z));
         // Tiles of at most 3 m so that a texture does not stretch over a whole wall.
@@ -128,7 +138,11 @@ impl World {
         while t <= motion.end() {
             let (p, v, _, _) = motion.state(t);
             if last.map(|l| (p - l).xy().norm() >= 5.0).unwrap_or(true) {
-                let dir = if v.xy().norm() > 0.1 { Vec3::new(v.x, v.y, 0.0).normalize() } else { samples.last().map(|s: &(Vec3, Vec3, f64)| s.1).unwrap_or_else(Vec3::x) };
+                let dir = if v.xy().norm() > 0.1 {
+                    Vec3::new(v.x, v.y, 0.0).normalize()
+                } else {
+                    samples.last().map(|s: &(Vec3, Vec3, f64)| s.1).unwrap_or_else(Vec3::x)
+                };
                 samples.push((p, dir, t));
                 last = Some(p);
             }
@@ -140,17 +154,47 @@ impl World {
             // Ground: a 12 m wide, 6 m long tile (overlapping the next) under the path.
             // Alternate tiles sit a millimetre apart in height so that overlaps do not flicker.
             let lift = Vec3::new(0.0, 0.0, -0.001 * (i % 2) as f64);
-            quads.push(Quad { p0: ground + lift - side * 6.0 - dir * 0.5, du: dir * 6.0, dv: side * 12.0, texture: tex(&mut n), scale: 200.0, offset: (n.uniform(0.0, 500.0), n.uniform(0.0, 500.0)), gain: 0.8, velocity: Vec3::zeros(), t_ref: 0.0 });
+            quads.push(Quad {
+                p0: ground + lift - side * 6.0 - dir * 0.5,
+                du: dir * 6.0,
+                dv: side * 12.0,
+                texture: tex(&mut n),
+                scale: 200.0,
+                offset: (n.uniform(0.0, 500.0), n.uniform(0.0, 500.0)),
+                gain: 0.8,
+                velocity: Vec3::zeros(),
+                t_ref: 0.0,
+            });
             for s in [-1.0, 1.0] {
                 let off = n.uniform(style.facade_offset.0, style.facade_offset.1);
                 let height = n.uniform(style.facade_height.0, style.facade_height.1);
                 let base = ground + side * (s * off);
-                quads.push(Quad { p0: base, du: dir * 5.5, dv: Vec3::new(0.0, 0.0, -height), texture: tex(&mut n), scale: 120.0, offset: (n.uniform(0.0, 500.0), n.uniform(0.0, 500.0)), gain: n.uniform(0.7, 1.2) as f32, velocity: Vec3::zeros(), t_ref: 0.0 });
+                quads.push(Quad {
+                    p0: base,
+                    du: dir * 5.5,
+                    dv: Vec3::new(0.0, 0.0, -height),
+                    texture: tex(&mut n),
+                    scale: 120.0,
+                    offset: (n.uniform(0.0, 500.0), n.uniform(0.0, 500.0)),
+                    gain: n.uniform(0.7, 1.2) as f32,
+                    velocity: Vec3::zeros(),
+                    t_ref: 0.0,
+                });
             }
             if n.chance(style.poles * 5.0 / 100.0) {
                 let s = if n.chance(0.5) { 1.0 } else { -1.0 };
                 let base = ground + side * (s * n.uniform(3.5, 6.0)) + dir * n.uniform(0.0, 5.0);
-                quads.push(Quad { p0: base - side * 0.15, du: side * 0.3, dv: Vec3::new(0.0, 0.0, -n.uniform(3.0, 6.0)), texture: tex(&mut n), scale: 200.0, offset: (n.uniform(0.0, 500.0), 0.0), gain: 0.6, velocity: Vec3::zeros(), t_ref: 0.0 });
+                quads.push(Quad {
+                    p0: base - side * 0.15,
+                    du: side * 0.3,
+                    dv: Vec3::new(0.0, 0.0, -n.uniform(3.0, 6.0)),
+                    texture: tex(&mut n),
+                    scale: 200.0,
+                    offset: (n.uniform(0.0, 500.0), 0.0),
+                    gain: 0.6,
+                    velocity: Vec3::zeros(),
+                    t_ref: 0.0,
+                });
             }
             if i % 2 == 0 && n.chance(style.movers * 10.0 / 100.0) {
                 // A box car: front and side faces, driving along the road in either direction.
@@ -162,7 +206,17 @@ impl World {
                 let (t0, g) = (tex(&mut n), n.uniform(0.4, 1.3) as f32);
                 let up = Vec3::new(0.0, 0.0, -hgt);
                 for (p0, du) in [(base, dir * len), (base + side * wid, dir * len), (base, side * wid), (base + dir * len, side * wid)] {
-                    quads.push(Quad { p0, du, dv: up, texture: t0, scale: 150.0, offset: (n.uniform(0.0, 500.0), 0.0), gain: g, velocity: v, t_ref: *ts });
+                    quads.push(Quad {
+                        p0,
+                        du,
+                        dv: up,
+                        texture: t0,
+                        scale: 150.0,
+                        offset: (n.uniform(0.0, 500.0), 0.0),
+                        gain: g,
+                        velocity: v,
+                        t_ref: *ts,
+                    });
                 }
             }
         }

@@ -32,13 +32,7 @@ pub(crate) mod ffi {
 
     extern "Rust" {
         type RustCost;
-        fn evaluate(
-            self: &RustCost,
-            params: &[f64],
-            residuals: &mut [f64],
-            jacobians: &mut [f64],
-            wanted: &[u8],
-        ) -> bool;
+        fn evaluate(self: &RustCost, params: &[f64], residuals: &mut [f64], jacobians: &mut [f64], wanted: &[u8]) -> bool;
         fn pose_plus(x: &[f64], delta: &[f64], out: &mut [f64]) -> bool;
         fn pose_minus(y: &[f64], x: &[f64], out: &mut [f64]) -> bool;
     }
@@ -49,12 +43,7 @@ pub(crate) mod ffi {
         fn new_problem() -> UniquePtr<Problem>;
         /// # Safety
         /// `values` must point to `size` doubles that outlive the problem and do not move.
-        unsafe fn add_parameter_block(
-            self: Pin<&mut Problem>,
-            values: *mut f64,
-            size: i32,
-            manifold: i32,
-        ) -> i32;
+        unsafe fn add_parameter_block(self: Pin<&mut Problem>, values: *mut f64, size: i32, manifold: i32) -> i32;
         fn set_constant(self: Pin<&mut Problem>, block: i32);
         fn add_residual_block(
             self: Pin<&mut Problem>,

@@ -63,23 +63,12 @@ pub fn linearize(f: &dyn Factor, params: &[&[f64]]) -> Option<Linearization> {
     if !ok {
         return None;
     }
-    let jacobians = f
-        .blocks()
-        .iter()
-        .zip(&bufs)
-        .map(|(b, buf)| DMatrix::from_row_slice(n, b.tangent(), buf))
-        .collect();
+    let jacobians = f.blocks().iter().zip(&bufs).map(|(b, buf)| DMatrix::from_row_slice(n, b.tangent(), buf)).collect();
     Some(Linearization { residuals: DVector::from_vec(r), jacobians })
 }
 
 /// Writes a fixed-size block into a row-major Jacobian with `cols` columns.
-pub fn put<const R: usize, const C: usize>(
-    jac: &mut [f64],
-    cols: usize,
-    row: usize,
-    col: usize,
-    m: &nalgebra::SMatrix<f64, R, C>,
-) {
+pub fn put<const R: usize, const C: usize>(jac: &mut [f64], cols: usize, row: usize, col: usize, m: &nalgebra::SMatrix<f64, R, C>) {
     for r in 0..R {
         for c in 0..C {
             jac[(row + r) * cols + col + c] = m[(r, c)];

@@ -72,9 +72,7 @@ impl Problem {
         let manifold = if kind == BlockKind::Pose { 1 } else { 0 };
         // SAFETY: the boxed slice is kept in `self.values` for the problem's lifetime and never
         // reallocated; Ceres only touches it during `solve` and `evaluate_residual`, which borrow self.
-        let id = unsafe {
-            self.inner.pin_mut().add_parameter_block(values.as_mut_ptr(), kind.ambient() as i32, manifold)
-        };
+        let id = unsafe { self.inner.pin_mut().add_parameter_block(values.as_mut_ptr(), kind.ambient() as i32, manifold) };
         debug_assert_eq!(id as usize, self.values.len());
         self.values.push(values);
         self.kinds.push(kind);

@@ -27,7 +27,11 @@ impl Camera {
     /// From IC-GVINS `cam0` fields: intrinsic [fx fy cx cy], distortion [k1 k2 p1 p2 (k3)].
     pub fn pinhole_radtan(resolution: [u32; 2], intrinsic: &[f64], distortion: &[f64]) -> Result<Self, String> {
         if intrinsic.len() < 4 || !(4..=5).contains(&distortion.len()) {
-            return Err(format!("camera needs 4 intrinsics and 4 or 5 distortion coefficients, got {} and {}", intrinsic.len(), distortion.len()));
+            return Err(format!(
+                "camera needs 4 intrinsics and 4 or 5 distortion coefficients, got {} and {}",
+                intrinsic.len(),
+                distortion.len()
+            ));
         }
         let k3 = distortion.get(4).copied().unwrap_or(0.0);
         Ok(Self {
@@ -125,7 +129,8 @@ mod tests {
     use super::*;
 
     fn euroc() -> Camera {
-        Camera::pinhole_radtan([752, 480], &[458.654, 457.296, 367.215, 248.375], &[-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]).unwrap()
+        Camera::pinhole_radtan([752, 480], &[458.654, 457.296, 367.215, 248.375], &[-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05])
+            .unwrap()
     }
 
     #[test]

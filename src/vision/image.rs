@@ -13,9 +13,15 @@ pub struct GrayImage {
 #[derive(Clone, Debug, PartialEq)]
 pub enum ImageError {
     Empty,
-    WrongSize { got: (usize, usize), expected: (usize, usize) },
+    WrongSize {
+        got: (usize, usize),
+        expected: (usize, usize),
+    },
     /// Nearly uniform (lens cap, dark tunnel, over-exposed): nothing can be tracked.
-    Blank { mean: f64, std: f64 },
+    Blank {
+        mean: f64,
+        std: f64,
+    },
     Unsupported(String),
     Corrupt(String),
 }
@@ -24,9 +30,13 @@ impl fmt::Display for ImageError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             ImageError::Empty => write!(f, "empty image"),
-            ImageError::WrongSize { got, expected } => write!(f, "image is {}x{}, the camera is {}x{}", got.0, got.1, expected.0, expected.1),
+            ImageError::WrongSize { got, expected } => {
+                write!(f, "image is {}x{}, the camera is {}x{}", got.0, got.1, expected.0, expected.1)
+            }
             ImageError::Blank { mean, std } => write!(f, "image is blank (mean {mean:.1}, std {std:.2} grey levels)"),
-            ImageError::Unsupported(e) => write!(f, "unsupported image encoding `{e}` (mono8, mono16, bgr8, rgb8, bgra8, rgba8, bayer_*8 and JPEG/PNG are)"),
+            ImageError::Unsupported(e) => {
+                write!(f, "unsupported image encoding `{e}` (mono8, mono16, bgr8, rgb8, bgra8, rgba8, bayer_*8 and JPEG/PNG are)")
+            }
             ImageError::Corrupt(e) => write!(f, "corrupt image: {e}"),
         }
     }

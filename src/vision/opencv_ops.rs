@@ -64,7 +64,16 @@ impl OpenCvOps {
         // Input not reused: level 0 is a bordered copy, so the pyramid outlives the borrowed image.
         // With its derivatives: every frame is the previous image of two passes (its own backward
         // one, the next frame's forward one), which would each compute them again.
-        video::build_optical_flow_pyramid(image, &mut pyramid, Size::new(self.window, self.window), self.levels, true, core::BORDER_REFLECT_101, core::BORDER_CONSTANT, false)?;
+        video::build_optical_flow_pyramid(
+            image,
+            &mut pyramid,
+            Size::new(self.window, self.window),
+            self.levels,
+            true,
+            core::BORDER_REFLECT_101,
+            core::BORDER_CONSTANT,
+            false,
+        )?;
         Ok(Prepared { pyramid })
     }
 
@@ -90,7 +99,15 @@ impl OpenCvOps {
         }
         let r = min_distance.round().max(1.0) as i32;
         for p in occupied {
-            imgproc::circle(&mut mask, core::Point::new(p.x.round() as i32, p.y.round() as i32), r, Scalar::all(0.0), -1, imgproc::LINE_8, 0)?;
+            imgproc::circle(
+                &mut mask,
+                core::Point::new(p.x.round() as i32, p.y.round() as i32),
+                r,
+                Scalar::all(0.0),
+                -1,
+                imgproc::LINE_8,
+                0,
+            )?;
         }
         Ok(mask)
     }
@@ -101,8 +118,24 @@ impl OpenCvOps {
         let mut status = Vector::<u8>::new();
         let mut err = Vector::<f32>::new();
         let criteria = TermCriteria::new(core::TermCriteria_COUNT + core::TermCriteria_EPS, 30, 0.01)?;
-        video::calc_optical_flow_pyr_lk(&prev.pyramid, &cur.pyramid, &prev_pts, &mut next, &mut status, &mut err, Size::new(self.window, self.window), self.levels, criteria, video::OPTFLOW_USE_INITIAL_FLOW, 1e-4)?;
-        Ok(next.iter().zip(status.iter()).map(|(p, s)| (s == 1 && p.x.is_finite() && p.y.is_finite()).then(|| Vec2::new(p.x as f64, p.y as f64))).collect())
+        video::calc_optical_flow_pyr_lk(
+            &prev.pyramid,
+            &cur.pyramid,
+            &prev_pts,
+            &mut next,
+            &mut status,
+            &mut err,
+            Size::new(self.window, self.window),
+            self.levels,
+            criteria,
+            video::OPTFLOW_USE_INITIAL_FLOW,
+            1e-4,
+        )?;
+        Ok(next
+            .iter()
+            .zip(status.iter())
+            .map(|(p, s)| (s == 1 && p.x.is_finite() && p.y.is_finite()).then(|| Vec2::new(p.x as f64, p.y as f64)))
+            .collect())
     }
 
     fn fundamental_cv(&self, a: &[Vec2], b: &[Vec2], threshold: f64) -> opencv::Result<Option<Vec<bool>>> {

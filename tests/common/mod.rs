@@ -99,11 +99,27 @@ impl RosMaster {
         use std::process::{Command, Stdio};
         let home = std::env::temp_dir().join(format!("icgvins-ros-{}-{port}", std::process::id()));
         let _ = std::fs::create_dir_all(&home);
-        let env = vec![("ROS_MASTER_URI".to_string(), format!("http://127.0.0.1:{port}")), ("ROS_HOME".to_string(), home.display().to_string()), ("ROS_IP".to_string(), "127.0.0.1".to_string())];
-        let core = Command::new("roscore").args(["-p", &port.to_string()]).envs(env.clone()).stdout(Stdio::null()).stderr(Stdio::null()).spawn().expect("roscore starts");
+        let env = vec![
+            ("ROS_MASTER_URI".to_string(), format!("http://127.0.0.1:{port}")),
+            ("ROS_HOME".to_string(), home.display().to_string()),
+            ("ROS_IP".to_string(), "127.0.0.1".to_string()),
+        ];
+        let core = Command::new("roscore")
+            .args(["-p", &port.to_string()])
+            .envs(env.clone())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("roscore starts");
         let up = (0..100).any(|_| {
             std::thread::sleep(std::time::Duration::from_millis(100));
-            Command::new("rostopic").arg("list").envs(env.clone()).stdin(Stdio::null()).output().map(|o| o.status.success()).unwrap_or(false)
+            Command::new("rostopic")
+                .arg("list")
+                .envs(env.clone())
+                .stdin(Stdio::null())
+                .output()
+                .map(|o| o.status.success())
+                .unwrap_or(false)
         });
         let m = RosMaster { core, home, env };
         assert!(up, "roscore did not come up on port {port}");

@@ -71,7 +71,17 @@ impl ReprojectionFactor {
         let p_bj = q_j.inverse() * (p_w - p_j);
         let p_cj = q_bc.inverse() * (p_bj - t_bc);
         let r_bc = q_bc.to_rotation_matrix().into_inner();
-        Chain { r_i: q_i.to_rotation_matrix().into_inner(), r_j: q_j.to_rotation_matrix().into_inner(), r_bc, xi, p_ci, p_bi, p_bj, p_cj, rho }
+        Chain {
+            r_i: q_i.to_rotation_matrix().into_inner(),
+            r_j: q_j.to_rotation_matrix().into_inner(),
+            r_bc,
+            xi,
+            p_ci,
+            p_bi,
+            p_bj,
+            p_cj,
+            rho,
+        }
     }
 }
 
@@ -159,7 +169,11 @@ mod tests {
     fn jacobians_match_central_differences() {
         let mut rng = rand::rngs::StdRng::seed_from_u64(11);
         for _ in 0..30 {
-            let obs = |rng: &mut rand::rngs::StdRng| FeatureObs { uv: Vec2::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.4..0.4)), velocity: Vec2::new(rng.gen_range(-0.5..0.5), rng.gen_range(-0.5..0.5)), td: rng.gen_range(-0.01..0.01) };
+            let obs = |rng: &mut rand::rngs::StdRng| FeatureObs {
+                uv: Vec2::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.4..0.4)),
+                velocity: Vec2::new(rng.gen_range(-0.5..0.5), rng.gen_range(-0.5..0.5)),
+                td: rng.gen_range(-0.01..0.01),
+            };
             let f = ReprojectionFactor::new(obs(&mut rng), obs(&mut rng), 800.0, 1.5);
             let xi = pose(&rvec(&mut rng, 20.0), &quat(&mut rng));
             let xj = pose(&rvec(&mut rng, 20.0), &quat(&mut rng));
@@ -182,7 +196,12 @@ mod tests {
         let p_w = q_i * (q_bc * (Vec3::new(uv_i.x, uv_i.y, 1.0) * depth) + t_bc) + p_i;
         let p_cj = q_bc.inverse() * (q_j.inverse() * (p_w - p_j) - t_bc);
         let uv_j = Vec2::new(p_cj.x / p_cj.z, p_cj.y / p_cj.z);
-        let f = ReprojectionFactor::new(FeatureObs { uv: uv_i, velocity: Vec2::zeros(), td: 0.0 }, FeatureObs { uv: uv_j, velocity: Vec2::zeros(), td: 0.0 }, 800.0, 1.5);
+        let f = ReprojectionFactor::new(
+            FeatureObs { uv: uv_i, velocity: Vec2::zeros(), td: 0.0 },
+            FeatureObs { uv: uv_j, velocity: Vec2::zeros(), td: 0.0 },
+            800.0,
+            1.5,
+        );
         let (xi, xj, ex) = (pose(&p_i, &q_i), pose(&p_j, &q_j), pose(&t_bc, &q_bc));
         let mut r = [0.0; 2];
         assert!(f.evaluate(&[&xi, &xj, &ex, &[1.0 / depth], &[0.0]], &mut r, &mut [None, None, None, None, None]));

@@ -131,7 +131,9 @@ pub fn stream(path: &Path, topics: &[&str], mut f: impl FnMut(BagMessage) -> boo
                     conns.insert(id, (String::from_utf8_lossy(topic).into_owned(), ty));
                 }
                 Some(OP_MESSAGE_DATA) => {
-                    let (Some(id), Some(t)) = (u32_of(rh.get(&b"conn"[..])), rh.get(&b"time"[..]).filter(|t| t.len() == 8)) else { continue };
+                    let (Some(id), Some(t)) = (u32_of(rh.get(&b"conn"[..])), rh.get(&b"time"[..]).filter(|t| t.len() == 8)) else {
+                        continue;
+                    };
                     let Some((topic, ty)) = conns.get(&id) else { continue };
                     if topics.is_empty() || topics.contains(&topic.as_str()) {
                         let sec = u32::from_le_bytes([t[0], t[1], t[2], t[3]]) as f64;

@@ -64,7 +64,16 @@ impl BagWriter {
     pub fn create(path: &Path) -> Result<Self, String> {
         let name = path.display().to_string();
         let file = File::create(path).map_err(|e| format!("cannot create bag {name}: {e}"))?;
-        let mut w = Self { out: BufWriter::new(file), pos: 0, conns: Vec::new(), chunk: Vec::new(), index: BTreeMap::new(), conn_in_chunk: Vec::new(), chunk_times: None, infos: Vec::new() };
+        let mut w = Self {
+            out: BufWriter::new(file),
+            pos: 0,
+            conns: Vec::new(),
+            chunk: Vec::new(),
+            index: BTreeMap::new(),
+            conn_in_chunk: Vec::new(),
+            chunk_times: None,
+            infos: Vec::new(),
+        };
         let head = w.bag_header(0, 0, 0);
         w.emit(MAGIC)?;
         w.emit(&head)?;

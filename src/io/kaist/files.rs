@@ -57,7 +57,12 @@ pub struct CameraInfo {
 
 /// Calls `f` with the comma-separated fields of every non-empty line; a line `f` rejects is counted
 /// as `kind` with the reason it gives.
-fn for_each_line(path: &Path, kind: &'static str, anomalies: &mut Anomalies, mut f: impl FnMut(&[&str]) -> Result<(), String>) -> Result<usize, String> {
+fn for_each_line(
+    path: &Path,
+    kind: &'static str,
+    anomalies: &mut Anomalies,
+    mut f: impl FnMut(&[&str]) -> Result<(), String>,
+) -> Result<usize, String> {
     let reader = crate::io::text::open(path)?;
     let mut rows = 0;
     for (no, line) in reader.lines().enumerate() {
@@ -111,7 +116,10 @@ pub fn read_xsens(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<XsensSam
     })?;
     if out.is_empty() {
         return Err(if orientation_only > 0 {
-            format!("{}: only orientation rows (the dataset's early 8-field format); raw gyro and accelerometer data are needed", path.display())
+            format!(
+                "{}: only orientation rows (the dataset's early 8-field format); raw gyro and accelerometer data are needed",
+                path.display()
+            )
         } else {
             format!("{}: no IMU rows", path.display())
         });
@@ -127,7 +135,15 @@ pub fn read_vrs(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<VrsFix>, S
         }
         let t = stamp(f)?;
         let v = numbers(f, &[1, 2, 3, 4, 5, 6, 9, 10, 11])?;
-        out.push(VrsFix { t, lat_deg: v[0], lon_deg: v[1], utm: (v[2], v[3]), altitude: v[4], fix_state: v[5] as i64, std: Vec3::new(v[6], v[7], v[8]) });
+        out.push(VrsFix {
+            t,
+            lat_deg: v[0],
+            lon_deg: v[1],
+            utm: (v[2], v[3]),
+            altitude: v[4],
+            fix_state: v[5] as i64,
+            std: Vec3::new(v[6], v[7], v[8]),
+        });
         Ok(())
     })?;
     Ok(out)
@@ -188,10 +204,16 @@ pub fn read_camera_info(path: &Path) -> Result<CameraInfo, String> {
     let y: serde_yaml::Value = serde_yaml::from_str(&body).map_err(|e| format!("{}: {e}", path.display()))?;
     let num = |v: &serde_yaml::Value| v.as_f64().or_else(|| v.as_i64().map(|i| i as f64));
     let list = |key: &str| -> Result<Vec<f64>, String> {
-        let data = y.get(key).and_then(|m| m.get("data")).and_then(|d| d.as_sequence()).ok_or_else(|| format!("{}: no `{key}.data`", path.display()))?;
+        let data = y
+            .get(key)
+            .and_then(|m| m.get("data"))
+            .and_then(|d| d.as_sequence())
+            .ok_or_else(|| format!("{}: no `{key}.data`", path.display()))?;
         data.iter().map(|v| num(v).ok_or_else(|| format!("{}: `{key}.data` holds a non-number", path.display()))).collect()
     };
-    let size = |key: &str| y.get(key).and_then(num).filter(|v| *v >= 1.0).map(|v| v as u32).ok_or_else(|| format!("{}: no `{key}`", path.display()));
+    let size = |key: &str| {
+        y.get(key).and_then(num).filter(|v| *v >= 1.0).map(|v| v as u32).ok_or_else(|| format!("{}: no `{key}`", path.display()))
+    };
     let k = list("camera_matrix")?;
     let d = list("distortion_coefficients")?;
     if k.len() != 9 || !(4..=5).contains(&d.len()) {

@@ -62,7 +62,11 @@ mod tests {
 
     fn frames() -> KaistFrames {
         let origin = Geodetic::from_degrees(37.40, 127.10, 60.0);
-        KaistFrames { imu: Extrinsic { r: Mat3::identity(), t: Vec3::new(-0.07, 0.0, 1.7) }, zone: UtmZone::of(37.40, 127.10), world: LocalFrame::new(origin) }
+        KaistFrames {
+            imu: Extrinsic { r: Mat3::identity(), t: Vec3::new(-0.07, 0.0, 1.7) },
+            zone: UtmZone::of(37.40, 127.10),
+            world: LocalFrame::new(origin),
+        }
     }
 
     #[test]

@@ -56,14 +56,28 @@ pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String
     let inside = |t: f64| t >= t0 && t <= t1;
 
     // The world origin: the first usable fix in the span (fix state 0 has no position).
-    let fixes: Vec<&files::VrsFix> = vrs.iter().filter(|f| inside(f.t)).filter(|f| f.fix_state != 0 || { anomalies.record("kaist_gnss_no_fix", || format!("VRS row at t={} has no fix; skipped", f.t)); false }).collect();
-    let first = fixes.first().ok_or_else(|| format!("{}: no GPS fix between t={t0:.3} and t={t1:.3}", root.join("sensor_data/vrs_gps.csv").display()))?;
+    let fixes: Vec<&files::VrsFix> = vrs
+        .iter()
+        .filter(|f| inside(f.t))
+        .filter(|f| {
+            f.fix_state != 0 || {
+                anomalies.record("kaist_gnss_no_fix", || format!("VRS row at t={} has no fix; skipped", f.t));
+                false
+            }
+        })
+        .collect();
+    let first = fixes
+        .first()
+        .ok_or_else(|| format!("{}: no GPS fix between t={t0:.3} and t={t1:.3}", root.join("sensor_data/vrs_gps.csv").display()))?;
     let origin = Geodetic::from_degrees(first.lat_deg, first.lon_deg, first.altitude);
     let zone = UtmZone::of(first.lat_deg, first.lon_deg);
     let (e, n) = to_utm(origin.lat, origin.lon, zone);
     // The file's own UTM columns are on the grid the truth uses: they must agree with this zone.
     if ((e - first.utm.0).powi(2) + (n - first.utm.1).powi(2)).sqrt() > 1.0 {
-        return Err(format!("the VRS UTM columns ({:.1}, {:.1}) are not zone {}'s ({e:.1}, {n:.1}) for lat {} lon {}; cannot place global_pose.csv", first.utm.0, first.utm.1, zone.number, first.lat_deg, first.lon_deg));
+        return Err(format!(
+            "the VRS UTM columns ({:.1}, {:.1}) are not zone {}'s ({e:.1}, {n:.1}) for lat {} lon {}; cannot place global_pose.csv",
+            first.utm.0, first.utm.1, zone.number, first.lat_deg, first.lon_deg
+        ));
     }
     let frames = KaistFrames { imu: imu_ext, zone, world: LocalFrame::new(origin) };
     let lever = lever_or_zero(root, &frames)?;
@@ -109,7 +123,16 @@ pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String
                 let cov = [f.std.y.powi(2), 0.0, 0.0, 0.0, f.std.x.powi(2), 0.0, 0.0, 0.0, f.std.z.powi(2)];
                 // 4 RTK fixed and 5 float are ground-based augmentation; the rest plain fixes.
                 let status = if matches!(f.fix_state, 4 | 5) { 2 } else { 0 };
-                let msg = NavSatFix { header: Header { seq: n_fix as u32, stamp: f.t, frame_id: "gnss".into() }, status, service: 1, latitude: f.lat_deg, longitude: f.lon_deg, altitude: f.altitude, position_covariance: cov, position_covariance_type: 2 };
+                let msg = NavSatFix {
+                    header: Header { seq: n_fix as u32, stamp: f.t, frame_id: "gnss".into() },
+                    status,
+                    service: 1,
+                    latitude: f.lat_deg,
+                    longitude: f.lon_deg,
+                    altitude: f.altitude,
+                    position_covariance: cov,
+                    position_covariance_type: 2,
+                };
                 bag.write(gnss_conn, f.t, &msg.serialize())?;
                 n_fix += 1;
             }
@@ -120,7 +143,15 @@ pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String
                 match read_left_image(&path, c.info.resolution) {
                     Ok(data) => {
                         let [w, h] = c.info.resolution;
-                        let msg = Image { header: Header { seq: n_img as u32, stamp: *ts, frame_id: "cam0".into() }, height: h, width: w, encoding: "mono8".into(), is_bigendian: 0, step: w, data };
+                        let msg = Image {
+                            header: Header { seq: n_img as u32, stamp: *ts, frame_id: "cam0".into() },
+                            height: h,
+                            width: w,
+                            encoding: "mono8".into(),
+                            is_bigendian: 0,
+                            step: w,
+                            data,
+                        };
                         bag.write(conn, *ts, &msg.serialize())?;
                         n_img += 1;
                     }
@@ -133,7 +164,8 @@ pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String
 
     let gt_path = out.join("groundtruth.tum");
     let mut gt = std::io::BufWriter::new(std::fs::File::create(&gt_path).map_err(|e| format!("cannot create {}: {e}", gt_path.display()))?);
-    writeln!(gt, "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the first GPS fix), from global_pose.csv").map_err(|e| e.to_string())?;
+    writeln!(gt, "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the first GPS fix), from global_pose.csv")
+        .map_err(|e| e.to_string())?;
     let mut n_truth = 0;
     for v in truth_rows.iter().filter(|v| inside(v.t)) {
         let (p, q) = frames.body_pose(v);
