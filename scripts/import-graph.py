@@ -10,12 +10,18 @@ import re
 import sys
 
 # Lowest first. A module may use a module of its own layer or of one below.
+# The core at the bottom (geometry up to the estimator), the adapters and the drivers above it: `config`
+# builds the core's options, `io` converts file and message formats, `sim` writes sequences, `pipeline`
+# runs sessions, `ros` is the live node.
 LAYERS = [
-    ["geometry", "time", "error"],
-    ["geo", "anomaly", "measurements", "solver", "vision"],
-    ["imu", "io"],
-    ["frontend", "eval", "config"],
+    ["geometry", "time", "logging"],
+    ["geo", "anomaly", "solver", "vision"],
+    ["measurements"],
+    ["imu", "frontend"],
     ["estimator"],
+    ["config"],
+    ["io"],
+    ["eval"],
     ["sim"],
     ["pipeline"],
     ["ros"],

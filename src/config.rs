@@ -1,9 +1,42 @@
 //! The estimator configuration: YAML with named fields, the paper's defaults, and the IC-GVINS field
 //! names (`gvins.yaml`) accepted as they are, so an existing IC-GVINS config works. Unknown fields are
 //! rejected with a one-line error that names them.
+use crate::estimator::gnss_gate::GnssGateOptions;
+use crate::estimator::gnss_outliers::GnssTest;
+pub use crate::estimator::options::HeadingSource;
+use crate::estimator::options::{EstimatorOptions, InitOptions, VisualOptions};
+use crate::estimator::visual_map::VisualConfig;
+use crate::estimator::window::WindowConfig;
+use crate::frontend::FrontendOptions;
+use crate::geo::Geodetic;
+use crate::geometry::Vec3;
 use crate::imu::error_model::{IcGvinsImuModel, ImuErrorModel, KalibrImuModel};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+
+/// Chi-square threshold (2 dof, 95 %) for reprojection factors after the first step (IC-GVINS).
+const REPROJECTION_CHI2: f64 = 5.991;
+/// Observation and landmark culling thresholds of III.D.5, px.
+const MAX_OBS_ERR_PX: f64 = 4.5;
+const MAX_MEAN_ERR_PX: f64 = 1.5;
+
+/// What a run uses: camera, IMU and GNSS (gvins); GNSS only to initialize (vins); no camera (gins).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    Gvins,
+    Vins,
+    Gins,
+}
+
+impl Mode {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Mode::Gvins => "gvins",
+            Mode::Vins => "vins",
+            Mode::Gins => "gins",
+        }
+    }
+}
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -112,16 +145,6 @@ pub struct CameraConfig {
     pub t_b_c: [f64; 3],
     #[serde(default)]
     pub td_b_c: f64,
-}
-
-#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum HeadingSource {
-    /// Land vehicles: INS velocity against GNSS velocity once faster than `min_speed` (IC-GVINS).
-    Velocity,
-    /// Platforms that move sideways (MAV, handheld): 4-DoF alignment of INS and GNSS positions, done
-    /// when the yaw std falls below `yaw_std_deg` (seed 002, IV.C).
-    Alignment,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -291,25 +314,99 @@ impl Config {
     }
 
     /// The camera of `cam0`, or a one-line error.
-    pub fn camera(&self) -> Result<(crate::vision::Camera, crate::frontend::Extrinsic), String> {
+    pub fn camera(&self) -> Result<(crate::vision::Camera, crate::geometry::Extrinsic), String> {
         let c = self.cam0.as_ref().ok_or("the config has no `cam0` section (needed for vins and gvins modes)")?;
         let cam = crate::vision::Camera::pinhole_radtan(c.resolution, &c.intrinsic, &c.distortion).map_err(|e| format!("cam0: {e}"))?;
         let norm = c.q_b_c.iter().map(|x| x * x).sum::<f64>().sqrt();
         if !((norm - 1.0).abs() <= 1e-3) || !c.t_b_c.iter().all(|x| x.is_finite()) {
             return Err(format!("field `cam0.q_b_c` must be a unit quaternion [x y z w] (norm {norm:.4}) and `cam0.t_b_c` finite"));
         }
-        let ex = crate::frontend::Extrinsic { q_bc: crate::geometry::quat_from_xyzw(&c.q_b_c), t_bc: crate::geometry::Vec3::from(c.t_b_c) };
+        let ex = crate::geometry::Extrinsic { q_bc: crate::geometry::quat_from_xyzw(&c.q_b_c), t_bc: crate::geometry::Vec3::from(c.t_b_c) };
         Ok((cam, ex))
     }
 
-    pub fn tracking(&self) -> crate::frontend::TrackingParams {
-        crate::frontend::TrackingParams {
+    /// The front end's options (pixels, seconds, metres as configured).
+    pub fn frontend_options(&self) -> FrontendOptions {
+        FrontendOptions {
             max_features: self.track_max_features,
             keyframe_parallax: self.track_min_parallax,
             max_interval: self.track_max_interval,
             check_histogram: self.track_check_histogram,
             cfg: self.frontend.clone(),
         }
+    }
+
+    /// The initialization's options in SI units (deg/h, mGal and deg converted here).
+    pub fn init_options(&self) -> InitOptions {
+        let c = &self.init;
+        InitOptions {
+            heading: c.heading,
+            zupt_gyro_std: c.zupt_gyro_std,
+            zupt_accel_std: c.zupt_accel_std,
+            zupt_window_s: c.zupt_window,
+            min_speed: c.min_speed,
+            yaw_std_rad: c.yaw_std_deg.to_radians(),
+            min_distance_m: c.min_distance,
+            static_timeout_s: c.static_timeout,
+            gyro_bias_prior: c.gyro_bias_prior.to_radians() / 3600.0,
+            accel_bias_prior: c.accel_bias_prior * 1e-5,
+        }
+    }
+
+    /// The window's reprojection thresholds with the camera's focal length (px) and `cam0`'s
+    /// calibration uncertainty.
+    pub fn visual_map_config(&self, focal_px: f64) -> VisualConfig {
+        VisualConfig {
+            focal_px,
+            sigma_px: self.reprojection_error_std,
+            depth_range: (self.frontend.min_depth, self.frontend.max_depth),
+            strict_culling: self.strict_culling,
+            chi2: REPROJECTION_CHI2,
+            max_obs_err_px: MAX_OBS_ERR_PX,
+            max_mean_err_px: MAX_MEAN_ERR_PX,
+            huber: 1.0,
+            estimate_extrinsic: self.optimize_estimate_extrinsic,
+            estimate_td: self.optimize_estimate_td,
+            extrinsic_std: (self.calibration_std.extrinsic_m, self.calibration_std.extrinsic_deg.to_radians()),
+            td_std: self.calibration_std.td_s,
+        }
+    }
+
+    /// Everything the estimator needs for a run in `mode`; `live` for input at the data's pace.
+    pub fn estimator_options(&self, mode: Mode, live: bool) -> Result<EstimatorOptions, String> {
+        let lever_b = Vec3::from(self.antlever);
+        let visual = match mode {
+            Mode::Gins => None,
+            Mode::Gvins | Mode::Vins => {
+                let (camera, extrinsic) = self.camera()?;
+                let td_s = self.cam0.as_ref().map(|c| c.td_b_c).unwrap_or(0.0);
+                Some(VisualOptions { map: self.visual_map_config(camera.fx), extrinsic, td_s })
+            }
+        };
+        Ok(EstimatorOptions {
+            noise: self.imu_error_model(),
+            with_earth_rate: self.iswithearth,
+            lever_b,
+            window: WindowConfig {
+                size: self.optimize_windows_size,
+                lever_arm: lever_b,
+                iterations: self.optimize_num_iterations,
+                gnss_test: GnssTest { chi2: self.gnss.chi2 },
+            },
+            node_max_interval_s: self.node_max_interval,
+            gnss: GnssGateOptions {
+                max_std_m: self.gnssthreshold,
+                jump_m: self.gnss.jump_threshold,
+                jump_window_s: self.gnss.jump_window_s,
+                chi2: self.gnss.chi2,
+                use_until_s: self.isusegnssoutage.then_some(self.gnssoutagetime),
+            },
+            origin: self.origin.map(|o| Geodetic::from_degrees(o[0], o[1], o[2])),
+            init: self.init_options(),
+            visual,
+            gnss_after_init_s: (mode == Mode::Vins).then_some(self.initlength),
+            live,
+        })
     }
 
     pub fn imu_error_model(&self) -> ImuErrorModel {

@@ -1,9 +1,10 @@
 //! `icgvins`: the command line. Thin: every command calls into the library.
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use icgvins::config::Config;
+use icgvins::config::Mode;
 use icgvins::eval::{self, Alignment};
 use icgvins::pipeline::frontend_sim;
-use icgvins::pipeline::replay::{self, Mode};
+use icgvins::pipeline::replay;
 use icgvins::sim::scenario::Scenario;
 use icgvins::sim::sequence::write_sequence;
 use std::path::PathBuf;
@@ -14,6 +15,12 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
+    /// More log: debug messages too.
+    #[arg(short, long, global = true, conflicts_with = "quiet")]
+    verbose: bool,
+    /// Less log: warnings and errors only.
+    #[arg(short, long, global = true)]
+    quiet: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -37,120 +44,138 @@ enum AlignArg {
 #[derive(Subcommand)]
 enum Cmd {
     /// Run the estimator on recorded data and write trajectory.tum, keyframes.tum, gvins.nav, summary.json.
-    Run {
-        #[arg(long)]
-        config: PathBuf,
-        /// A ROS 1 bag with the config's topics (instead of --imu/--gnss).
-        #[arg(long, conflicts_with_all = ["imu", "gnss"], required_unless_present_all = ["imu", "gnss"])]
-        bag: Option<PathBuf>,
-        /// IMU file: EuRoC ASL data.csv (rates) or i2Nav text (increments).
-        #[arg(long, requires = "gnss")]
-        imu: Option<PathBuf>,
-        /// GNSS file: t lat lon h std_n std_e std_d.
-        #[arg(long, requires = "imu")]
-        gnss: Option<PathBuf>,
-        #[arg(long)]
-        out: PathBuf,
-        /// gvins (camera, IMU, GNSS), vins (GNSS only to initialize), gins (no camera). Default:
-        /// gvins when the config has a `cam0`, else gins.
-        #[arg(long, value_enum)]
-        mode: Option<ModeArg>,
-        /// Process at the data's pace, dropping (and counting) frames the front end cannot keep up
-        /// with; the default is as fast as possible and deterministic.
-        #[arg(long)]
-        realtime: bool,
-        /// Ground truth (TUM or EuRoC ASL): prints the real-time output's ATE/ARE (SE3-aligned).
-        #[arg(long)]
-        gt: Option<PathBuf>,
-        /// With --gt: an SVG of the trajectory against the truth and the error over time.
-        #[arg(long, requires = "gt")]
-        plot: Option<PathBuf>,
-    },
+    Run(RunArgs),
     /// Simulate a sequence: sequence.bag (IMU, GNSS, rendered camera images), groundtruth.tum, config.yaml.
-    Sim {
-        /// A built-in scenario: urban or robot.
-        #[arg(long, conflicts_with = "spec", required_unless_present = "spec")]
-        scenario: Option<String>,
-        /// A scenario spec in YAML.
-        #[arg(long)]
-        spec: Option<PathBuf>,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Length in seconds (the scenario's own when absent).
-        #[arg(long)]
-        duration: Option<f64>,
-        /// IMU and GNSS only: skip the camera even if the scenario has one.
-        #[arg(long)]
-        no_camera: bool,
-        #[arg(long)]
-        out: PathBuf,
-    },
+    Sim(SimArgs),
     /// Convert a KAIST Complex Urban sequence (its own folder layout: sensor_data/, image/,
     /// calibration/, global_pose.csv) into kaist.bag (/imu0, /gnss0, /cam0), groundtruth.tum and
     /// config.yaml in --out.
-    Kaist {
-        /// The sequence's folder (the one holding sensor_data/ and calibration/).
-        #[arg(long)]
-        root: PathBuf,
-        #[arg(long)]
-        out: PathBuf,
-        /// Seconds after the first IMU sample to start from.
-        #[arg(long, default_value_t = 0.0)]
-        start: f64,
-        /// Seconds to convert (all when absent).
-        #[arg(long)]
-        duration: Option<f64>,
-        /// IMU and GPS only.
-        #[arg(long)]
-        no_images: bool,
-    },
+    Kaist(KaistArgs),
     /// The live ROS 1 node: subscribes the config's IMU, GNSS and image topics, publishes
     /// ~odometry (every IMU sample), ~path, ~landmarks and /tf, and writes the output files into
     /// --out (complete on SIGINT). Under roslaunch: `args="ros --config $(arg config)"`.
-    Ros {
-        #[arg(long)]
-        config: PathBuf,
-        /// Output directory (default: the config's `outputpath`, else ./icgvins_output).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        #[arg(long, value_enum)]
-        mode: Option<ModeArg>,
-    },
+    Ros(RosArgs),
     /// Benchmarks that print figures (release build): `frontend` runs the visual front end on a
     /// rendered scenario with truth priors, INS-aided and not, and prints per-frame times and tracking.
-    Bench {
-        #[arg(value_enum)]
-        what: BenchArg,
-        #[arg(long, default_value = "robot")]
-        scenario: String,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Camera time span `[from, to)` in s; statistics from `measure_from`.
-        #[arg(long, default_value_t = 12.0)]
-        from: f64,
-        #[arg(long, default_value_t = 60.0)]
-        to: f64,
-        #[arg(long, default_value_t = 17.0)]
-        measure_from: f64,
-        /// Feature budget (the paper: 120 for the robot, 200 for KAIST).
-        #[arg(long)]
-        features: Option<usize>,
-        #[arg(long)]
-        json: Option<PathBuf>,
-    },
+    Bench(BenchArgs),
     /// ATE (m) and ARE (deg) of an estimate against ground truth (TUM or EuRoC ASL files).
-    Eval {
-        #[arg(long)]
-        gt: PathBuf,
-        #[arg(long)]
-        est: PathBuf,
-        #[arg(long, value_enum, default_value = "se3")]
-        align: AlignArg,
-        #[arg(long)]
-        json: Option<PathBuf>,
-        #[arg(long)]
-        plot: Option<PathBuf>,
-    },
+    Eval(EvalArgs),
+}
+
+#[derive(Args)]
+struct RunArgs {
+    #[arg(long)]
+    config: PathBuf,
+    /// A ROS 1 bag with the config's topics (instead of --imu/--gnss).
+    #[arg(long, conflicts_with_all = ["imu", "gnss"], required_unless_present_all = ["imu", "gnss"])]
+    bag: Option<PathBuf>,
+    /// IMU file: EuRoC ASL data.csv (rates) or i2Nav text (increments).
+    #[arg(long, requires = "gnss")]
+    imu: Option<PathBuf>,
+    /// GNSS file: t lat lon h std_n std_e std_d.
+    #[arg(long, requires = "imu")]
+    gnss: Option<PathBuf>,
+    #[arg(long)]
+    out: PathBuf,
+    /// gvins (camera, IMU, GNSS), vins (GNSS only to initialize), gins (no camera). Default:
+    /// gvins when the config has a `cam0`, else gins.
+    #[arg(long, value_enum)]
+    mode: Option<ModeArg>,
+    /// Process at the data's pace, dropping (and counting) frames the front end cannot keep up
+    /// with; the default is as fast as possible and deterministic.
+    #[arg(long)]
+    realtime: bool,
+    /// Ground truth (TUM or EuRoC ASL): prints the real-time output's ATE/ARE (SE3-aligned).
+    #[arg(long)]
+    gt: Option<PathBuf>,
+    /// With --gt: an SVG of the trajectory against the truth and the error over time.
+    #[arg(long, requires = "gt")]
+    plot: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct SimArgs {
+    /// A built-in scenario: urban or robot.
+    #[arg(long, conflicts_with = "spec", required_unless_present = "spec")]
+    scenario: Option<String>,
+    /// A scenario spec in YAML.
+    #[arg(long)]
+    spec: Option<PathBuf>,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Length in seconds (the scenario's own when absent).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// IMU and GNSS only: skip the camera even if the scenario has one.
+    #[arg(long)]
+    no_camera: bool,
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Args)]
+struct KaistArgs {
+    /// The sequence's folder (the one holding sensor_data/ and calibration/).
+    #[arg(long)]
+    root: PathBuf,
+    #[arg(long)]
+    out: PathBuf,
+    /// Seconds after the first IMU sample to start from.
+    #[arg(long, default_value_t = 0.0)]
+    start: f64,
+    /// Seconds to convert (all when absent).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// IMU and GPS only.
+    #[arg(long)]
+    no_images: bool,
+}
+
+#[derive(Args)]
+struct RosArgs {
+    #[arg(long)]
+    config: PathBuf,
+    /// Output directory (default: the config's `outputpath`, else ./icgvins_output).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[arg(long, value_enum)]
+    mode: Option<ModeArg>,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    #[arg(value_enum)]
+    what: BenchArg,
+    #[arg(long, default_value = "robot")]
+    scenario: String,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Camera time span `[from, to)` in s; statistics from `measure_from`.
+    #[arg(long, default_value_t = 12.0)]
+    from: f64,
+    #[arg(long, default_value_t = 60.0)]
+    to: f64,
+    #[arg(long, default_value_t = 17.0)]
+    measure_from: f64,
+    /// Feature budget (the paper: 120 for the robot, 200 for KAIST).
+    #[arg(long)]
+    features: Option<usize>,
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    #[arg(long)]
+    gt: PathBuf,
+    #[arg(long)]
+    est: PathBuf,
+    #[arg(long, value_enum, default_value = "se3")]
+    align: AlignArg,
+    #[arg(long)]
+    json: Option<PathBuf>,
+    #[arg(long)]
+    plot: Option<PathBuf>,
 }
 
 /// Where the time of a run went, one row a stage.
@@ -183,173 +208,191 @@ fn mode_of(arg: Option<ModeArg>, camera: bool) -> Mode {
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.cmd {
-        Cmd::Run { config, bag, imu, gnss, out, mode, realtime, gt, plot } => {
-            let cfg = Config::load(&config)?;
-            let mode = mode_of(mode, cfg.cam0.is_some() && bag.is_some());
-            let s = match (bag, imu, gnss) {
-                (Some(bag), _, _) => replay::run_bag(&cfg, &bag, &out, mode, realtime)?,
-                (None, Some(imu), Some(gnss)) => replay::run_files(&cfg, &imu, &gnss, &out, mode)?,
-                _ => return Err("give --bag, or --imu and --gnss".into()),
-            };
-            let init = s.init_time_s.map(|t| format!("initialized after {t:.2} s")).unwrap_or_else(|| "never initialized".into());
-            let fgo = s.fgo_ms.median.map(|m| format!("FGO median {m:.2} ms")).unwrap_or_else(|| "no FGO ran".into());
-            println!(
-                "{} IMU samples, {} GNSS fixes ({} used), {} keyframes; {init}; {:.1} s of data in {:.2} s ({:.0}x real time); {fgo}",
-                s.imu_samples,
-                s.gnss_fixes,
-                s.gnss_used,
-                s.keyframes,
-                s.data_s,
-                s.wall_s,
-                s.data_s / s.wall_s.max(1e-9),
-            );
-            if !s.anomalies.is_empty() {
-                println!("anomalies: {:?}", s.anomalies);
-            }
-            print!("{}", timing_table(&s));
-            if let Some(gt) = gt {
-                let reference = eval::read_trajectory(&gt)?;
-                let estimate = eval::read_trajectory(&out.join("trajectory.tum"))?;
-                let m = eval::evaluate(&reference, &estimate, Alignment::Se3)?;
-                println!("against {}: ATE {:.4} m  ARE {:.4} deg ({} poses, SE3-aligned)", gt.display(), m.ate_m, m.are_deg, m.pairs);
-                if let Some(w) = &m.warning {
-                    eprintln!("warning: {w}");
-                }
-                if let Some(p) = plot {
-                    std::fs::write(&p, eval::plot_svg(&reference, &estimate, Alignment::Se3)?)
-                        .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
-                    println!("plot: {}", p.display());
-                }
-            }
-            Ok(())
+        Cmd::Run(a) => run_cmd(a),
+        Cmd::Sim(a) => sim_cmd(a),
+        Cmd::Kaist(a) => kaist_cmd(a),
+        Cmd::Ros(a) => ros_cmd(a),
+        Cmd::Bench(a) => bench_cmd(a),
+        Cmd::Eval(a) => eval_cmd(a),
+    }
+}
+
+fn run_cmd(a: RunArgs) -> Result<(), String> {
+    let RunArgs { config, bag, imu, gnss, out, mode, realtime, gt, plot } = a;
+    let cfg = Config::load(&config)?;
+    let mode = mode_of(mode, cfg.cam0.is_some() && bag.is_some());
+    let s = match (bag, imu, gnss) {
+        (Some(bag), _, _) => replay::run_bag(&cfg, &bag, &out, mode, realtime)?,
+        (None, Some(imu), Some(gnss)) => replay::run_files(&cfg, &imu, &gnss, &out, mode)?,
+        _ => return Err("give --bag, or --imu and --gnss".into()),
+    };
+    let init = s.init_time_s.map(|t| format!("initialized after {t:.2} s")).unwrap_or_else(|| "never initialized".into());
+    let fgo = s.fgo_ms.median.map(|m| format!("FGO median {m:.2} ms")).unwrap_or_else(|| "no FGO ran".into());
+    println!(
+        "{} IMU samples, {} GNSS fixes ({} used), {} keyframes; {init}; {:.1} s of data in {:.2} s ({:.0}x real time); {fgo}",
+        s.imu_samples,
+        s.gnss_fixes,
+        s.gnss_used,
+        s.keyframes,
+        s.data_s,
+        s.wall_s,
+        s.data_s / s.wall_s.max(1e-9),
+    );
+    if !s.anomalies.is_empty() {
+        println!("anomalies: {:?}", s.anomalies);
+    }
+    print!("{}", timing_table(&s));
+    if let Some(gt) = gt {
+        let reference = icgvins::io::read_trajectory(&gt)?;
+        let estimate = icgvins::io::read_trajectory(&out.join("trajectory.tum"))?;
+        let m = eval::evaluate(&reference, &estimate, Alignment::Se3)?;
+        println!("against {}: ATE {:.4} m  ARE {:.4} deg ({} poses, SE3-aligned)", gt.display(), m.ate_m, m.are_deg, m.pairs);
+        if let Some(w) = &m.warning {
+            log::warn!("{w}");
         }
-        Cmd::Sim { scenario, spec, seed, duration, no_camera, out } => {
-            let mut s = match (scenario, spec) {
-                (Some(name), _) => Scenario::builtin(&name)
-                    .ok_or_else(|| format!("unknown scenario `{name}` (built in: {})", Scenario::BUILTINS.join(", ")))?,
-                (None, Some(path)) => {
-                    let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-                    Scenario::from_yaml(&text).map_err(|e| format!("spec {}: {e}", path.display()))?
-                }
-                (None, None) => return Err("give --scenario or --spec".into()),
-            };
-            if no_camera {
-                s.camera = None;
-            }
-            let r = write_sequence(&s, duration, seed, &out)?;
-            println!(
-                "{:.0} s, {:.0} m: {} images, {} IMU and {} GNSS messages ({} multipath outliers) in {}",
-                r.duration,
-                r.distance,
-                r.images,
-                r.imu_messages,
-                r.gnss_messages,
-                r.outliers,
-                out.join("sequence.bag").display()
-            );
-            Ok(())
-        }
-        Cmd::Kaist { root, out, start, duration, no_images } => {
-            let r = icgvins::io::kaist::convert(&root, &out, &icgvins::io::kaist::Options { start, duration, images: !no_images })?;
-            println!(
-                "{:.0} s: {} IMU samples, {} GPS fixes, {} images, {} truth poses in {}",
-                r.duration,
-                r.imu,
-                r.fixes,
-                r.images,
-                r.truth,
-                out.display()
-            );
-            if !r.anomalies.counts().is_empty() {
-                println!("skipped: {:?}", r.anomalies.counts());
-            }
-            Ok(())
-        }
-        Cmd::Ros { config, out, mode } => {
-            let cfg = Config::load(&config)?;
-            let mode = mode_of(mode, cfg.cam0.is_some());
-            if mode != Mode::Gins {
-                cfg.camera()?;
-            }
-            let out = out.unwrap_or_else(|| {
-                if cfg.outputpath.is_empty() {
-                    PathBuf::from("icgvins_output")
-                } else {
-                    PathBuf::from(&cfg.outputpath)
-                }
-            });
-            let s = icgvins::ros::node::run(&cfg, &out, mode)?;
-            println!(
-                "{} IMU samples, {} GNSS fixes, {} frames ({} dropped), {} nodes; outputs in {}",
-                s.imu_samples,
-                s.gnss_fixes,
-                s.frames,
-                s.dropped_frames,
-                s.keyframes,
-                out.display()
-            );
-            Ok(())
-        }
-        Cmd::Bench { what: BenchArg::Frontend, scenario, seed, from, to, measure_from, features, json } => {
-            let s = Scenario::builtin(&scenario)
-                .ok_or_else(|| format!("unknown scenario `{scenario}` (built in: {})", Scenario::BUILTINS.join(", ")))?;
-            let n = features.unwrap_or(if scenario == "urban" { 200 } else { 120 });
-            let variants = [
-                frontend_sim::Variant { name: "ins-aided".into(), ins_aided: true, max_features: n },
-                frontend_sim::Variant { name: "no-aiding".into(), ins_aided: false, max_features: n },
-            ];
-            let reports = frontend_sim::run(&s, seed, from, to, measure_from, &variants)?;
-            let res = s.camera.as_ref().map(|c| format!("{}x{}", c.resolution[0], c.resolution[1])).unwrap_or_default();
-            println!(
-                "front end on `{scenario}` {res}, {n} features, camera time {from}-{to} s (measured from {measure_from} s), truth priors:"
-            );
-            for r in &reports {
-                println!(
-                    "  {:<10} {} frames, {} keyframes | ms/frame median {:.2} p95 {:.2} (track {:.2}, detect {:.2}) | tracked/frame {:.1} of {:.1} | track length {:.1} keyframes | landmarks/keyframe min {} mean {:.1} | depth error median {:.2} % p90 {:.2} % ({} landmarks)",
-                    r.name, r.frames, r.keyframes, r.frontend_ms_median, r.frontend_ms_p95, r.track_ms_median, r.detect_ms_median, r.tracked_per_frame_mean, r.features_per_frame_mean, r.mean_track_keyframes, r.landmarks_per_keyframe_min, r.landmarks_per_keyframe_mean, 100.0 * r.depth_rel_error_median, 100.0 * r.depth_rel_error_p90, r.landmarks
-                );
-            }
-            if let Some(j) = json {
-                std::fs::write(&j, serde_json::to_string_pretty(&reports).map_err(|e| e.to_string())?)
-                    .map_err(|e| format!("cannot write {}: {e}", j.display()))?;
-            }
-            Ok(())
-        }
-        Cmd::Eval { gt, est, align, json, plot } => {
-            let reference = eval::read_trajectory(&gt)?;
-            let estimate = eval::read_trajectory(&est)?;
-            let alignment = match align {
-                AlignArg::Se3 => Alignment::Se3,
-                AlignArg::None => Alignment::None,
-            };
-            let m = eval::evaluate(&reference, &estimate, alignment)?;
-            // A truth that never moves has no distance to quote the error against.
-            let share = m.ate_percent.map(|p| format!("; {p:.2} % of {:.0} m travelled", m.distance_m)).unwrap_or_default();
-            println!(
-                "ATE {:.4} m  ARE {:.4} deg  ({} pairs, alignment {}, max {:.4} m{share})",
-                m.ate_m, m.are_deg, m.pairs, m.alignment, m.ate_max_m
-            );
-            if let Some(w) = &m.warning {
-                eprintln!("warning: {w}");
-            }
-            if let Some(j) = json {
-                std::fs::write(&j, serde_json::to_string_pretty(&m).map_err(|e| e.to_string())?)
-                    .map_err(|e| format!("cannot write {}: {e}", j.display()))?;
-            }
-            if let Some(p) = plot {
-                let svg = eval::plot_svg(&reference, &estimate, alignment)?;
-                std::fs::write(&p, svg).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
-            }
-            Ok(())
+        if let Some(p) = plot {
+            std::fs::write(&p, eval::plot_svg(&reference, &estimate, Alignment::Se3)?)
+                .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+            println!("plot: {}", p.display());
         }
     }
+    Ok(())
+}
+
+fn sim_cmd(a: SimArgs) -> Result<(), String> {
+    let SimArgs { scenario, spec, seed, duration, no_camera, out } = a;
+    let mut s = match (scenario, spec) {
+        (Some(name), _) => {
+            Scenario::builtin(&name).ok_or_else(|| format!("unknown scenario `{name}` (built in: {})", Scenario::BUILTINS.join(", ")))?
+        }
+        (None, Some(path)) => {
+            let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            Scenario::from_yaml(&text).map_err(|e| format!("spec {}: {e}", path.display()))?
+        }
+        (None, None) => return Err("give --scenario or --spec".into()),
+    };
+    if no_camera {
+        s.camera = None;
+    }
+    let r = write_sequence(&s, duration, seed, &out)?;
+    println!(
+        "{:.0} s, {:.0} m: {} images, {} IMU and {} GNSS messages ({} multipath outliers) in {}",
+        r.duration,
+        r.distance,
+        r.images,
+        r.imu_messages,
+        r.gnss_messages,
+        r.outliers,
+        out.join("sequence.bag").display()
+    );
+    Ok(())
+}
+
+fn kaist_cmd(a: KaistArgs) -> Result<(), String> {
+    let KaistArgs { root, out, start, duration, no_images } = a;
+    let r = icgvins::io::kaist::convert(&root, &out, &icgvins::io::kaist::Options { start, duration, images: !no_images })?;
+    println!(
+        "{:.0} s: {} IMU samples, {} GPS fixes, {} images, {} truth poses in {}",
+        r.duration,
+        r.imu,
+        r.fixes,
+        r.images,
+        r.truth,
+        out.display()
+    );
+    if !r.anomalies.by_name().is_empty() {
+        println!("skipped: {:?}", r.anomalies.by_name());
+    }
+    Ok(())
+}
+
+fn ros_cmd(a: RosArgs) -> Result<(), String> {
+    let RosArgs { config, out, mode } = a;
+    let cfg = Config::load(&config)?;
+    let mode = mode_of(mode, cfg.cam0.is_some());
+    if mode != Mode::Gins {
+        cfg.camera()?;
+    }
+    let out =
+        out.unwrap_or_else(|| if cfg.outputpath.is_empty() { PathBuf::from("icgvins_output") } else { PathBuf::from(&cfg.outputpath) });
+    let s = icgvins::ros::node::run(&cfg, &out, mode)?;
+    println!(
+        "{} IMU samples, {} GNSS fixes, {} frames ({} dropped), {} nodes; outputs in {}",
+        s.imu_samples,
+        s.gnss_fixes,
+        s.frames,
+        s.dropped_frames,
+        s.keyframes,
+        out.display()
+    );
+    Ok(())
+}
+
+fn bench_cmd(a: BenchArgs) -> Result<(), String> {
+    let BenchArgs { what: BenchArg::Frontend, scenario, seed, from, to, measure_from, features, json } = a;
+    let s = Scenario::builtin(&scenario)
+        .ok_or_else(|| format!("unknown scenario `{scenario}` (built in: {})", Scenario::BUILTINS.join(", ")))?;
+    let n = features.unwrap_or(if scenario == "urban" { 200 } else { 120 });
+    let variants = [
+        frontend_sim::Variant { name: "ins-aided".into(), ins_aided: true, max_features: n },
+        frontend_sim::Variant { name: "no-aiding".into(), ins_aided: false, max_features: n },
+    ];
+    let reports = frontend_sim::run(&s, seed, from, to, measure_from, &variants)?;
+    let res = s.camera.as_ref().map(|c| format!("{}x{}", c.resolution[0], c.resolution[1])).unwrap_or_default();
+    println!("front end on `{scenario}` {res}, {n} features, camera time {from}-{to} s (measured from {measure_from} s), truth priors:");
+    for r in &reports {
+        println!(
+            "  {:<10} {} frames, {} keyframes | ms/frame median {:.2} p95 {:.2} (track {:.2}, detect {:.2}) | tracked/frame {:.1} of {:.1} | track length {:.1} keyframes | landmarks/keyframe min {} mean {:.1} | depth error median {:.2} % p90 {:.2} % ({} landmarks)",
+            r.name, r.frames, r.keyframes, r.frontend_ms_median, r.frontend_ms_p95, r.track_ms_median, r.detect_ms_median, r.tracked_per_frame_mean, r.features_per_frame_mean, r.mean_track_keyframes, r.landmarks_per_keyframe_min, r.landmarks_per_keyframe_mean, 100.0 * r.depth_rel_error_median, 100.0 * r.depth_rel_error_p90, r.landmarks
+        );
+    }
+    if let Some(j) = json {
+        std::fs::write(&j, serde_json::to_string_pretty(&reports).map_err(|e| e.to_string())?)
+            .map_err(|e| format!("cannot write {}: {e}", j.display()))?;
+    }
+    Ok(())
+}
+
+fn eval_cmd(a: EvalArgs) -> Result<(), String> {
+    let EvalArgs { gt, est, align, json, plot } = a;
+    let reference = icgvins::io::read_trajectory(&gt)?;
+    let estimate = icgvins::io::read_trajectory(&est)?;
+    let alignment = match align {
+        AlignArg::Se3 => Alignment::Se3,
+        AlignArg::None => Alignment::None,
+    };
+    let m = eval::evaluate(&reference, &estimate, alignment)?;
+    // A truth that never moves has no distance to quote the error against.
+    let share = m.ate_percent.map(|p| format!("; {p:.2} % of {:.0} m travelled", m.distance_m)).unwrap_or_default();
+    println!(
+        "ATE {:.4} m  ARE {:.4} deg  ({} pairs, alignment {}, max {:.4} m{share})",
+        m.ate_m, m.are_deg, m.pairs, m.alignment, m.ate_max_m
+    );
+    if let Some(w) = &m.warning {
+        log::warn!("{w}");
+    }
+    if let Some(j) = json {
+        std::fs::write(&j, serde_json::to_string_pretty(&m).map_err(|e| e.to_string())?)
+            .map_err(|e| format!("cannot write {}: {e}", j.display()))?;
+    }
+    if let Some(p) = plot {
+        let svg = eval::plot_svg(&reference, &estimate, alignment)?;
+        std::fs::write(&p, svg).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+    }
+    Ok(())
 }
 
 fn main() -> ExitCode {
     // roslaunch and rosrun append remappings (`__name:=...`, `__log:=...`); rosrust reads them from
     // the environment's argv itself, the command line here ignores them.
     let args = std::env::args().filter(|a| !a.contains(":="));
-    match run(Cli::parse_from(args)) {
+    let cli = Cli::parse_from(args);
+    icgvins::logging::init(match (cli.verbose, cli.quiet) {
+        (true, _) => log::LevelFilter::Debug,
+        (_, true) => log::LevelFilter::Warn,
+        _ => log::LevelFilter::Info,
+    });
+    match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("icgvins: {e}");

@@ -34,8 +34,8 @@ fn run(imu: &Path, gnss: &Path, out: &Path) -> serde_json::Value {
 }
 
 fn metrics(truth: &Path, est: &Path) -> eval::Metrics {
-    let gt = eval::read_trajectory(truth).unwrap();
-    let e = eval::read_trajectory(est).unwrap();
+    let gt = icgvins::io::read_trajectory(truth).unwrap();
+    let e = icgvins::io::read_trajectory(est).unwrap();
     eval::evaluate(&gt, &e, Alignment::Se3).unwrap()
 }
 
@@ -68,8 +68,8 @@ fn gins_accuracy_on_real_imu() {
 
 /// Position errors after aligning on the poses outside `gaps` (seconds from the first IMU sample).
 fn errors_outside_aligned(truth: &Path, est: &Path, t0: f64, gaps: &[(f64, f64)]) -> Vec<(f64, f64)> {
-    let gt = eval::read_trajectory(truth).unwrap();
-    let e = eval::read_trajectory(est).unwrap();
+    let gt = icgvins::io::read_trajectory(truth).unwrap();
+    let e = icgvins::io::read_trajectory(est).unwrap();
     let pairs = eval::associate(&gt, &e, eval::MAX_DIFF_S);
     let inside = |t: f64| gaps.iter().any(|(a, b)| t - t0 >= *a && t - t0 < *b);
     let (src, dst): (Vec<_>, Vec<_>) = pairs.iter().filter(|(i, _)| !inside(gt[*i].0)).map(|&(i, j)| (e[j].1, gt[i].1)).unzip();

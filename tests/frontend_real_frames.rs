@@ -13,7 +13,7 @@ fn euroc_frames_are_covered_and_tracked_to_the_end() {
     let Some(dir) = common::data_file("euroc_v101/mav0/cam0/data") else { return };
     let cfg = Config::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/euroc.yaml"))).unwrap();
     let (camera, ex) = cfg.camera().unwrap();
-    let mut fe = Frontend::new(OpenCvOps::default(), camera, ex, cfg.tracking());
+    let mut fe = Frontend::new(OpenCvOps::default(), camera, ex, cfg.frontend_options());
     let mut files: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -61,7 +61,7 @@ fn euroc_frames_are_covered_and_tracked_to_the_end() {
 fn bad_images_are_errors_not_panics() {
     let cfg = Config::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/euroc.yaml"))).unwrap();
     let (camera, ex) = cfg.camera().unwrap();
-    let mut fe = Frontend::new(OpenCvOps::default(), camera, ex, cfg.tracking());
+    let mut fe = Frontend::new(OpenCvOps::default(), camera, ex, cfg.frontend_options());
     let black = GrayImage::new(752, 480, vec![0; 752 * 480]).unwrap();
     assert!(fe.process(0.0, &black, None).is_err());
     let small = GrayImage::new(320, 240, (0..320 * 240).map(|i| (i * 7 % 251) as u8).collect()).unwrap();
@@ -91,8 +91,8 @@ fn deferred_detection_gives_the_same_front_end() {
     let Some(dir) = common::data_file("euroc_v101/mav0/cam0/data") else { return };
     let cfg = Config::load(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/euroc.yaml"))).unwrap();
     let (camera, ex) = cfg.camera().unwrap();
-    let mut whole = Frontend::new(OpenCvOps::default(), camera.clone(), ex, cfg.tracking());
-    let mut split = Frontend::new(OpenCvOps::default(), camera, ex, cfg.tracking());
+    let mut whole = Frontend::new(OpenCvOps::default(), camera.clone(), ex, cfg.frontend_options());
+    let mut split = Frontend::new(OpenCvOps::default(), camera, ex, cfg.frontend_options());
     let mut files: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -107,7 +107,7 @@ fn deferred_detection_gives_the_same_front_end() {
         let mut b = split.process_deferred(t, &img, None).unwrap();
         let late = split.detect_pending();
         if let Some(l) = &late {
-            if b.kind != icgvins::frontend::FrameKind::Tracking {
+            if b.kind != icgvins::measurements::FrameKind::Tracking {
                 b.observations.extend(l.observations.iter().copied());
             }
             late_new += l.new;
@@ -116,7 +116,7 @@ fn deferred_detection_gives_the_same_front_end() {
         assert_eq!(a.observations, b.observations, "t={t}");
         assert_eq!(a.new_landmarks, b.new_landmarks, "t={t}");
         assert_eq!(a.stats.new, late.map(|l| l.new).unwrap_or(0), "t={t}");
-        inserted += (a.kind != icgvins::frontend::FrameKind::Tracking) as usize;
+        inserted += (a.kind != icgvins::measurements::FrameKind::Tracking) as usize;
     }
     assert_eq!(whole.features(), split.features());
     println!("{inserted} keyframes and observation frames, {late_new} corners found after their frame's result");

@@ -22,8 +22,8 @@ fn run(dir: &Path, mode: &str, out: &str) -> serde_json::Value {
 }
 
 fn ate(dir: &Path, out: &str) -> icgvins::eval::Metrics {
-    let gt = icgvins::eval::read_trajectory(&dir.join("groundtruth.tum")).unwrap();
-    let est = icgvins::eval::read_trajectory(&dir.join(out).join("trajectory.tum")).unwrap();
+    let gt = icgvins::io::read_trajectory(&dir.join("groundtruth.tum")).unwrap();
+    let est = icgvins::io::read_trajectory(&dir.join(out).join("trajectory.tum")).unwrap();
     icgvins::eval::evaluate(&gt, &est, icgvins::eval::Alignment::Se3).unwrap()
 }
 
@@ -76,7 +76,7 @@ fn robot_gvins_and_vins_track_the_truth_deterministically() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let ins = ate(&dir, "ins_only");
-    let gt = icgvins::eval::read_trajectory(&dir.join("groundtruth.tum")).unwrap();
+    let gt = icgvins::io::read_trajectory(&dir.join("groundtruth.tum")).unwrap();
     let dist: f64 = gt.windows(2).map(|w| (w[1].1 - w[0].1).norm()).sum();
     println!(
         "robot 60 s vins: ATE {:.4} m over {dist:.0} m ({:.2} %); INS alone after the same GNSS cut: {:.3} m",

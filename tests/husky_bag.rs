@@ -30,7 +30,7 @@ fn husky_gins_follows_its_gps() {
     assert_eq!(s["gnss_fixes"], 989, "every NavSatFix message counted");
     let o = &s["origin"];
     let frame = LocalFrame::new(Geodetic::from_degrees(o[0].as_f64().unwrap(), o[1].as_f64().unwrap(), o[2].as_f64().unwrap()));
-    let est = icgvins::eval::read_trajectory(&out.join("trajectory.tum")).unwrap();
+    let est = icgvins::io::read_trajectory(&out.join("trajectory.tum")).unwrap();
     let (msgs, _) = BagReader::read(&bag, &["/fix"]).unwrap();
     let (mut e2, mut var, mut n) = (0.0, 0.0, 0.0);
     for m in &msgs {

@@ -120,7 +120,7 @@ fn write_sample(sim: &Path, root: &Path) {
         zone: UtmZone::of(origin.lat.to_degrees(), origin.lon.to_degrees()),
         world: LocalFrame::new(origin),
     };
-    let gt = icgvins::eval::read_trajectory(&sim.join("groundtruth.tum")).unwrap();
+    let gt = icgvins::io::read_trajectory(&sim.join("groundtruth.tum")).unwrap();
     let mut poses = String::new();
     for (t, p, q) in &gt {
         let v = frames.vehicle_pose(*t, p, q);
@@ -177,8 +177,8 @@ fn run(config: &Path, bag: &Path, out: &Path) {
 }
 
 fn metrics(gt: &Path, est: &Path, align: icgvins::eval::Alignment) -> icgvins::eval::Metrics {
-    let gt = icgvins::eval::read_trajectory(gt).unwrap();
-    let est = icgvins::eval::read_trajectory(est).unwrap();
+    let gt = icgvins::io::read_trajectory(gt).unwrap();
+    let est = icgvins::io::read_trajectory(est).unwrap();
     icgvins::eval::evaluate(&gt, &est, align).unwrap()
 }
 

@@ -2,17 +2,20 @@
 //! fixes at the true antenna positions, the whole estimator (initialization, window, marginalization,
 //! feedback) must reproduce them. Catches any inconsistency between mechanization, preintegration,
 //! factors and marginalization (an overconfident or lossy prior shows as a drifting heading).
-use icgvins::anomaly::Anomalies;
-use icgvins::config::Config;
-use icgvins::estimator::navigator::{GeodeticFix, Navigator};
+use icgvins::anomaly::{Anomalies, AnomalyKind};
+use icgvins::config::{Config, Mode};
+use icgvins::estimator::navigator::Navigator;
+use icgvins::estimator::options::VisualOptions;
+use icgvins::estimator::output::NavEvent;
 use icgvins::estimator::state::Node;
 use icgvins::frontend::tracker::{FrameOutput, FrameStats};
-use icgvins::frontend::{Extrinsic, FrameKind};
 use icgvins::geo::{Geodetic, LocalFrame};
+use icgvins::geometry::Extrinsic;
 use icgvins::geometry::{Quat, Vec3};
 use icgvins::imu::ins::{EarthModel, Ins, NavState};
 use icgvins::imu::ImuSample;
-use icgvins::pipeline::visual::visual_config;
+use icgvins::measurements::FrameKind;
+use icgvins::measurements::GeodeticFix;
 
 /// The truth's world origin; without it the first fix (the antenna, not the IMU) would be the origin.
 const ORIGIN: &str = "origin: [30.5, 114.3, 20.0]";
@@ -67,11 +70,16 @@ fn run(heading: &str, lever: [f64; 3], live: bool, frame_lead: Option<f64>, dama
         lever[0], lever[1], lever[2]
     );
     let cfg = Config::from_yaml(&yaml).unwrap();
-    let mut nav = Navigator::new(&cfg, Anomalies::quiet());
-    nav.set_live(live);
+    let mut opts = cfg.estimator_options(Mode::Gins, live).unwrap();
     if frame_lead.is_some() {
-        nav.enable_visual(visual_config(&cfg, 500.0), Extrinsic { q_bc: Quat::identity(), t_bc: Vec3::zeros() }, 0.0);
+        opts.visual = Some(VisualOptions {
+            map: cfg.visual_map_config(500.0),
+            extrinsic: Extrinsic { q_bc: Quat::identity(), t_bc: Vec3::zeros() },
+            td_s: 0.0,
+        });
     }
+    let mut nav = Navigator::new(opts, Anomalies::quiet());
+    let mut nodes = Vec::new();
     let lever = Vec3::from(lever);
     let (mut max_p, mut max_att) = (0.0f64, 0.0f64);
     for (k, (s, st)) in imu.iter().zip(&states).enumerate() {
@@ -103,7 +111,18 @@ fn run(heading: &str, lever: [f64; 3], live: bool, frame_lead: Option<f64>, dama
             }
             None => nav.feed_imu(s),
         }
-        for e in nav.realtime.drain(..) {
+        let states: Vec<_> = nav
+            .drain_events()
+            .filter_map(|e| match e {
+                NavEvent::State(s) => Some(s),
+                NavEvent::Final(n) => {
+                    nodes.push(n);
+                    None
+                }
+                _ => None,
+            })
+            .collect();
+        for e in states {
             // The heading converges as the turns make it observable; judge the last 10 s.
             if e.t > 50.0 {
                 max_p = max_p.max((e.p_wb - st.p_wb).norm());
@@ -113,13 +132,8 @@ fn run(heading: &str, lever: [f64; 3], live: bool, frame_lead: Option<f64>, dama
     }
     assert!(nav.initialized(), "initialization: {}", nav.init_status());
     nav.finish();
-    Run {
-        max_p,
-        max_att,
-        nodes: std::mem::take(&mut nav.finished),
-        gnss_used: nav.gnss_used,
-        time_jumps: nav.anomalies.count("gnss_time_jump"),
-    }
+    nodes.extend(nav.drain_events().filter_map(|e| if let NavEvent::Final(n) = e { Some(n) } else { None }));
+    Run { max_p, max_att, nodes, gnss_used: nav.stats().gnss_used, time_jumps: nav.anomalies().count(AnomalyKind::GnssTimeJump) }
 }
 
 #[test]

@@ -14,7 +14,7 @@ fn i2nav_rtk_tracks_read_as_1hz_vehicle_motion() {
         let mut an = Anomalies::quiet();
         let fixes = i2nav::read_gnss(&path, &mut an).unwrap();
         assert_eq!(fixes.len(), rows, "{rel}");
-        assert!(an.counts().is_empty(), "{rel}: {:?}", an.counts());
+        assert!(an.by_name().is_empty(), "{rel}: {:?}", an.by_name());
         let frame = LocalFrame::new(fixes[0].pos);
         let mut max_speed: f64 = 0.0;
         for w in fixes.windows(2) {
@@ -34,8 +34,8 @@ fn i2nav_rtk_tracks_read_as_1hz_vehicle_motion() {
 #[test]
 fn euroc_asl_truth_and_its_tum_copy_agree() {
     let (Some(csv), Some(tum)) = (data_file("euroc_v101/groundtruth.csv"), data_file("euroc_v101/groundtruth.tum")) else { return };
-    let a = eval::read_trajectory(&csv).unwrap();
-    let b = eval::read_trajectory(&tum).unwrap();
+    let a = icgvins::io::read_trajectory(&csv).unwrap();
+    let b = icgvins::io::read_trajectory(&tum).unwrap();
     let m = eval::evaluate(&a, &b, Alignment::None).unwrap();
     println!("EuRoC csv vs tum: {} pairs, ATE {:.2e} m, ARE {:.2e} deg", m.pairs, m.ate_m, m.are_deg);
     assert!(m.pairs > 2800);

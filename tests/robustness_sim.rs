@@ -38,8 +38,8 @@ fn run(dir: &Path) -> (serde_json::Value, String) {
 /// Real-time output against the truth, both in the world frame of the first fix: (t since the start,
 /// position error, the error of the step from the previous pose).
 fn errors(dir: &Path) -> Vec<(f64, f64, f64)> {
-    let gt = icgvins::eval::read_trajectory(&dir.join("groundtruth.tum")).unwrap();
-    let est = icgvins::eval::read_trajectory(&dir.join("run/trajectory.tum")).unwrap();
+    let gt = icgvins::io::read_trajectory(&dir.join("groundtruth.tum")).unwrap();
+    let est = icgvins::io::read_trajectory(&dir.join("run/trajectory.tum")).unwrap();
     let pairs = icgvins::eval::associate(&gt, &est, 0.003);
     let mut out = Vec::new();
     for w in pairs.windows(2) {

@@ -11,8 +11,8 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 fn ate(gt: &Path, est: &Path) -> f64 {
-    let gt = icgvins::eval::read_trajectory(gt).unwrap();
-    let est = icgvins::eval::read_trajectory(est).unwrap();
+    let gt = icgvins::io::read_trajectory(gt).unwrap();
+    let est = icgvins::io::read_trajectory(est).unwrap();
     icgvins::eval::evaluate(&gt, &est, icgvins::eval::Alignment::None).unwrap().ate_m
 }
 

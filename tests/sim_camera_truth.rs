@@ -2,9 +2,9 @@
 //! `robot` frames must track most corners and agree with the flow that the truth poses and the true
 //! scene depth (ray-cast in the simulated world) predict.
 use icgvins::frontend::grid::{select, Grid};
-use icgvins::frontend::ops::ImageOps;
 use icgvins::sim::camera_sim::CameraSim;
 use icgvins::sim::scenario::Scenario;
+use icgvins::vision::ops::ImageOps;
 use icgvins::vision::{GrayImage, OpenCvOps};
 
 mod common;

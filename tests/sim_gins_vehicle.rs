@@ -3,8 +3,9 @@
 //! 30 s outage): initialization from rest by the GNSS velocity, accuracy against exact truth, and
 //! the estimated biases against the simulated ones.
 use icgvins::anomaly::Anomalies;
-use icgvins::config::Config;
+use icgvins::config::{Config, Mode};
 use icgvins::estimator::navigator::Navigator;
+use icgvins::estimator::output::NavEvent;
 use icgvins::geo::{Geodetic, LocalFrame};
 use icgvins::geometry::Vec3;
 use icgvins::imu::ins::EarthModel;
@@ -39,7 +40,7 @@ fn vehicle_with_adis16465_and_rtk() {
     let yaml = "imudatarate: 200\nantlever: [-0.073, 0.302, 0.087]\norigin: [30.53, 114.35, 25.0]\n\
         imumodel: {arw: 0.1, vrw: 0.1, gbstd: 25, abstd: 2000, corrtime: 1}\noptimize_windows_size: 10\n";
     let cfg = Config::from_yaml(yaml).unwrap();
-    let mut nav = Navigator::new(&cfg, Anomalies::quiet());
+    let mut nav = Navigator::new(cfg.estimator_options(Mode::Gins, false).unwrap(), Anomalies::quiet());
     let mut fi = 0;
     let (mut sum2, mut n, mut max_out, mut max_att) = (0.0, 0.0, 0.0f64, 0.0f64);
     let mut last_bias = (Vec3::zeros(), Vec3::zeros());
@@ -50,7 +51,8 @@ fn vehicle_with_adis16465_and_rtk() {
         }
         let m = imu.corrupt(s);
         nav.feed_imu(&m);
-        for e in nav.realtime.drain(..) {
+        let states: Vec<_> = nav.drain_events().filter_map(|e| if let NavEvent::State(s) = e { Some(s) } else { None }).collect();
+        for e in states {
             let (pt, _, _, qt) = motion.state(e.t);
             let err = (e.p_wb - pt).norm();
             let t = e.t - motion.start();
@@ -64,7 +66,7 @@ fn vehicle_with_adis16465_and_rtk() {
             last_bias = (e.bg, e.ba);
         }
     }
-    println!("anomalies {:?} gnss used {} of {}", nav.anomalies.counts(), nav.gnss_used, fixes.len());
+    println!("anomalies {:?} gnss used {} of {}", nav.anomalies().by_name(), nav.stats().gnss_used, fixes.len());
     assert!(nav.initialized(), "{}", nav.init_status());
     let rms = (sum2 / n).sqrt();
     let (bg_true, ba_true) = imu.biases();
@@ -74,8 +76,8 @@ fn vehicle_with_adis16465_and_rtk() {
     // No worse than the fixes themselves (3D std 4.9 cm), with a 20 % margin for a 170 s run.
     assert!(rms < 0.059, "RMS {rms} m");
     // Every fix outside the outage is used, including those that coincide with timeout nodes.
-    let after_init = fixes.iter().filter(|(f, _)| f.t > nav.init_done_t.unwrap()).count();
-    assert!(nav.gnss_used > after_init, "{} fixes used, {after_init} came after the initialization", nav.gnss_used);
+    let after_init = fixes.iter().filter(|(f, _)| f.t > nav.stats().init_done_t.unwrap()).count();
+    assert!(nav.stats().gnss_used > after_init, "{} fixes used, {after_init} came after the initialization", nav.stats().gnss_used);
     assert!(max_out < 5.0, "outage drift {max_out} m");
     assert!(max_att < 0.5, "attitude {max_att} deg");
 }

@@ -44,8 +44,8 @@ fn robot_sequence_is_deterministic_and_gins_tracks_its_truth() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let gt = icgvins::eval::read_trajectory(&a.join("groundtruth.tum")).unwrap();
-    let est = icgvins::eval::read_trajectory(&run.join("trajectory.tum")).unwrap();
+    let gt = icgvins::io::read_trajectory(&a.join("groundtruth.tum")).unwrap();
+    let est = icgvins::io::read_trajectory(&run.join("trajectory.tum")).unwrap();
     let m = icgvins::eval::evaluate(&gt, &est, icgvins::eval::Alignment::None).unwrap();
     println!("sim robot 90 s, GINS without alignment: ATE {:.3} m, ARE {:.3} deg", m.ate_m, m.are_deg);
     // RTK at 2 cm / 4 cm in the truth's own world frame: decimetre-free.
@@ -77,8 +77,8 @@ fn euroc_scenario_follows_the_real_track() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let sim = icgvins::eval::read_trajectory(&out.join("groundtruth.tum")).unwrap();
-    let real = icgvins::eval::read_trajectory(&truth).unwrap();
+    let sim = icgvins::io::read_trajectory(&out.join("groundtruth.tum")).unwrap();
+    let real = icgvins::io::read_trajectory(&truth).unwrap();
     // Same shape (the clocks differ: compare by index over the same span, both at their own rates).
     let span_sim = sim.last().unwrap().0 - sim[0].0;
     let span_real = real.last().unwrap().0 - real[0].0;
@@ -113,8 +113,8 @@ fn builtin_scenarios_give_clean_imu_streams() {
             max_w = max_w.max(imu.angular_velocity.iter().map(|x| x.abs()).fold(0.0, f64::max));
             san.push(&icgvins::io::ros_convert::imu(&imu), &mut an);
         }
-        println!("{name}: {} IMU messages, max rate {max_w:.2} rad/s, anomalies {:?}", msgs.len(), an.counts());
-        assert!(an.counts().is_empty(), "{name}: {:?}", an.counts());
+        println!("{name}: {} IMU messages, max rate {max_w:.2} rad/s, anomalies {:?}", msgs.len(), an.by_name());
+        assert!(an.by_name().is_empty(), "{name}: {:?}", an.by_name());
         assert!(max_w < 3.0, "{name}: {max_w} rad/s");
     }
 }

@@ -4,8 +4,8 @@
 //! variance (platforms that move sideways; seed 002 IV.C, eqs. 10-11). Both compare the GNSS with an
 //! INS started at yaw zero from the end of the stationary period, so no body axis is assumed forward.
 //! Every wait says why it is waiting.
+use super::options::{HeadingSource, InitOptions};
 use super::state::GnssFix;
-use crate::config::{HeadingSource, InitConfig};
 use crate::geo::normal_gravity;
 use crate::geometry::{rot_z, rotation_between, Mat3, Quat, Vec3};
 use crate::imu::ins::{EarthModel, Ins, NavState};
@@ -122,7 +122,7 @@ impl Aligning {
 }
 
 pub struct Initializer {
-    cfg: InitConfig,
+    cfg: InitOptions,
     noise: ImuErrorModel,
     lever_b: Vec3,
     detector: StaticDetector,
@@ -139,8 +139,8 @@ pub struct Initializer {
 }
 
 impl Initializer {
-    pub fn new(cfg: InitConfig, noise: ImuErrorModel, lever_b: Vec3) -> Self {
-        let window = cfg.zupt_window;
+    pub fn new(cfg: InitOptions, noise: ImuErrorModel, lever_b: Vec3) -> Self {
+        let window = cfg.zupt_window_s;
         Self {
             cfg,
             noise,
@@ -190,7 +190,7 @@ impl Initializer {
         }
         let t_window_start = self.detector.samples.front().map(|f| f.t - f.dt).unwrap_or(s.t);
         self.pending.retain(|p| p.t > t_window_start);
-        if self.sums.time >= self.cfg.zupt_window {
+        if self.sums.time >= self.cfg.zupt_window_s {
             if let Some(e) = earth {
                 // Motion began inside the current window: start the yaw-free INS at the end of the
                 // stationary period and run it through the window's samples.
@@ -203,13 +203,13 @@ impl Initializer {
         }
         self.last_status = format!(
             "not stationary (gyro std {sw:.4} rad/s, accel std {sf:.3} m/s^2 over {:.1} s; thresholds {} / {})",
-            self.cfg.zupt_window, self.cfg.zupt_gyro_std, self.cfg.zupt_accel_std
+            self.cfg.zupt_window_s, self.cfg.zupt_gyro_std, self.cfg.zupt_accel_std
         );
         if let (Some(e), Some(t0)) = (earth, self.first_fix_t) {
-            if s.t - t0 > self.cfg.static_timeout {
-                eprintln!(
+            if s.t - t0 > self.cfg.static_timeout_s {
+                log::info!(
                     "initialization: no stationary period within {:.0} s; levelling on the mean specific force while moving",
-                    self.cfg.static_timeout
+                    self.cfg.static_timeout_s
                 );
                 let replay: Vec<ImuSample> = self.detector.samples.iter().copied().collect();
                 self.start_aligning(e, false, replay, &[]);
@@ -245,12 +245,12 @@ impl Initializer {
         self.sums.t_end = self.still.back().map(|b| b.t).unwrap_or(t_still);
         let moving: Vec<GnssFix> = self.static_fixes.iter().filter(|f| f.t > self.sums.t_end).copied().collect();
         self.static_fixes.retain(|f| f.t <= self.sums.t_end);
-        eprintln!(
+        log::info!(
             "initialization: the GNSS moved while the IMU looked still; the stationary period ends at t={:.2}, {:.1} s back",
             self.sums.t_end,
             moving.last().map(|f| f.t - self.sums.t_end).unwrap_or(0.0)
         );
-        let from_static = self.sums.time >= self.cfg.zupt_window;
+        let from_static = self.sums.time >= self.cfg.zupt_window_s;
         self.start_aligning(earth, from_static, replay, &moving);
         if let Some(a) = self.aligning.as_mut() {
             a.std_v0 = a.std_v0.max(CREEP_STD_V);
@@ -328,13 +328,13 @@ impl Initializer {
                 let al = align_4dof(&a.pairs, &self.noise)?;
                 let dist = a.pairs.iter().map(|p| (p.2 - a.pairs[0].2).xy().norm()).fold(0.0, f64::max);
                 self.last_status = format!(
-                    "4-DoF alignment: yaw std {:.2} deg after {:.1} m (accept below {} deg, from {} m)",
+                    "4-DoF alignment: yaw std {:.2} deg after {:.1} m (accept below {:.2} deg, from {} m)",
                     al.std_yaw.to_degrees(),
                     dist,
-                    self.cfg.yaw_std_deg,
-                    self.cfg.min_distance
+                    self.cfg.yaw_std_rad.to_degrees(),
+                    self.cfg.min_distance_m
                 );
-                if al.std_yaw.to_degrees() > self.cfg.yaw_std_deg || dist < self.cfg.min_distance {
+                if al.std_yaw > self.cfg.yaw_std_rad || dist < self.cfg.min_distance_m {
                     return None;
                 }
                 // The first node's yaw and position priors are loose: the batch's GNSS/INS data settle
@@ -371,11 +371,11 @@ impl Initializer {
         }
         let g = normal_gravity(earth.frame.origin.lat, earth.frame.origin.h);
         // Tilt after levelling is the horizontal accelerometer bias over g (not a fixed 0.5 deg).
-        let std_ba = self.noise.ab_std.max(self.cfg.accel_bias_prior * 1e-5);
+        let std_ba = self.noise.ab_std.max(self.cfg.accel_bias_prior);
         let tilt = (std_ba / g).max(1e-4);
         let std_bg = match a.gyro_mean {
             Some(_) => (self.noise.arw / a.static_time.max(1e-3).sqrt()).max(crate::geo::wgs84::OMEGA_E * 0.1),
-            None => self.noise.gb_std.max(self.cfg.gyro_bias_prior.to_radians() / 3600.0),
+            None => self.noise.gb_std.max(self.cfg.gyro_bias_prior),
         };
         Some(InitResult {
             state,

@@ -6,12 +6,13 @@
 //! the next node is due before the previous solve ended: there is at most one node in flight, so
 //! every node enters the window after its predecessor was optimized. A deterministic replay waits
 //! for each outcome (see `Navigator`).
-use super::navigator::FrameFeedback;
+
 use super::state::{GnssFix, Node, VisualFrame};
 use super::window::SlidingWindow;
-use crate::frontend::{Extrinsic, NewLandmark};
+use crate::geometry::Extrinsic;
 use crate::geometry::Vec3;
 use crate::imu::{NavState, Preintegration};
+use crate::measurements::{FrameFeedback, NewLandmark};
 use crossbeam_channel::{bounded, Receiver, Sender, TryRecvError};
 use std::thread::JoinHandle;
 use std::time::Instant;
@@ -33,6 +34,13 @@ pub enum Job {
     /// Features the front end found in the last keyframe after its result: they join its node. No
     /// outcome comes back.
     LateObservations(std::collections::BTreeMap<u64, super::factors::FeatureObs>),
+}
+
+impl Job {
+    /// Whether an outcome comes back for it.
+    fn answers(&self) -> bool {
+        !matches!(self, Job::LateObservations(_))
+    }
 }
 
 /// What one job did.
@@ -188,11 +196,14 @@ impl Optimizer {
     }
 }
 
-/// The optimizer on its own thread, joined by bounded channels (one job in flight).
+/// The optimizer on its own thread, joined by bounded channels, and the protocol with it: at most one
+/// job that answers is in flight; its outcome is taken (waited for, or polled live) before the next
+/// one goes. `Err(())` everywhere means the thread is gone.
 pub struct OptimizerThread {
     jobs: Option<Sender<Job>>,
     outcomes: Receiver<Outcome>,
     worker: Option<JoinHandle<()>>,
+    in_flight: bool,
 }
 
 impl OptimizerThread {
@@ -203,7 +214,7 @@ impl OptimizerThread {
             .name("optimizer".into())
             .spawn(move || {
                 for job in job_rx {
-                    let answers = !matches!(job, Job::LateObservations(_));
+                    let answers = job.answers();
                     let out = opt.handle(job);
                     if answers && out_tx.send(out).is_err() {
                         return;
@@ -211,26 +222,53 @@ impl OptimizerThread {
                 }
             })
             .map_err(|e| format!("cannot start the optimizer thread: {e}"))?;
-        Ok(Self { jobs: Some(jobs), outcomes, worker: Some(worker) })
+        Ok(Self { jobs: Some(jobs), outcomes, worker: Some(worker), in_flight: false })
     }
 
-    /// Hands a job over; false when the thread is gone.
-    pub fn send(&self, job: Job) -> bool {
-        self.jobs.as_ref().map(|j| j.send(job).is_ok()).unwrap_or(false)
-    }
-
-    /// The outcome of the job in flight, waiting for it; None when the thread is gone.
-    pub fn recv(&self) -> Option<Outcome> {
-        self.outcomes.recv().ok()
-    }
-
-    /// The outcome if it is ready: Ok(None) while the solve goes on, Err when the thread is gone.
-    pub fn try_recv(&self) -> Result<Option<Outcome>, ()> {
-        match self.outcomes.try_recv() {
-            Ok(o) => Ok(Some(o)),
-            Err(TryRecvError::Empty) => Ok(None),
-            Err(TryRecvError::Disconnected) => Err(()),
+    /// Hands a job over; one that answers is in flight until its outcome is taken.
+    pub fn send(&mut self, job: Job) -> Result<(), ()> {
+        let answers = job.answers();
+        let sent = self.jobs.as_ref().map(|j| j.send(job).is_ok()).unwrap_or(false);
+        if !sent {
+            self.in_flight = false;
+            return Err(());
         }
+        self.in_flight |= answers;
+        Ok(())
+    }
+
+    /// The outcome of the job in flight, waiting for it; None when nothing is in flight.
+    pub fn wait(&mut self) -> Result<Option<Outcome>, ()> {
+        if !self.in_flight {
+            return Ok(None);
+        }
+        self.in_flight = false;
+        self.outcomes.recv().map(Some).map_err(|_| ())
+    }
+
+    /// The outcome of the job in flight if it is ready.
+    pub fn poll(&mut self) -> Result<Option<Outcome>, ()> {
+        if !self.in_flight {
+            return Ok(None);
+        }
+        match self.outcomes.try_recv() {
+            Ok(o) => {
+                self.in_flight = false;
+                Ok(Some(o))
+            }
+            Err(TryRecvError::Empty) => Ok(None),
+            Err(TryRecvError::Disconnected) => {
+                self.in_flight = false;
+                Err(())
+            }
+        }
+    }
+
+    /// The end of the data: the window's last nodes and landmarks (after the job in flight).
+    pub fn finish(&mut self) -> Result<Option<Outcome>, ()> {
+        self.wait()?;
+        self.send(Job::Finish)?;
+        self.wait()
     }
 
     /// Stops the thread; an error if it panicked.

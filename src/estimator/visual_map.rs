@@ -4,7 +4,7 @@
 //! a landmark removed when its mean error exceeds 1.5 px).
 use super::factors::{FeatureObs, LinearPrior, ReprojectionFactor};
 use super::state::{Node, NodeId};
-use crate::frontend::Extrinsic;
+use crate::geometry::Extrinsic;
 use crate::geometry::{quat_from_xyzw, quat_to_xyzw, vec3, Quat, Vec3};
 use crate::solver::{BlockKind, Factor};
 use nalgebra::{DMatrix, DVector};

@@ -5,11 +5,9 @@
 pub mod align;
 pub mod plot;
 
-use crate::anomaly::Anomalies;
 use crate::geometry::{Quat, Vec3};
 use crate::io::tum::Pose;
 use serde::Serialize;
-use std::path::Path;
 
 pub const MAX_DIFF_S: f64 = 0.01;
 
@@ -151,24 +149,6 @@ pub fn plot_svg(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> 
     let est: Vec<(f64, f64)> = pairs.iter().map(|(_, e)| (e.1.x, e.1.y)).collect();
     let err: Vec<(f64, f64)> = pairs.iter().map(|(g, e)| (g.0, (g.1 - e.1).norm())).collect();
     Ok(plot::svg("icgvins eval", &truth, &est, &err))
-}
-
-/// Reads a trajectory in TUM or EuRoC ASL (nanosecond CSV) format.
-pub fn read_trajectory(path: &Path) -> Result<Vec<Pose>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let first = text.lines().map(str::trim).find(|l| !l.is_empty() && !l.starts_with('#')).unwrap_or("");
-    let mut an = Anomalies::default();
-    let mut poses =
-        if first.contains(',') && first.split(',').next().and_then(|s| s.trim().parse::<f64>().ok()).map(|t| t > 1e12).unwrap_or(false) {
-            crate::io::euroc::read_groundtruth(path, &mut an)?
-        } else {
-            crate::io::tum::read(path, &mut an)?
-        };
-    poses.sort_by(|a, b| a.0.total_cmp(&b.0));
-    if poses.is_empty() {
-        return Err(format!("{}: no poses", path.display()));
-    }
-    Ok(poses)
 }
 
 #[cfg(test)]

@@ -70,9 +70,9 @@ impl Default for FrontendConfig {
     }
 }
 
-/// The IC-GVINS fields the front end reads, with its own section.
+/// The front end's options: the IC-GVINS fields it reads and its own section's thresholds.
 #[derive(Clone, Debug, PartialEq)]
-pub struct TrackingParams {
+pub struct FrontendOptions {
     pub max_features: usize,
     /// Average rotation-compensated parallax that makes a keyframe, px.
     pub keyframe_parallax: f64,

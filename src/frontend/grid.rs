@@ -1,7 +1,7 @@
 //! The detection grid (seed III.C.1): the image is cut into square cells (200 px by default) and each
 //! cell gets an equal share of the feature budget, so that features spread over the whole image; a
 //! share a cell cannot fill (sky, a blank wall) goes to the cells that found more.
-use super::ops::CellRequest;
+use crate::vision::ops::CellRequest;
 use crate::vision::Vec2;
 
 #[derive(Clone, Debug)]

@@ -1,18 +1,10 @@
 //! Keyframe selection (seed III.C.1): the average parallax against the last keyframe with the rotation
 //! between the two frames compensated by the INS poses (not raw gyro), a keyframe at 20 px; without a
 //! keyframe for 0.5 s an observation frame (used once by the window, then removed).
-use super::pose::CameraPose;
+use crate::geometry::CameraPose;
 use crate::geometry::{Quat, Vec3};
+use crate::measurements::FrameKind;
 use crate::vision::Vec2;
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum FrameKind {
-    Keyframe,
-    Observation,
-    /// Tracked only; not given to the window.
-    Tracking,
-}
 
 /// Normalized coordinates of a ray of frame 1 seen in frame 2 after the rotation `r_c2c1` only.
 pub fn rotate_uv(r_c2c1: &Quat, uv: &Vec2) -> Option<Vec2> {

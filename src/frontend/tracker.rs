@@ -3,13 +3,14 @@
 //! projected where its depth is known, the ray rotated otherwise), checked backwards and by RANSAC;
 //! then a keyframe decision, triangulation from the INS poses at keyframes, and new corners in the grid
 //! cells that lack them.
-use super::config::TrackingParams;
+use super::config::FrontendOptions;
 use super::grid::{select, Grid};
-use super::keyframe::{parallax_px, rotate_uv, FrameKind, KeyframePolicy};
-use super::ops::ImageOps;
-use super::pose::{CameraPose, Extrinsic};
+use super::keyframe::{parallax_px, rotate_uv, KeyframePolicy};
 use super::triangulation::{triangulate, Triangulated};
+use crate::geometry::{CameraPose, Extrinsic};
 use crate::geometry::{Quat, Vec3};
+use crate::measurements::{FrameKind, NewLandmark, Observation};
+use crate::vision::ops::ImageOps;
 use crate::vision::{Camera, GrayImage, ImageError, Vec2};
 use std::collections::HashSet;
 use std::time::Instant;
@@ -36,26 +37,6 @@ struct Feature {
     /// Triangulated and handed to the window under this id.
     landmark: bool,
     frames: usize,
-}
-
-/// A feature as the window sees it: undistorted normalized coordinates and their velocity (per s,
-/// for the time-offset term of the reprojection factor).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Observation {
-    pub id: u64,
-    pub px: Vec2,
-    pub uv: Vec2,
-    pub velocity: Vec2,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct NewLandmark {
-    pub id: u64,
-    pub p_w: Vec3,
-    /// First observing keyframe, the feature's coordinates there, and its depth in it.
-    pub anchor: u64,
-    pub anchor_uv: Vec2,
-    pub depth: f64,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
@@ -107,7 +88,7 @@ pub struct Frontend<O: ImageOps> {
     ops: O,
     pub camera: Camera,
     pub extrinsic: Extrinsic,
-    params: TrackingParams,
+    params: FrontendOptions,
     grid: Grid,
     policy: KeyframePolicy,
     prev: Option<Previous<O::Prepared>>,
@@ -122,7 +103,7 @@ pub struct Frontend<O: ImageOps> {
 }
 
 impl<O: ImageOps> Frontend<O> {
-    pub fn new(ops: O, camera: Camera, extrinsic: Extrinsic, params: TrackingParams) -> Self {
+    pub fn new(ops: O, camera: Camera, extrinsic: Extrinsic, params: FrontendOptions) -> Self {
         let grid = Grid::new(camera.width as usize, camera.height as usize, params.cfg.grid_px);
         let policy = KeyframePolicy {
             parallax: params.keyframe_parallax,

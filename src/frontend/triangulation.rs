@@ -1,7 +1,7 @@
 //! Triangulation from INS prior poses (seed III.C.2): a landmark from two views by the linear (DLT)
 //! method on normalized coordinates, accepted only with its depth in range in both views and a small
 //! reprojection error.
-use super::pose::CameraPose;
+use crate::geometry::CameraPose;
 use crate::geometry::Vec3;
 use crate::vision::Vec2;
 use nalgebra::{Matrix4, RowVector4};

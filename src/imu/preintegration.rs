@@ -5,6 +5,7 @@
 //! and the Coriolis/frame-rotation corrections (see `factors::imu`). Error state, here and in the
 //! factor: `[dp, dtheta, dv, dbg, dba]` (15).
 use super::error_model::ImuErrorModel;
+use super::ins::{EarthModel, NavState};
 use super::sample::ImuSample;
 use super::strapdown::{compensate, scale_previous};
 use crate::geometry::{exp_so3, right_jacobian, skew, Mat3, Quat, Vec3};
@@ -47,6 +48,12 @@ pub struct Preintegration {
 }
 
 impl Preintegration {
+    /// A preintegration from a node: its biases are the linearization point, the gravity is the
+    /// normal gravity at its position; `before` is the sample that ended at the node (coning terms).
+    pub fn at_node(node: &NavState, earth: &EarthModel, noise: ImuErrorModel, before: Option<ImuSample>) -> Self {
+        Self::new(node.t, node.bg, node.ba, earth.gravity(&node.p_wb), earth.earth_rate(), noise, before)
+    }
+
     pub fn new(t0: f64, bg: Vec3, ba: Vec3, g_w: Vec3, w_ie: Vec3, noise: ImuErrorModel, before: Option<ImuSample>) -> Self {
         Self {
             t0,

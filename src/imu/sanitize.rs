@@ -4,24 +4,10 @@
 //! IC-GVINS does by duplicating samples), so the INS never takes one giant step. Each case is
 //! counted in `Anomalies`.
 use super::sample::{ImuSample, SensorToBody};
-use crate::anomaly::Anomalies;
+use crate::anomaly::{Anomalies, AnomalyKind};
 use crate::geometry::Vec3;
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum RawImu {
-    /// Angular rate (rad/s) and specific force (m/s^2) sampled at `t`.
-    Rate { t: f64, gyro: Vec3, accel: Vec3 },
-    /// Angle (rad) and velocity (m/s) increments over the interval ending at `t`.
-    Increment { t: f64, dtheta: Vec3, dvel: Vec3 },
-}
-
-impl RawImu {
-    pub fn t(&self) -> f64 {
-        match self {
-            RawImu::Rate { t, .. } | RawImu::Increment { t, .. } => *t,
-        }
-    }
-}
+use crate::measurements::RawImu;
 
 /// Beyond these a MEMS reading is a glitch, not motion (2000 deg/s, 50 g).
 const MAX_RATE: f64 = 35.0;
@@ -57,7 +43,7 @@ impl ImuSanitizer {
             RawImu::Increment { dtheta, dvel, .. } => (dtheta, dvel, false),
         };
         if !t.is_finite() || !a.iter().chain(b.iter()).all(|x| x.is_finite()) {
-            anomalies.record("imu_non_finite", || format!("IMU reading at t={t} has NaN/Inf; skipped"));
+            anomalies.record(AnomalyKind::ImuNonFinite, || format!("IMU reading at t={t} has NaN/Inf; skipped"));
             return Vec::new();
         }
         // Rates of this reading, in body axes.
@@ -68,7 +54,7 @@ impl ImuSanitizer {
             (self.r_bs.apply(&a) / dt, self.r_bs.apply(&b) / dt)
         };
         if w.amax() > MAX_RATE || f.amax() > MAX_ACCEL {
-            anomalies.record("imu_out_of_range", || {
+            anomalies.record(AnomalyKind::ImuOutOfRange, || {
                 format!("IMU reading at t={t} out of range (|w|={:.1} rad/s, |f|={:.1} m/s^2); skipped", w.amax(), f.amax())
             });
             return Vec::new();
@@ -83,15 +69,15 @@ impl ImuSanitizer {
             return vec![ImuSample::new(t, dt, w * dt, f * dt)];
         };
         if t == last_t {
-            anomalies.record("imu_duplicate", || format!("IMU reading repeats t={t}; skipped"));
+            anomalies.record(AnomalyKind::ImuDuplicate, || format!("IMU reading repeats t={t}; skipped"));
             return Vec::new();
         }
         if t < last_t {
-            anomalies.record("imu_time_backwards", || format!("IMU time goes back from {last_t} to {t}; skipped"));
+            anomalies.record(AnomalyKind::ImuTimeBackwards, || format!("IMU time goes back from {last_t} to {t}; skipped"));
             return Vec::new();
         }
         if t - last_t > MAX_BRIDGE_S {
-            anomalies.record("imu_time_jump", || {
+            anomalies.record(AnomalyKind::ImuTimeJump, || {
                 format!(
                     "IMU time jumps {:.1} s ahead, from {last_t} to {t} (more than {MAX_BRIDGE_S} s: a damaged stamp); skipped",
                     t - last_t
@@ -108,7 +94,7 @@ impl ImuSanitizer {
             let (dth, dv) = if is_rate { (0.5 * (w0 + w) * dt, 0.5 * (f0 + f) * dt) } else { (w * dt, f * dt) };
             return vec![ImuSample::new(t, dt, dth, dv)];
         }
-        anomalies.record("imu_gap", || format!("IMU gap of {dt:.3} s before t={t}; bridged with the rates held"));
+        anomalies.record(AnomalyKind::ImuGap, || format!("IMU gap of {dt:.3} s before t={t}; bridged with the rates held"));
         let n = (dt / self.nominal_dt).round().max(1.0) as usize;
         let step = dt / n as f64;
         (1..=n)
@@ -143,11 +129,11 @@ mod tests {
         // A stamp thrown far ahead (a damaged message) is skipped, not bridged; the stream goes on.
         out.extend(s.push(&rate(3.1e9), &mut an));
         out.extend(s.push(&rate(2.02), &mut an));
-        assert_eq!(an.count("imu_time_jump"), 1);
-        assert_eq!(an.count("imu_non_finite"), 1);
-        assert_eq!(an.count("imu_time_backwards"), 1);
-        assert_eq!(an.count("imu_duplicate"), 1);
-        assert_eq!(an.count("imu_gap"), 1);
+        assert_eq!(an.count(AnomalyKind::ImuTimeJump), 1);
+        assert_eq!(an.count(AnomalyKind::ImuNonFinite), 1);
+        assert_eq!(an.count(AnomalyKind::ImuTimeBackwards), 1);
+        assert_eq!(an.count(AnomalyKind::ImuDuplicate), 1);
+        assert_eq!(an.count(AnomalyKind::ImuGap), 1);
         // One real interval, 200 bridged steps of 10 ms across the 2 s gap, one after the jump.
         assert_eq!(out.len(), 202);
         assert!((out.last().unwrap().t - 2.02).abs() < 1e-12);

@@ -1,9 +1,9 @@
 //! EuRoC ASL files: `imu0/data.csv` (t[ns], gyro xyz, accel xyz) and `state_groundtruth_estimate0`
 //! (t[ns], p xyz, q wxyz, ...).
 use super::text::for_each_row;
-use crate::anomaly::Anomalies;
+use crate::anomaly::{Anomalies, AnomalyKind};
 use crate::geometry::{Quat, Vec3};
-use crate::imu::sanitize::RawImu;
+use crate::measurements::RawImu;
 use nalgebra::Quaternion;
 use std::path::Path;
 
@@ -15,7 +15,7 @@ fn ns_to_s(v: f64, raw: &str) -> f64 {
 
 pub fn read_imu(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<RawImu>, String> {
     let mut out = Vec::new();
-    for_each_row(path, 7, "imu_malformed_line", anomalies, |v, raw| {
+    for_each_row(path, 7, AnomalyKind::ImuMalformedLine, anomalies, |v, raw| {
         out.push(RawImu::Rate { t: ns_to_s(v[0], raw), gyro: Vec3::new(v[1], v[2], v[3]), accel: Vec3::new(v[4], v[5], v[6]) });
     })?;
     Ok(out)
@@ -24,7 +24,7 @@ pub fn read_imu(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<RawImu>, S
 /// Ground truth poses (t, p, q) from an EuRoC ASL ground-truth CSV.
 pub fn read_groundtruth(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<(f64, Vec3, Quat)>, String> {
     let mut out = Vec::new();
-    for_each_row(path, 8, "gt_malformed_line", anomalies, |v, raw| {
+    for_each_row(path, 8, AnomalyKind::GtMalformedLine, anomalies, |v, raw| {
         let q = Quat::from_quaternion(Quaternion::new(v[4], v[5], v[6], v[7]));
         out.push((ns_to_s(v[0], raw), Vec3::new(v[1], v[2], v[3]), q));
     })?;

@@ -1,5 +1,6 @@
 //! IMU error text (`imu_err.txt`, and the simulator's `groundtruth_biases.txt`): `t bg_x bg_y bg_z`
 //! in deg/h and `ba_x ba_y ba_z` in mGal, body frame, IC-GVINS's IMU_ERR units in text.
+use crate::anomaly::AnomalyKind;
 use crate::geometry::Vec3;
 use crate::imu::error_model::{DEG, HOUR, MGAL};
 use std::io::Write;
@@ -13,7 +14,7 @@ pub fn write(w: &mut impl Write, t: f64, bg: &Vec3, ba: &Vec3) -> std::io::Resul
 /// Reads the rows back: (t, bg rad/s, ba m/s^2). These files are written by this program, so a row
 /// that is not 7 numbers is an error (a truncated or foreign file), not a skip.
 pub fn read(path: &std::path::Path) -> Result<Vec<(f64, Vec3, Vec3)>, String> {
-    const KIND: &str = "imu_err_malformed_line";
+    const KIND: AnomalyKind = AnomalyKind::ImuErrMalformedLine;
     let mut out = Vec::new();
     let mut an = crate::anomaly::Anomalies::quiet();
     crate::io::text::for_each_row(path, 7, KIND, &mut an, |v, _| {

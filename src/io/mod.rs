@@ -11,4 +11,7 @@ pub mod png_image;
 pub mod ros_convert;
 pub mod ros_msgs;
 pub mod text;
+pub mod trajectory;
 pub mod tum;
+
+pub use trajectory::read_trajectory;

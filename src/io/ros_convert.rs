@@ -3,11 +3,10 @@
 //! (the sensors' clock); fixes without a solution are counted and skipped.
 use super::navsatfix::std_ned;
 use super::ros_msgs::{Imu, NavSatFix};
-use crate::anomaly::Anomalies;
-use crate::estimator::navigator::GeodeticFix;
+use crate::anomaly::{Anomalies, AnomalyKind};
 use crate::geo::Geodetic;
 use crate::geometry::Vec3;
-use crate::imu::sanitize::RawImu;
+use crate::measurements::{GeodeticFix, RawImu};
 
 pub fn imu(m: &Imu) -> RawImu {
     let (w, a) = (m.angular_velocity, m.linear_acceleration);
@@ -17,11 +16,12 @@ pub fn imu(m: &Imu) -> RawImu {
 /// NavSatFix status -1 means no fix.
 pub fn gnss(m: &NavSatFix, anomalies: &mut Anomalies) -> Option<GeodeticFix> {
     if m.status < 0 {
-        anomalies.record("gnss_no_fix", || format!("NavSatFix at t={} has status {} (no fix); skipped", m.header.stamp, m.status));
+        anomalies.record(AnomalyKind::GnssNoFix, || format!("NavSatFix at t={} has status {} (no fix); skipped", m.header.stamp, m.status));
         return None;
     }
     let Some(std) = std_ned(&m.position_covariance) else {
-        anomalies.record("gnss_bad_covariance", || format!("NavSatFix at t={} has an invalid covariance; skipped", m.header.stamp));
+        anomalies
+            .record(AnomalyKind::GnssBadCovariance, || format!("NavSatFix at t={} has an invalid covariance; skipped", m.header.stamp));
         return None;
     };
     Some(GeodeticFix { t: m.header.stamp, pos: Geodetic::from_degrees(m.latitude, m.longitude, m.altitude), std_ned: std })

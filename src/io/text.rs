@@ -1,5 +1,5 @@
 //! Shared line handling for the whitespace/comma separated text formats.
-use crate::anomaly::Anomalies;
+use crate::anomaly::{Anomalies, AnomalyKind};
 use std::io::BufRead;
 use std::path::Path;
 
@@ -21,7 +21,7 @@ pub fn ns_to_s(field: &str) -> Option<f64> {
 pub fn for_each_row(
     path: &Path,
     min_fields: usize,
-    kind: &'static str,
+    kind: AnomalyKind,
     anomalies: &mut Anomalies,
     mut f: impl FnMut(&[f64], &str),
 ) -> Result<(), String> {

@@ -1,14 +1,19 @@
-//! Camera messages of a bag, decoded on their own thread and handed over through a bounded channel
-//! in bag order: the replay holds a few images, never the whole camera stream.
+//! Where a run's images come from: a bag's camera messages, decoded on their own thread and handed
+//! over through a bounded channel in bag order (a replay holds a few images, never the whole camera
+//! stream), or images pushed as they arrive (the ROS node), held in a short queue.
 use crate::io::bag::BagReader;
 use crate::io::ros_convert;
 use crate::vision::GrayImage;
 use crossbeam_channel::{bounded, Receiver};
+use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::thread::JoinHandle;
 
 /// Images decoded ahead of the estimator.
 const QUEUE: usize = 8;
+/// Pushed images waiting for the IMU to reach their time: a camera ahead of the IMU by more than
+/// this many frames loses its oldest (counted as dropped).
+const PUSHED_QUEUE: usize = 4;
 
 pub struct CameraMsg {
     /// Header stamp (camera clock); the record time when the message could not be decoded.
@@ -16,11 +21,9 @@ pub struct CameraMsg {
     pub image: Result<GrayImage, String>,
 }
 
-pub struct CameraFeed {
-    pub rx: Option<Receiver<CameraMsg>>,
-    reader: Option<JoinHandle<Result<Option<String>, String>>>,
-    /// Live (a ROS subscriber feeds the channel): never wait for an image.
-    live: bool,
+pub enum CameraFeed {
+    Bag { rx: Option<Receiver<CameraMsg>>, reader: Option<JoinHandle<Result<Option<String>, String>>> },
+    Pushed { queue: VecDeque<CameraMsg>, dropped: usize },
 }
 
 impl CameraFeed {
@@ -39,32 +42,54 @@ impl CameraFeed {
                 })
             })
             .ok();
-        Self { rx: Some(rx), reader, live: false }
+        CameraFeed::Bag { rx: Some(rx), reader }
     }
 
-    /// Images pushed by someone else (the ROS node's subscriber); `recv` does not wait.
-    pub fn live(rx: Receiver<CameraMsg>) -> Self {
-        Self { rx: Some(rx), reader: None, live: true }
+    /// Images pushed by someone else (the ROS node); `recv` does not wait.
+    pub fn pushed() -> Self {
+        CameraFeed::Pushed { queue: VecDeque::new(), dropped: 0 }
     }
 
-    /// The next camera message in bag order; None at the end.
-    pub fn recv(&self) -> Option<CameraMsg> {
-        let rx = self.rx.as_ref()?;
-        if self.live {
-            rx.try_recv().ok()
-        } else {
-            rx.recv().ok()
+    /// Adds a pushed image; the oldest goes when the queue is full.
+    pub fn push(&mut self, msg: CameraMsg) {
+        if let CameraFeed::Pushed { queue, dropped } = self {
+            if queue.len() >= PUSHED_QUEUE {
+                queue.pop_front();
+                *dropped += 1;
+            }
+            queue.push_back(msg);
+        }
+    }
+
+    /// Images dropped before the front end saw them (a full pushed queue).
+    pub fn dropped(&self) -> usize {
+        match self {
+            CameraFeed::Pushed { dropped, .. } => *dropped,
+            CameraFeed::Bag { .. } => 0,
+        }
+    }
+
+    /// The next camera message (in bag order, waiting for the reader); None at the end, or when no
+    /// pushed image is waiting.
+    pub fn recv(&mut self) -> Option<CameraMsg> {
+        match self {
+            CameraFeed::Bag { rx, .. } => rx.as_ref()?.recv().ok(),
+            CameraFeed::Pushed { queue, .. } => queue.pop_front(),
         }
     }
 
     /// Stops the reader and waits for it; its warning (a damaged bag) or error.
     pub fn finish(&mut self) -> Result<Option<String>, String> {
-        self.rx = None;
-        match self.reader.take().map(|h| h.join()) {
-            Some(Ok(r)) => r,
-            Some(Err(_)) => Err("the camera reader thread panicked".into()),
-            None if self.live => Ok(None),
-            None => Err("the camera reader thread could not be started".into()),
+        match self {
+            CameraFeed::Bag { rx, reader } => {
+                *rx = None;
+                match reader.take().map(|h| h.join()) {
+                    Some(Ok(r)) => r,
+                    Some(Err(_)) => Err("the camera reader thread panicked".into()),
+                    None => Err("the camera reader thread could not be started".into()),
+                }
+            }
+            CameraFeed::Pushed { .. } => Ok(None),
         }
     }
 }

@@ -2,7 +2,8 @@
 //! rendered once and given to every front-end variant (INS-aided or not, feature counts), and what
 //! they did is measured against the exact truth (the renderer's world, ray-cast for depths). The
 //! front-end tests and `icgvins bench frontend` run this.
-use crate::frontend::{FrameKind, FrameStats, Frontend, TrackingParams};
+use crate::frontend::{FrameStats, Frontend, FrontendOptions};
+use crate::measurements::FrameKind;
 use crate::sim::camera_sim::CameraSim;
 use crate::sim::scenario::Scenario;
 use crate::vision::{GrayImage, OpenCvOps};
@@ -70,11 +71,11 @@ pub fn run(
     let motion = scenario.motion(Some(to + 2.0))?;
     let mut cam = CameraSim::new(scenario, spec, motion.as_ref(), seed)?;
     let q_bc = crate::geometry::quat_from_xyzw(&spec.q_b_c);
-    let ex = crate::frontend::Extrinsic { q_bc, t_bc: crate::geometry::Vec3::from(spec.t_b_c) };
+    let ex = crate::geometry::Extrinsic { q_bc, t_bc: crate::geometry::Vec3::from(spec.t_b_c) };
     let mut runs: Vec<Run> = variants
         .iter()
         .map(|v| {
-            let mut params = TrackingParams {
+            let mut params = FrontendOptions {
                 max_features: v.max_features,
                 keyframe_parallax: 20.0,
                 max_interval: 0.5,

@@ -1,9 +1,10 @@
-//! Drivers around the estimator: deterministic replay of recorded data, output files and the run
-//! summary.
+//! Drivers around the estimator: the `Session` (one run, fed by a replay or the ROS node), the
+//! replay of recorded data, the camera side's threads, output files and the run summary.
 pub mod camera_feed;
 pub mod frontend_sim;
 pub mod outputs;
 pub mod progress;
 pub mod replay;
+pub mod session;
 pub mod summary;
 pub mod visual;

@@ -57,7 +57,7 @@ impl Outputs {
     /// `landmarks.txt` (`id x y z`, world frame): the calibration over time and the final map.
     pub fn visual(
         dir: &Path,
-        calibration: &[(f64, crate::frontend::Extrinsic, f64)],
+        calibration: &[(f64, crate::geometry::Extrinsic, f64)],
         points: &[(u64, crate::geometry::Vec3)],
     ) -> Result<(), String> {
         let mut e = create(dir, "extrinsic.txt")?;

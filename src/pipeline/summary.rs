@@ -59,38 +59,6 @@ pub struct Summary {
 }
 
 impl Summary {
-    /// What a run did: `counts` are the IMU and GNSS messages received, `frames` the front end's
-    /// (frames, time per frame, dropped), `data_s` the span of the data.
-    pub fn of_run(
-        nav: &crate::estimator::navigator::Navigator,
-        outputs: &super::outputs::Outputs,
-        mode: &str,
-        counts: (usize, usize),
-        frames: (usize, Stat, usize),
-        wall_s: f64,
-        data_s: f64,
-    ) -> Self {
-        Summary {
-            mode: mode.into(),
-            imu_samples: counts.0,
-            gnss_fixes: counts.1,
-            gnss_used: nav.gnss_used,
-            frames: frames.0,
-            keyframes: outputs.keyframe_count,
-            realtime_poses: outputs.realtime_count,
-            init_time_s: nav.init_done_t.zip(nav.first_imu_t).map(|(a, b)| a - b),
-            init_method: nav.init_method.map(str::to_string),
-            wall_s,
-            data_s,
-            frontend_ms: frames.1,
-            fgo_ms: Stat::of(&nav.fgo_ms),
-            landmarks_per_keyframe: MinMean::of(&nav.landmarks_per_keyframe),
-            dropped_frames: frames.2,
-            anomalies: nav.anomalies.counts().iter().map(|(k, v)| (k.to_string(), *v)).collect(),
-            origin: nav.frame().map(|f| [f.origin.lat.to_degrees(), f.origin.lon.to_degrees(), f.origin.h]),
-        }
-    }
-
     /// `DIR/summary.json`.
     pub fn write(&self, dir: &std::path::Path) -> Result<(), String> {
         let json = serde_json::to_string_pretty(self).map_err(|e| e.to_string())?;

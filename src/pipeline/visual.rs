@@ -14,37 +14,21 @@
 //! dropped and counted, results are taken when they are ready, and the INS goes on during each
 //! optimization (its outcome is applied when it comes).
 use super::camera_feed::{CameraFeed, CameraMsg};
+use crate::anomaly::AnomalyKind;
 use crate::config::Config;
-use crate::estimator::navigator::{FrameFeedback, Navigator};
-use crate::estimator::visual_map::VisualConfig;
-use crate::frontend::{Extrinsic, FrameKind, FrameOutput, FrameStats, Frontend, LateDetection};
+use crate::estimator::navigator::Navigator;
+use crate::frontend::{FrameOutput, FrameStats, Frontend, FrontendConfig, LateDetection};
+use crate::geometry::Extrinsic;
 use crate::geometry::{Quat, Vec3};
+use crate::measurements::{FrameFeedback, FrameKind};
 use crate::vision::{GrayImage, ImageError, OpenCvOps};
 use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, Sender};
 use std::collections::HashSet;
 use std::thread::JoinHandle;
 
-/// Chi-square threshold (2 dof, 95 %) for reprojection factors after the first step (IC-GVINS).
-const REPROJECTION_CHI2: f64 = 5.991;
-/// Observation and landmark culling thresholds of III.D.5, px.
-const MAX_OBS_ERR_PX: f64 = 4.5;
-const MAX_MEAN_ERR_PX: f64 = 1.5;
-
-pub fn visual_config(cfg: &Config, focal_px: f64) -> VisualConfig {
-    VisualConfig {
-        focal_px,
-        sigma_px: cfg.reprojection_error_std,
-        depth_range: (cfg.frontend.min_depth, cfg.frontend.max_depth),
-        strict_culling: cfg.strict_culling,
-        chi2: REPROJECTION_CHI2,
-        max_obs_err_px: MAX_OBS_ERR_PX,
-        max_mean_err_px: MAX_MEAN_ERR_PX,
-        huber: 1.0,
-        estimate_extrinsic: cfg.optimize_estimate_extrinsic,
-        estimate_td: cfg.optimize_estimate_td,
-        extrinsic_std: (cfg.calibration_std.extrinsic_m, cfg.calibration_std.extrinsic_deg.to_radians()),
-        td_std: cfg.calibration_std.td_s,
-    }
+/// The OpenCV operations with the config's LK, corner and CLAHE settings.
+fn image_ops(c: &FrontendConfig) -> OpenCvOps {
+    OpenCvOps { window: c.lk_window, levels: c.lk_levels, quality: c.corner_quality, clahe: c.clahe }
 }
 
 struct Job {
@@ -109,13 +93,12 @@ const LIVE_WAIT: std::time::Duration = std::time::Duration::from_millis(40);
 const HISTORY_S: f64 = 2.0;
 
 impl VisualRunner {
-    /// Starts the front-end thread and turns on the navigator's visual window.
-    pub fn new(cfg: &Config, feed: CameraFeed, nav: &mut Navigator, realtime: bool) -> Result<Self, String> {
+    /// Starts the front-end thread.
+    pub fn new(cfg: &Config, feed: CameraFeed, realtime: bool) -> Result<Self, String> {
         let (camera, ex) = cfg.camera()?;
         let td0 = cfg.cam0.as_ref().map(|c| c.td_b_c).unwrap_or(0.0);
-        nav.enable_visual(visual_config(cfg, camera.fx), ex, td0);
-        let ops = OpenCvOps::from_config(&cfg.frontend);
-        let fe = Frontend::new(ops, camera, ex, cfg.tracking());
+        let ops = image_ops(&cfg.frontend);
+        let fe = Frontend::new(ops, camera, ex, cfg.frontend_options());
         let (jobs, job_rx) = bounded::<Job>(1);
         let (res_tx, results) = bounded::<JobResult>(1);
         let worker = std::thread::Builder::new()
@@ -139,6 +122,11 @@ impl VisualRunner {
             frontend_ms: Vec::new(),
             log: Vec::new(),
         })
+    }
+
+    /// Live: an image as it arrives.
+    pub fn push(&mut self, msg: CameraMsg) {
+        self.feed.push(msg);
     }
 
     /// IMU-clock time of the next image (`t_cam + td`, td as estimated now), waiting for the reader.
@@ -190,7 +178,7 @@ impl VisualRunner {
         let out = match res {
             Ok(o) => o,
             Err(e) => {
-                nav.anomalies.record("image_unusable", || format!("image at t={t:.3}: {e}; skipped"));
+                nav.anomalies_mut().record(AnomalyKind::ImageUnusable, || format!("image at t={t:.3}: {e}; skipped"));
                 return;
             }
         };
@@ -202,7 +190,7 @@ impl VisualRunner {
         }
         if !nav.add_frame(&out) {
             self.dropped += 1;
-            nav.anomalies.record("frame_late", || format!("frame at t={t:.3} came after a later node; dropped"));
+            nav.anomalies_mut().record(AnomalyKind::FrameLate, || format!("frame at t={t:.3} came after a later node; dropped"));
         }
     }
 
@@ -226,18 +214,19 @@ impl VisualRunner {
     pub fn on_image(&mut self, nav: &mut Navigator, t: f64) {
         let Some(msg) = self.next.take() else { return };
         if !t.is_finite() {
-            nav.anomalies.record("image_bad_stamp", || format!("image stamp {} is not a number; skipped", msg.t));
+            nav.anomalies_mut().record(AnomalyKind::ImageBadStamp, || format!("image stamp {} is not a number; skipped", msg.t));
             return;
         }
         let img = match msg.image {
             Ok(i) => i,
             Err(e) => {
-                nav.anomalies.record("image_undecodable", || format!("image at t={:.3}: {e}; skipped", msg.t));
+                nav.anomalies_mut().record(AnomalyKind::ImageUndecodable, || format!("image at t={:.3}: {e}; skipped", msg.t));
                 return;
             }
         };
         if self.last_t.map(|l| t <= l).unwrap_or(false) {
-            nav.anomalies.record("image_time_backwards", || format!("image at t={:.3} is not after the previous one; skipped", msg.t));
+            nav.anomalies_mut()
+                .record(AnomalyKind::ImageTimeBackwards, || format!("image at t={:.3} is not after the previous one; skipped", msg.t));
             return;
         }
         self.last_t = Some(t);
@@ -321,7 +310,7 @@ impl VisualRunner {
             if t_img > rest.t + crate::imu::sanitize::MAX_BRIDGE_S {
                 // A stamp thrown far ahead (a damaged message): waiting for the IMU to reach it would
                 // hold back every image after it.
-                nav.anomalies.record("image_time_jump", || {
+                nav.anomalies_mut().record(AnomalyKind::ImageTimeJump, || {
                     format!("image stamped {t_img:.3}, {:.1} s ahead of the IMU (a damaged stamp); skipped", t_img - rest.t)
                 });
                 self.next = None;
@@ -351,6 +340,19 @@ impl VisualRunner {
         if let Some(w) = self.worker.take() {
             w.join().map_err(|_| "the front-end thread panicked".to_string())?;
         }
+        // Images the pushed queue lost before the front end saw them are dropped frames too.
+        self.dropped += self.feed.dropped();
         self.feed.finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_image_ops_defaults_are_the_config_sections() {
+        let (a, b) = (image_ops(&FrontendConfig::default()), OpenCvOps::default());
+        assert_eq!((a.window, a.levels, a.quality, a.clahe), (b.window, b.levels, b.quality, b.clahe));
     }
 }

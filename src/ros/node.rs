@@ -6,18 +6,14 @@
 //! completely when the node is stopped (SIGINT).
 use super::msgs::{geometry_msgs, nav_msgs, sensor_msgs, std_msgs, tf2_msgs};
 use crate::anomaly::Anomalies;
-use crate::config::Config;
-use crate::estimator::navigator::Navigator;
+use crate::config::{Config, Mode};
 use crate::estimator::state::Node;
-use crate::imu::sample::SensorToBody;
-use crate::imu::sanitize::{ImuSanitizer, RawImu};
 use crate::imu::NavState;
+use crate::measurements::RawImu;
 use crate::pipeline::camera_feed::{CameraFeed, CameraMsg};
-use crate::pipeline::outputs::Outputs;
-use crate::pipeline::replay::{drain_with, finish_run, Mode};
+use crate::pipeline::session::{Session, SessionOptions};
 use crate::pipeline::summary::Summary;
-use crate::pipeline::visual::VisualRunner;
-use crossbeam_channel::{bounded, Receiver, RecvTimeoutError};
+use crossbeam_channel::{bounded, Receiver};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
@@ -30,6 +26,7 @@ const PATH_LENGTH: usize = 5000;
 enum Input {
     Imu(RawImu),
     Gnss(crate::io::ros_msgs::NavSatFix),
+    Image(CameraMsg),
 }
 
 fn stamp(t: &rosrust::Time) -> f64 {
@@ -117,12 +114,12 @@ impl Publishers {
         let _ = self.path.send(self.path_msg.clone());
     }
 
-    fn landmarks(&mut self, nav: &Navigator, t: f64) {
-        if nav.map_points.len() == self.published_points {
+    fn landmarks(&mut self, map_points: &[(u64, crate::geometry::Vec3)], t: f64) {
+        if map_points.len() == self.published_points {
             return;
         }
-        self.published_points = nav.map_points.len();
-        let points = nav.map_points.iter().map(|(_, p)| geometry_msgs::Point32 { x: p.x as f32, y: p.y as f32, z: p.z as f32 }).collect();
+        self.published_points = map_points.len();
+        let points = map_points.iter().map(|(_, p)| geometry_msgs::Point32 { x: p.x as f32, y: p.y as f32, z: p.z as f32 }).collect();
         let _ = self.landmarks.send(sensor_msgs::PointCloud { header: header(t, "world"), points, channels: Vec::new() });
     }
 }
@@ -138,11 +135,24 @@ fn compressed_of(m: &sensor_msgs::CompressedImage) -> CameraMsg {
     CameraMsg { t: stamp(&m.header.stamp), image: crate::vision::decode_compressed(&m.data).map_err(|e| e.to_string()) }
 }
 
+fn ros_log(level: log::Level, text: &str, file: &str, line: u32) {
+    use rosrust::msg::rosgraph_msgs::Log;
+    let level = match level {
+        log::Level::Error => Log::ERROR,
+        log::Level::Warn => Log::WARN,
+        log::Level::Info => Log::INFO,
+        log::Level::Debug | log::Level::Trace => Log::DEBUG,
+    };
+    rosrust::log(level, text.to_string(), file, line);
+}
+
 /// Runs the node until ROS shuts it down (SIGINT, `rosnode kill`, the master gone).
 pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, String> {
     let wall = Instant::now();
     rosrust::try_init_with_options("icgvins", true)
         .map_err(|e| format!("cannot reach the ROS master (is roscore running, ROS_MASTER_URI set?): {e}"))?;
+    // From here on the log goes to rosout (and the terminal, as rosrust prints it).
+    crate::logging::route_to(ros_log);
     let (tx, rx) = bounded::<Input>(QUEUE);
     let (cam_tx, cam_rx) = bounded::<CameraMsg>(CAMERA_QUEUE);
     let sub_err = |topic: &str| {
@@ -197,81 +207,59 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, String> {
     };
     drop(cam_tx);
     let mut pubs = Publishers::new()?;
-    eprintln!(
-        "icgvins: {} mode, listening on {} {} {}; writing to {}",
+    log::info!(
+        "{} mode, listening on {} {} {}; writing to {}",
         mode.name(),
         cfg.imu_topic,
         cfg.gnss_topic,
         if visual { cfg.image_topic.as_str() } else { "(no camera)" },
         out.display()
     );
-    estimate(cfg, out, mode, rx, visual.then(|| CameraFeed::live(cam_rx)), &mut pubs, wall)
+    let opts = SessionOptions { mode, live: true, out: out.to_path_buf() };
+    let mut session = Session::new(cfg, opts, visual.then(CameraFeed::pushed), Anomalies::default(), wall)?;
+    estimate(&mut session, &rx, &cam_rx, &mut pubs)?;
+    log::info!("shutting down; writing the outputs");
+    session.finish()
 }
 
-fn estimate(
-    cfg: &Config,
-    out: &Path,
-    mode: Mode,
-    rx: Receiver<Input>,
-    camera: Option<CameraFeed>,
-    pubs: &mut Publishers,
-    wall: Instant,
-) -> Result<Summary, String> {
-    let mut outputs = Outputs::create(out)?;
-    let r_bs = SensorToBody(nalgebra::Matrix3::from_row_slice(&cfg.imu_to_body));
-    let mut sanitizer = ImuSanitizer::new(r_bs, cfg.imudatarate);
-    let mut nav = Navigator::new(cfg, Anomalies::default());
-    nav.set_live(true);
-    if mode == Mode::Vins {
-        nav.gnss_only_for_init(cfg.initlength);
-    }
-    let mut vis = match camera {
-        Some(c) => Some(VisualRunner::new(cfg, c, &mut nav, true)?),
-        None => None,
-    };
-    let (mut imu_n, mut gnss_n) = (0usize, 0usize);
-    let (mut t_first, mut t_last) = (None, 0.0);
+/// The estimator loop: readings from the subscribers into the session, what it produced out to the
+/// publishers, until ROS shuts down or the subscribers are gone.
+fn estimate(session: &mut Session, rx: &Receiver<Input>, cam_rx: &Receiver<CameraMsg>, pubs: &mut Publishers) -> Result<(), String> {
+    let mut cam_rx = cam_rx.clone();
     while rosrust::is_ok() {
-        let input = match rx.recv_timeout(Duration::from_millis(100)) {
-            Ok(i) => i,
-            Err(RecvTimeoutError::Timeout) => continue,
-            Err(RecvTimeoutError::Disconnected) => break,
+        let input = crossbeam_channel::select! {
+            recv(rx) -> m => match m {
+                Ok(i) => i,
+                Err(_) => break,
+            },
+            recv(cam_rx) -> m => match m {
+                Ok(img) => Input::Image(img),
+                Err(_) => {
+                    // No camera (gins) or its subscribers are gone: a closed channel would be
+                    // ready for ever.
+                    cam_rx = crossbeam_channel::never();
+                    continue;
+                }
+            },
+            default(Duration::from_millis(100)) => continue,
         };
         match input {
             Input::Gnss(m) => {
-                gnss_n += 1;
-                if let Some(f) = crate::io::ros_convert::gnss(&m, &mut nav.anomalies) {
-                    nav.feed_gnss(&f);
-                }
+                session.count_received(0, 1);
+                session.push_fix_with(|an| crate::io::ros_convert::gnss(&m, an));
             }
             Input::Imu(raw) => {
-                imu_n += 1;
-                t_first.get_or_insert(raw.t());
-                t_last = raw.t();
-                for s in sanitizer.push(&raw, &mut nav.anomalies) {
-                    match vis.as_mut() {
-                        Some(v) => v.feed_imu(&mut nav, &s),
-                        None => nav.feed_imu(&s),
-                    }
-                }
+                session.count_received(1, 0);
+                session.push_imu(&raw);
             }
+            Input::Image(img) => session.push_image(img),
         }
-        let t = nav.ins_state().map(|s| s.t).unwrap_or(t_last);
-        let nodes = drain_with(&mut nav, &mut outputs, |s| pubs.realtime(s))?;
-        pubs.nodes(&nodes);
-        pubs.landmarks(&nav, t);
+        let d = session.drain()?;
+        for s in &d.states {
+            pubs.realtime(s);
+        }
+        pubs.nodes(&d.nodes);
+        pubs.landmarks(session.map_points(), session.time());
     }
-    eprintln!("icgvins: shutting down; writing the outputs");
-    let frames = finish_run(&mut nav, vis, &mut outputs, out)?;
-    let summary = Summary::of_run(
-        &nav,
-        &outputs,
-        mode.name(),
-        (imu_n, gnss_n),
-        frames,
-        wall.elapsed().as_secs_f64(),
-        t_first.map(|f| t_last - f).unwrap_or(0.0),
-    );
-    summary.write(out)?;
-    Ok(summary)
+    Ok(())
 }

@@ -31,7 +31,7 @@ fn load_textures(spec: &CameraSpec, seed: u64) -> Vec<Texture> {
         .unwrap_or_default();
     files.sort();
     if files.is_empty() {
-        eprintln!("warning: no PNG textures in {}; the world gets procedural textures only", dir.display());
+        log::warn!("no PNG textures in {}; the world gets procedural textures only", dir.display());
         return detail;
     }
     let step = (files.len() / MAX_PHOTOS).max(1);
@@ -39,7 +39,7 @@ fn load_textures(spec: &CameraSpec, seed: u64) -> Vec<Texture> {
         .iter()
         .step_by(step)
         .take(MAX_PHOTOS)
-        .filter_map(|f| Texture::from_png(f).map_err(|e| eprintln!("warning: texture {e}")).ok())
+        .filter_map(|f| Texture::from_png(f).map_err(|e| log::warn!("texture {e}")).ok())
         .collect();
     if photos.is_empty() {
         return detail;

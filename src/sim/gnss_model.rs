@@ -5,9 +5,9 @@
 //! size that still claim a fixed solution.
 use super::motion::Motion;
 use super::noise::{GaussMarkov, Noise};
-use crate::estimator::navigator::GeodeticFix;
 use crate::geo::LocalFrame;
 use crate::geometry::Vec3;
+use crate::measurements::GeodeticFix;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]

@@ -65,7 +65,7 @@ pub fn motion(track: &Track) -> Result<Box<dyn Motion>, String> {
     let path = resolve(&track.file);
     match track.format {
         TrackFormat::Poses => {
-            let poses = crate::eval::read_trajectory(&path)?;
+            let poses = crate::io::read_trajectory(&path)?;
             if poses.len() < 8 {
                 return Err(format!("track {}: too few poses", path.display()));
             }

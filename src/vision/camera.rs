@@ -2,9 +2,8 @@
 //! equidistant (fisheye k1..k4) distortion. Points in the camera frame (z forward) project to pixels;
 //! pixels undistort to normalized coordinates and unit rays.
 use crate::geometry::Vec3;
-use nalgebra::Vector2;
 
-pub type Vec2 = Vector2<f64>;
+pub use crate::geometry::Vec2;
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Distortion {

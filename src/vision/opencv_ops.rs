@@ -2,8 +2,8 @@
 //! Lucas-Kanade (`calcOpticalFlowPyrLK` on pyramids built once per frame with their derivatives
 //! and reused for the forward and the backward pass), RANSAC on the fundamental matrix, CLAHE and
 //! compressed-image decoding. No OpenCV type leaves this file.
+use super::ops::{CellRequest, ImageOps};
 use super::{GrayImage, ImageError, Vec2};
-use crate::frontend::ops::{CellRequest, ImageOps};
 use opencv::core::{self, Mat, Point2f, Rect, Scalar, Size, TermCriteria, Vector};
 use opencv::prelude::*;
 use opencv::{calib3d, imgcodecs, imgproc, video};
@@ -20,14 +20,9 @@ pub struct OpenCvOps {
 }
 
 impl Default for OpenCvOps {
+    /// IC-GVINS's: a 21 px window, 3 levels (`frontend::FrontendConfig` has the same defaults).
     fn default() -> Self {
-        Self::from_config(&crate::frontend::FrontendConfig::default())
-    }
-}
-
-impl OpenCvOps {
-    pub fn from_config(c: &crate::frontend::FrontendConfig) -> Self {
-        Self { window: c.lk_window, levels: c.lk_levels, quality: c.corner_quality, clahe: c.clahe }
+        Self { window: 21, levels: 3, quality: 0.05, clahe: false }
     }
 }
 

@@ -5,5 +5,15 @@ pub mod reader;
 mod unindexed;
 pub mod writer;
 
-pub use reader::{BagMessage, BagReader};
+pub use reader::BagReader;
 pub use writer::BagWriter;
+
+/// One message of a bag as the readers hand it over.
+#[derive(Clone, Debug)]
+pub struct BagMessage {
+    pub topic: String,
+    pub msg_type: String,
+    /// Record (receive) time, s.
+    pub time: f64,
+    pub data: Vec<u8>,
+}

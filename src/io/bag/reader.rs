@@ -1,18 +1,10 @@
 //! Bag reader for replay: every message of the wanted topics, in time order, with its type, from
 //! uncompressed, bz2 or lz4 chunks. A damaged chunk is skipped with a warning; a damaged record
 //! between chunks ends the reading, keeping what was read before it.
+use super::BagMessage;
 use rosbag::{ChunkRecord, MessageRecord, RosBag};
 use std::collections::HashMap;
 use std::path::Path;
-
-#[derive(Clone, Debug)]
-pub struct BagMessage {
-    pub topic: String,
-    pub msg_type: String,
-    /// Record (receive) time, s.
-    pub time: f64,
-    pub data: Vec<u8>,
-}
 
 pub struct BagReader;
 

@@ -2,7 +2,7 @@
 //! is killed (`rosbag record`'s `.bag.active`, whose header still says `index_pos=0`) or when the
 //! file was cut off. The `rosbag` crate needs the index; `rosbag reindex` needs a ROS install. Chunks
 //! (uncompressed, lz4 or bz2) are read up to the last complete message.
-use super::reader::BagMessage;
+use super::BagMessage;
 use std::collections::HashMap;
 use std::io::{BufReader, Read};
 use std::path::Path;

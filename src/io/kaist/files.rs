@@ -11,7 +11,7 @@
 //! - `sensor_data/stereo_stamp.csv`: one stamp per stereo pair, `image/stereo_left/<stamp>.png`;
 //! - `calibration/Vehicle2*.txt`: `R: r11 .. r33` and `T: x y z`, the sensor's pose in the vehicle
 //!   frame (P_vehicle = R P_sensor + T); `calibration/left.yaml`: a ROS camera_info file.
-use crate::anomaly::Anomalies;
+use crate::anomaly::{Anomalies, AnomalyKind};
 use crate::geometry::{Mat3, Vec3};
 use std::io::BufRead;
 use std::path::Path;
@@ -59,7 +59,7 @@ pub struct CameraInfo {
 /// as `kind` with the reason it gives.
 fn for_each_line(
     path: &Path,
-    kind: &'static str,
+    kind: AnomalyKind,
     anomalies: &mut Anomalies,
     mut f: impl FnMut(&[&str]) -> Result<(), String>,
 ) -> Result<usize, String> {
@@ -101,7 +101,7 @@ fn stamp(fields: &[&str]) -> Result<f64, String> {
 pub fn read_xsens(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<XsensSample>, String> {
     let mut out = Vec::new();
     let mut orientation_only = 0usize;
-    for_each_line(path, "kaist_imu_malformed", anomalies, |f| {
+    for_each_line(path, AnomalyKind::KaistImuMalformed, anomalies, |f| {
         if f.len() == 8 {
             orientation_only += 1;
             return Err("orientation only (no gyro or accelerometer fields)".into());
@@ -129,7 +129,7 @@ pub fn read_xsens(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<XsensSam
 
 pub fn read_vrs(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<VrsFix>, String> {
     let mut out = Vec::new();
-    for_each_line(path, "kaist_gnss_malformed", anomalies, |f| {
+    for_each_line(path, AnomalyKind::KaistGnssMalformed, anomalies, |f| {
         if f.len() < 17 {
             return Err(format!("{} fields, 17 or 18 expected", f.len()));
         }
@@ -151,7 +151,7 @@ pub fn read_vrs(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<VrsFix>, S
 
 pub fn read_global_pose(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<VehiclePose>, String> {
     let mut out = Vec::new();
-    for_each_line(path, "kaist_truth_malformed", anomalies, |f| {
+    for_each_line(path, AnomalyKind::KaistTruthMalformed, anomalies, |f| {
         let t = stamp(f)?;
         let v = numbers(f, &(1..13).collect::<Vec<_>>())?;
         let r_gv = Mat3::new(v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10]);
@@ -167,7 +167,7 @@ pub fn read_global_pose(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<Ve
 
 pub fn read_stamps(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<(f64, String)>, String> {
     let mut out = Vec::new();
-    for_each_line(path, "kaist_stamp_malformed", anomalies, |f| {
+    for_each_line(path, AnomalyKind::KaistStampMalformed, anomalies, |f| {
         let t = stamp(f)?;
         out.push((t, f[0].to_string()));
         Ok(())

@@ -8,7 +8,7 @@ pub mod frames;
 
 use self::files::{CameraInfo, Extrinsic};
 use self::frames::KaistFrames;
-use crate::anomaly::Anomalies;
+use crate::anomaly::{Anomalies, AnomalyKind};
 use crate::geo::utm::{to_utm, UtmZone};
 use crate::geo::{Geodetic, LocalFrame};
 use crate::geometry::{quat_to_xyzw, Mat3, Quat, Vec3};
@@ -38,7 +38,7 @@ pub struct Report {
 fn lever_or_zero(root: &Path, frames: &KaistFrames) -> Result<Vec3, String> {
     let path = root.join("calibration/Vehicle2VRS.txt");
     if !path.exists() {
-        eprintln!("kaist: {} is missing; the antenna lever arm is set to zero", path.display());
+        log::warn!("kaist: {} is missing; the antenna lever arm is set to zero", path.display());
         return Ok(Vec3::zeros());
     }
     Ok(frames.in_body(&files::read_extrinsic(&path)?).1)
@@ -61,7 +61,7 @@ pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String
         .filter(|f| inside(f.t))
         .filter(|f| {
             f.fix_state != 0 || {
-                anomalies.record("kaist_gnss_no_fix", || format!("VRS row at t={} has no fix; skipped", f.t));
+                anomalies.record(AnomalyKind::KaistGnssNoFix, || format!("VRS row at t={} has no fix; skipped", f.t));
                 false
             }
         })
@@ -155,7 +155,7 @@ pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String
                         bag.write(conn, *ts, &msg.serialize())?;
                         n_img += 1;
                     }
-                    Err(e) => anomalies.record("kaist_image_unreadable", || e),
+                    Err(e) => anomalies.record(AnomalyKind::KaistImageUnreadable, || e),
                 }
             }
         }
@@ -190,7 +190,7 @@ struct CameraSetup {
 fn camera_setup(root: &Path, frames: &KaistFrames, anomalies: &mut Anomalies) -> Result<Option<CameraSetup>, String> {
     let stamps_path = root.join("sensor_data/stereo_stamp.csv");
     if !stamps_path.exists() {
-        eprintln!("kaist: {} is missing; converting without images", stamps_path.display());
+        log::warn!("kaist: {} is missing; converting without images", stamps_path.display());
         return Ok(None);
     }
     let info = files::read_camera_info(&root.join("calibration/left.yaml"))?;

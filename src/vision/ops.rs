@@ -1,7 +1,7 @@
 //! What the front end needs from an image library: corner detection, pyramidal Lucas-Kanade and a
 //! RANSAC fundamental-matrix test. `vision::opencv_ops` implements it with OpenCV; the front-end logic
 //! sees only this trait, pixels as `Vec2` and `GrayImage`.
-use crate::vision::{GrayImage, Vec2};
+use super::{GrayImage, Vec2};
 
 /// A rectangle of the image in which up to `count` corners are wanted.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1,0 +1,33 @@
+//! What the navigator hands out: one queue of events in the order they happened, and the run's
+//! figures for summary.json.
+use super::state::Node;
+use crate::geometry::{Extrinsic, Vec3};
+use crate::imu::NavState;
+
+#[derive(Clone, Debug)]
+pub enum NavEvent {
+    /// The INS state after an IMU sample: the real-time output.
+    State(NavState),
+    /// A node that left the window, at its final estimate.
+    Final(Node),
+    /// After an optimization with reprojection factors: its time, the camera extrinsic and time
+    /// offset (s) then.
+    Calibration { t: f64, extrinsic: Extrinsic, td: f64 },
+    /// A landmark that left the window, at its final position in the world frame.
+    MapPoint { id: u64, p_w: Vec3 },
+}
+
+/// The run's figures (summary.json).
+#[derive(Clone, Debug, Default)]
+pub struct NavStats {
+    /// Each window solve's time, ms.
+    pub fgo_ms: Vec<f64>,
+    /// Fixes that entered the window.
+    pub gnss_used: usize,
+    /// The start of the first IMU interval, and the time the initialization completed (s).
+    pub first_imu_t: Option<f64>,
+    pub init_done_t: Option<f64>,
+    pub init_method: Option<&'static str>,
+    /// Landmarks with an observation in each keyframe, after its optimization.
+    pub landmarks_per_keyframe: Vec<usize>,
+}
