@@ -9,4 +9,9 @@ export ICGVINS_DATA=${ICGVINS_DATA:-$(cd .. && pwd)/shared/data}
 # rendered 1280x1024 sequences at once); say what there is, so that a "No space left on device" is
 # read as the machine's, not a bug.
 echo "free disk for target/: $(df -h --output=avail . | tail -1 | tr -d ' ') (about 6 GB needed)"
+# Habits, enforced: formatting (rustfmt.toml), every clippy warning an error, the import graph
+# (no cycle, no module importing one above it: scripts/import-graph.py).
+cargo fmt --check
+cargo clippy --release --locked --all-targets -- -D warnings
+python3 scripts/import-graph.py
 cargo test --release --locked 2>&1

@@ -2,6 +2,9 @@
 //!
 //! The estimator core (`geo`, `imu`, `estimator`, `solver`) sees only plain types; file formats live in
 //! `io`, threads and replay in `pipeline`.
+// `!(x > 0.0)` is how a NaN is rejected in the same comparison as a bad value; the lint's
+// `partial_cmp` form hides that.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 pub mod anomaly;
 pub mod config;
 pub mod estimator;

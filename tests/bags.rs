@@ -5,8 +5,9 @@ mod common;
 use common::{data_file, out_dir};
 use icgvins::io::bag::{BagMessage, BagReader, BagWriter};
 use icgvins::io::ros_msgs::{self, Header, Imu, NavSatFix};
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
 
 fn write_test_bag(path: &std::path::Path) {
     let mut w = BagWriter::create(path).unwrap();
@@ -52,7 +53,7 @@ fn written_bags_read_back_and_repeat_byte_for_byte() {
     assert!(warn.is_none());
     assert_eq!(msgs.iter().filter(|m| m.topic == "/imu0").count(), 2000);
     assert_eq!(msgs.iter().filter(|m| m.topic == "/gnss0").count(), 10);
-    let last = msgs.iter().filter(|m| m.topic == "/imu0").last().unwrap();
+    let last = msgs.iter().rfind(|m| m.topic == "/imu0").unwrap();
     let imu = Imu::deserialize(&last.data).unwrap();
     assert!((imu.header.stamp - (1000.0 + 1999.0 * 0.005)).abs() < 1e-9);
     assert!((imu.angular_velocity[0] - 19.99).abs() < 1e-12);
@@ -167,8 +168,6 @@ fn real_husky_bag_decodes_every_imu_and_fix() {
 /// Debian's `rosbag play` delivers a simulated sequence to a subscriber (roscore on a private port).
 #[test]
 fn rosbag_play_delivers_a_simulated_sequence() {
-    use std::io::{BufRead, BufReader};
-    use std::process::Stdio;
     if !common::tool_available("roscore", "--help") {
         return;
     }
@@ -184,33 +183,30 @@ fn rosbag_play_delivers_a_simulated_sequence() {
     let master = common::RosMaster::start(port);
     let env = master.env.clone();
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ros/count_messages.py");
-    let result = (|| {
-        let mut sub = Command::new("/usr/bin/python3")
-            .arg(&script)
-            .arg("25")
-            .envs(env.clone())
-            .stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let mut lines = BufReader::new(sub.stdout.take().unwrap()).lines();
-        assert_eq!(lines.next().and_then(|l| l.ok()).as_deref(), Some("ready"));
-        std::thread::sleep(std::time::Duration::from_secs(2));
-        let play = Command::new("rosbag")
-            .args(["play", "-q"])
-            .arg(out.join("sequence.bag"))
-            .envs(env.clone())
-            .stdin(Stdio::null())
-            .output()
-            .unwrap();
-        assert!(play.status.success(), "{}", String::from_utf8_lossy(&play.stderr));
-        let last = lines.filter_map(|l| l.ok()).last();
-        let _ = sub.wait();
-        last
-    })();
+    let result = subscriber_counts(&script, &env, &out.join("sequence.bag"));
     drop(master);
     let counts = result.expect("the subscriber reported");
     println!("subscriber: {counts}");
     // 3 s of robot: 200 Hz IMU, 20 Hz camera, 1 Hz GNSS; everything the bag holds arrives.
     assert_eq!(counts, "/imu0=601 /gnss0=4 /cam0=61");
+}
+
+/// The last line of the counting subscriber after `rosbag play` of `bag` (it prints `ready` first).
+fn subscriber_counts(script: &std::path::Path, env: &[(String, String)], bag: &std::path::Path) -> Option<String> {
+    let mut sub = Command::new("/usr/bin/python3")
+        .arg(script)
+        .arg("25")
+        .envs(env.iter().cloned())
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(sub.stdout.take().unwrap()).lines();
+    assert_eq!(lines.next().and_then(|l| l.ok()).as_deref(), Some("ready"));
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    let play = Command::new("rosbag").args(["play", "-q"]).arg(bag).envs(env.iter().cloned()).stdin(Stdio::null()).output().unwrap();
+    assert!(play.status.success(), "{}", String::from_utf8_lossy(&play.stderr));
+    let last = lines.map_while(Result::ok).last();
+    let _ = sub.wait();
+    last
 }

@@ -81,7 +81,7 @@ fn errors_outside_aligned(truth: &Path, est: &Path, t0: f64, gaps: &[(f64, f64)]
 fn gins_survives_gnss_outages() {
     let (Some(imu), Some(gnss), Some(truth)) = (data_file(IMU), data_file(GNSS), data_file(TRUTH)) else { return };
     let out = out_dir("euroc_outage");
-    let t0 = 1403715273.262142976;
+    let t0 = 1_403_715_273.262_143;
     let gaps = [(40.0, 70.0), (100.0, 130.0)];
     let text = std::fs::read_to_string(&gnss).unwrap();
     let kept: String = text

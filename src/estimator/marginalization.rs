@@ -126,7 +126,7 @@ mod tests {
         // a - b - 1 over 0.5
         let jd_a = DMatrix::identity(9, 9) * 2.0;
         let jd_b = DMatrix::identity(9, 9) * -2.0;
-        let rd = DVector::from_element(9, -1.0 * 2.0);
+        let rd = DVector::from_element(9, -2.0);
         let facs = vec![
             LinearizedFactor { keys: vec![a], lin: lin_prior },
             LinearizedFactor { keys: vec![a, bk], lin: Linearization { residuals: rd, jacobians: vec![jd_a, jd_b] } },

@@ -277,7 +277,7 @@ impl Navigator {
         if out.kind == FrameKind::Observation {
             // Not a node of the window for long: the INS keeps its preintegration uncut.
             let Some(r) = self.run() else { return true };
-            let job = Job::Node { state: r.ins.state, pre: r.pre.clone(), gnss: None, visual: Some(input) };
+            let job = Job::Node { state: r.ins.state, pre: Box::new(r.pre.clone()), gnss: None, visual: Some(input) };
             self.submit(job);
         } else {
             let sent = self.add_node_with(None, Some(input));
@@ -479,7 +479,7 @@ impl Navigator {
         r.since_node.clear();
         r.prev_at_node = r.ins.prev;
         r.last_node_t = state.t;
-        self.submit(Job::Node { state, pre, gnss, visual })
+        self.submit(Job::Node { state, pre: Box::new(pre), gnss, visual })
     }
 
     /// Sends a job to the optimizer, after the one in flight is applied (one at a time); whether it
@@ -506,7 +506,7 @@ impl Navigator {
         match opt.wait() {
             Ok(Some(o)) => self.apply(o),
             Ok(None) => {}
-            Err(()) => self.optimizer_lost(),
+            Err(_) => self.optimizer_lost(),
         }
     }
 
@@ -519,7 +519,7 @@ impl Navigator {
         match opt.poll() {
             Ok(Some(o)) => self.apply(o),
             Ok(None) => {}
-            Err(()) => self.optimizer_lost(),
+            Err(_) => self.optimizer_lost(),
         }
     }
 

@@ -26,7 +26,7 @@ pub struct VisualInput {
 pub enum Job {
     /// A new node at the INS state, joined to the newest node by `pre`; a fix with the std inflation
     /// it enters with. An observation frame's node leaves the window after its optimization.
-    Node { state: NavState, pre: Preintegration, gnss: Option<(GnssFix, f64)>, visual: Option<VisualInput> },
+    Node { state: NavState, pre: Box<Preintegration>, gnss: Option<(GnssFix, f64)>, visual: Option<VisualInput> },
     /// A fix and/or a frame at the newest node's own epoch.
     Attach { gnss: Option<(GnssFix, f64)>, visual: Option<VisualInput> },
     /// The end of the data: every node still in the window is final.
@@ -88,7 +88,7 @@ impl Optimizer {
         let mut out = Outcome::default();
         match job {
             Job::Node { state, pre, gnss, visual } => {
-                self.window.push(&state, Some(pre), gnss.map(|g| g.0));
+                self.window.push(&state, Some(*pre), gnss.map(|g| g.0));
                 if let Some((_, inflation)) = gnss {
                     self.window.inflate_newest_gnss(inflation);
                     out.gnss_used = 1;
@@ -196,9 +196,14 @@ impl Optimizer {
     }
 }
 
+/// The optimizer thread is gone (it panicked or could not take a job): the INS goes on alone.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("the optimizer thread stopped")]
+pub struct OptimizerStopped;
+
 /// The optimizer on its own thread, joined by bounded channels, and the protocol with it: at most one
 /// job that answers is in flight; its outcome is taken (waited for, or polled live) before the next
-/// one goes. `Err(())` everywhere means the thread is gone.
+/// one goes.
 pub struct OptimizerThread {
     jobs: Option<Sender<Job>>,
     outcomes: Receiver<Outcome>,
@@ -226,28 +231,28 @@ impl OptimizerThread {
     }
 
     /// Hands a job over; one that answers is in flight until its outcome is taken.
-    pub fn send(&mut self, job: Job) -> Result<(), ()> {
+    pub fn send(&mut self, job: Job) -> Result<(), OptimizerStopped> {
         let answers = job.answers();
         let sent = self.jobs.as_ref().map(|j| j.send(job).is_ok()).unwrap_or(false);
         if !sent {
             self.in_flight = false;
-            return Err(());
+            return Err(OptimizerStopped);
         }
         self.in_flight |= answers;
         Ok(())
     }
 
     /// The outcome of the job in flight, waiting for it; None when nothing is in flight.
-    pub fn wait(&mut self) -> Result<Option<Outcome>, ()> {
+    pub fn wait(&mut self) -> Result<Option<Outcome>, OptimizerStopped> {
         if !self.in_flight {
             return Ok(None);
         }
         self.in_flight = false;
-        self.outcomes.recv().map(Some).map_err(|_| ())
+        self.outcomes.recv().map(Some).map_err(|_| OptimizerStopped)
     }
 
     /// The outcome of the job in flight if it is ready.
-    pub fn poll(&mut self) -> Result<Option<Outcome>, ()> {
+    pub fn poll(&mut self) -> Result<Option<Outcome>, OptimizerStopped> {
         if !self.in_flight {
             return Ok(None);
         }
@@ -259,13 +264,13 @@ impl OptimizerThread {
             Err(TryRecvError::Empty) => Ok(None),
             Err(TryRecvError::Disconnected) => {
                 self.in_flight = false;
-                Err(())
+                Err(OptimizerStopped)
             }
         }
     }
 
     /// The end of the data: the window's last nodes and landmarks (after the job in flight).
-    pub fn finish(&mut self) -> Result<Option<Outcome>, ()> {
+    pub fn finish(&mut self) -> Result<Option<Outcome>, OptimizerStopped> {
         self.wait()?;
         self.send(Job::Finish)?;
         self.wait()

@@ -47,14 +47,14 @@ impl Grid {
             }
         }
         let mut out = Vec::new();
-        for i in 0..self.cells() {
+        for (i, &have) in count.iter().enumerate() {
             let (c, r) = (i % self.cols, i / self.cols);
             let (x, y) = (c * self.cell, r * self.cell);
             let (w, h) = (self.cell.min(self.width - x), self.cell.min(self.height - y));
             // A clipped edge cell gets the share of its area: a thin strip along the border would
             // otherwise crowd features where they leave the image first.
             let own = ((share * w * h) as f64 / (self.cell * self.cell) as f64).round() as usize;
-            let lack = own.saturating_sub(count[i]);
+            let lack = own.saturating_sub(have);
             if lack == 0 {
                 continue;
             }

@@ -146,7 +146,7 @@ impl Preintegration {
 
         self.dp += self.dv * dt + 0.5 * rdv * dt;
         self.dv += rdv;
-        self.dq = self.dq * exp_so3(&inc.phi);
+        self.dq *= exp_so3(&inc.phi);
         self.dt += dt;
     }
 

@@ -297,7 +297,7 @@ mod tests {
 
     #[test]
     fn round_trips_and_truncation_is_an_error() {
-        let h = Header { seq: 3, stamp: 1403715273.262142976, frame_id: "imu".into() };
+        let h = Header { seq: 3, stamp: 1_403_715_273.262_143, frame_id: "imu".into() };
         let imu = Imu {
             header: h.clone(),
             orientation: [0.0, 0.0, 0.0, 1.0],

@@ -6,7 +6,7 @@ use super::render::Renderer;
 use super::scenario::{CameraSpec, Scenario};
 use super::texture::Texture;
 use super::world::World;
-use crate::geometry::{quat_from_xyzw, Vec3};
+use crate::geometry::{quat_from_xyzw, CameraPose, Vec3};
 use crate::vision::Camera;
 
 pub struct CameraSim {
@@ -71,7 +71,7 @@ impl CameraSim {
         }
         let (q_wc, p_wc) = self.pose(motion, t_cam);
         let exposure = 1.0 + self.spec.exposure_swing * (std::f64::consts::TAU * t / self.spec.exposure_period).sin();
-        self.renderer.render(&self.world, t, &q_wc, &p_wc, exposure as f32, self.spec.noise_std, &mut self.noise)
+        self.renderer.render(&self.world, t, &CameraPose { q_wc, p_wc }, exposure as f32, self.spec.noise_std, &mut self.noise)
     }
 
     /// The camera pose at camera time `t_cam` (the truth the renderer used).

@@ -3,7 +3,7 @@
 //! exact for the camera model. Exposure changes and sensor noise are applied last.
 use super::noise::Noise;
 use super::world::World;
-use crate::geometry::{Quat, Vec3};
+use crate::geometry::{CameraPose, Vec3};
 use crate::vision::camera::{Camera, Vec2};
 
 pub struct Renderer {
@@ -55,8 +55,8 @@ impl Renderer {
     }
 
     /// Rasterizes rows `[y0, y1)` of the virtual image into `img`/`zbuf` (those rows only).
-    fn rasterize_rows(&self, world: &World, t: f64, q_wc: &Quat, p_wc: &Vec3, rows: (usize, usize), img: &mut [f32], zbuf: &mut [f32]) {
-        let q_cw = q_wc.inverse();
+    fn rasterize_rows(&self, world: &World, t: f64, pose: &CameraPose, rows: (usize, usize), img: &mut [f32], zbuf: &mut [f32]) {
+        let (q_cw, p_wc) = (pose.q_wc.inverse(), &pose.p_wc);
         let (fx, fy) = (self.camera.fx, self.camera.fy);
         for quad in &world.quads {
             let p0 = quad.at(t);
@@ -92,7 +92,7 @@ impl Renderer {
     }
 
     /// The virtual image, rendered in horizontal bands on the machine's cores.
-    fn rasterize(&self, world: &World, t: f64, q_wc: &Quat, p_wc: &Vec3) -> Vec<f32> {
+    fn rasterize(&self, world: &World, t: f64, pose: &CameraPose) -> Vec<f32> {
         let (vw, vh) = (self.vw, self.vh);
         let mut img = vec![SKY; vw * vh];
         let mut zbuf = vec![f32::INFINITY; vw * vh];
@@ -102,7 +102,7 @@ impl Renderer {
             for (k, (ib, zb)) in img.chunks_mut(rows_per * vw).zip(zbuf.chunks_mut(rows_per * vw)).enumerate() {
                 let y0 = k * rows_per;
                 let y1 = (y0 + rows_per).min(vh);
-                sc.spawn(move || self.rasterize_rows(world, t, q_wc, p_wc, (y0, y1), ib, zb));
+                sc.spawn(move || self.rasterize_rows(world, t, pose, (y0, y1), ib, zb));
             }
         });
         img
@@ -164,10 +164,10 @@ impl Renderer {
         }
     }
 
-    /// A mono8 image of the world at time `t` seen from the camera pose `(q_wc, p_wc)`, with an
+    /// A mono8 image of the world at time `t` seen from the camera pose, with an
     /// exposure gain and sensor noise (std in grey levels).
-    pub fn render(&self, world: &World, t: f64, q_wc: &Quat, p_wc: &Vec3, exposure: f32, noise_std: f64, noise: &mut Noise) -> Vec<u8> {
-        let virt = self.rasterize(world, t, q_wc, p_wc);
+    pub fn render(&self, world: &World, t: f64, pose: &CameraPose, exposure: f32, noise_std: f64, noise: &mut Noise) -> Vec<u8> {
+        let virt = self.rasterize(world, t, pose);
         let (vw, vh) = (self.vw, self.vh);
         let sample = |x: f32, y: f32| -> f32 {
             // Pixel centres of the virtual image are at +0.5.
@@ -276,7 +276,14 @@ mod tests {
                     t_ref: 0.0,
                 };
                 let world = World { quads: vec![sq, wall], textures: vec![blob(sigma), Texture { w: 2, h: 2, data: vec![0.0; 4] }] };
-                let img = r.render(&world, 0.0, &Quat::identity(), &Vec3::zeros(), 1.0, 0.0, &mut Noise::new(1));
+                let img = r.render(
+                    &world,
+                    0.0,
+                    &CameraPose { q_wc: crate::geometry::Quat::identity(), p_wc: Vec3::zeros() },
+                    1.0,
+                    0.0,
+                    &mut Noise::new(1),
+                );
                 let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
                 for (i, &v) in img.iter().enumerate() {
                     let w = v as f64;

@@ -157,7 +157,7 @@ impl Calibration {
     fn measured(s: &Scenario, seed: u64) -> Self {
         use crate::geometry::Vec3;
         // Its own stream, so that the sensor data are those of the seed whatever the errors.
-        let mut noise = super::noise::Noise::new(seed ^ 0xca11_b4a7_e5u64);
+        let mut noise = super::noise::Noise::new(seed ^ 0x00ca_11b4_a7e5_u64);
         let err = &s.calibration_error;
         let lever = Vec3::from(s.lever_arm) + noise.gauss3(err.lever_arm_m);
         let (q_b_c, t_b_c) = match &s.camera {
