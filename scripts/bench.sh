@@ -47,8 +47,8 @@ for m in vins gvins; do
     { grep -v '^track_max_features' "$r/config.yaml"; echo "track_max_features: 30"; } > "$c"
     case $v in
       E) sed -i 's/^iswithearth: true/iswithearth: false/' "$c" ;;
-      I) printf 'frontend:\n  ins_aided: false\n' >> "$c" ;;
-      O) echo "strict_culling: false" >> "$c" ;;
+      I) sed -i 's/^  ins_aided: true/  ins_aided: false/' "$c" ;;
+      O) sed -i 's/^strict_culling: true/strict_culling: false/' "$c" ;;
     esac
     $bin run --config "$c" --bag "$r/sequence.bag" --mode $m --out "$r/ablation_${m}_$v" 2>/dev/null >/dev/null
     printf '== robot %s, 30 features, %s: ' "$m" "$v"

@@ -42,14 +42,14 @@ impl Mode {
 #[serde(deny_unknown_fields)]
 pub struct Config {
     // ---- IC-GVINS fields ----
-    /// Accepted for compatibility and not used: `--out` names the output directory.
+    /// The ROS node's output directory when `--out` is not given; `run` always takes `--out`.
     #[serde(default)]
     pub outputpath: String,
     /// Accepted for compatibility: `--out` names the directory itself.
     #[serde(default)]
     pub is_make_outputdir: bool,
-    /// Accepted for compatibility and not used: the initialization ends when the heading is known
-    /// (see `init`), not after a fixed length.
+    /// vins mode: GNSS is used this long after the initialization (s), then no more. The
+    /// initialization itself ends when the heading is known (see `init`), not after a fixed length.
     #[serde(default = "d_initlength")]
     pub initlength: f64,
     /// IMU sample rate, Hz.
@@ -272,7 +272,24 @@ fn d_image_topic() -> String {
     "/cam0".into()
 }
 
+impl Default for Config {
+    /// Every field at its default (IC-GVINS's, or the paper's); no IMU model, so not a valid config
+    /// by itself: the simulator and the KAIST converter fill it in.
+    fn default() -> Self {
+        // Every field has a serde default, so the empty mapping always parses.
+        serde_yaml::from_str("{}").unwrap_or_else(|e| unreachable!("a field of Config lacks a default: {e}"))
+    }
+}
+
 impl Config {
+    /// The config as YAML, every field written, after a comment `header`; what `from_yaml` reads
+    /// back to the same config.
+    pub fn to_yaml(&self, header: &str) -> Result<String, String> {
+        self.validate()?;
+        let body = serde_yaml::to_string(self).map_err(|e| format!("cannot write the config: {e}"))?;
+        Ok(format!("{header}{body}"))
+    }
+
     pub fn from_yaml(text: &str) -> Result<Self, String> {
         let cfg: Config = serde_yaml::from_str(text).map_err(|e| e.to_string().replace('\n', " "))?;
         cfg.validate()?;
@@ -439,6 +456,18 @@ mod tests {
             }
         }
         assert!(n >= 4, "{n} configs");
+    }
+
+    #[test]
+    fn a_written_config_reads_back_the_same() {
+        let c = Config::from_yaml(IC_GVINS).unwrap();
+        let text = c.to_yaml("# header\n").unwrap();
+        assert!(text.starts_with("# header\nimudatarate") || text.starts_with("# header\noutputpath"), "{text}");
+        let again = Config::from_yaml(&text).unwrap();
+        assert_eq!(again.to_yaml("# header\n").unwrap(), text);
+        assert_eq!((again.antlever, again.cam0.as_ref().map(|c| c.q_b_c)), (c.antlever, c.cam0.as_ref().map(|c| c.q_b_c)));
+        // Not valid without an IMU model: no config is written that would not load.
+        assert!(Config::default().to_yaml("").unwrap_err().contains("imumodel"));
     }
 
     #[test]

@@ -62,9 +62,9 @@ fn robot_gvins_and_vins_track_the_truth_deterministically() {
     run(&dir, "vins", "vins");
     let m = ate(&dir, "vins");
     let init_t = 1000.0 + s["init_time_s"].as_f64().unwrap();
-    let cfg =
-        std::fs::read_to_string(dir.join("config.yaml")).unwrap() + &format!("isusegnssoutage: true\ngnssoutagetime: {}\n", init_t + 5.0);
-    std::fs::write(dir.join("ins_only.yaml"), cfg).unwrap();
+    let mut cfg = icgvins::config::Config::load(&dir.join("config.yaml")).unwrap();
+    (cfg.isusegnssoutage, cfg.gnssoutagetime) = (true, init_t + 5.0);
+    std::fs::write(dir.join("ins_only.yaml"), cfg.to_yaml("").unwrap()).unwrap();
     let o = Command::new(bin())
         .args(["run", "--mode", "gins", "--config"])
         .arg(dir.join("ins_only.yaml"))

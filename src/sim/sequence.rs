@@ -5,7 +5,9 @@
 use super::camera_sim::CameraSim;
 use super::imu_errors::ImuCorruptor;
 use super::scenario::Scenario;
+use crate::config::{CameraConfig, Config, HeadingSource};
 use crate::geo::{Geodetic, LocalFrame};
+use crate::imu::error_model::IcGvinsImuModel;
 use crate::imu::ins::EarthModel;
 use crate::io::bag::BagWriter;
 use crate::io::ros_msgs::{self, Header, Image, Imu, NavSatFix};
@@ -125,7 +127,7 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
     bag.finish()?;
     gt.flush().map_err(|e| e.to_string())?;
     biases.flush().map_err(|e| e.to_string())?;
-    std::fs::write(out.join("config.yaml"), estimator_config(s, &profile, &Calibration::measured(s, seed)))
+    std::fs::write(out.join("config.yaml"), estimator_config(s, &profile, &Calibration::measured(s, seed))?)
         .map_err(|e| format!("cannot write config.yaml: {e}"))?;
     Ok(SimReport {
         images: frames,
@@ -184,69 +186,55 @@ impl Calibration {
     }
 }
 
-fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile, calib: &Calibration) -> String {
+/// The estimator's `config.yaml` for this sequence: `Config` serialised, every field written.
+fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile, calib: &Calibration) -> Result<String, String> {
     let free_body = matches!(&s.track, Some(t) if t.format == super::track::TrackFormat::Poses);
-    let cam = s.camera.as_ref().map(|c| {
-        let list = |v: &[f64]| v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", ");
-        format!(
-            "track_max_features: {}\ncam0:\n  intrinsic: [{}]\n  distortion: [{}]\n  resolution: [{}, {}]\n  q_b_c: [{}]\n  t_b_c: [{}]\n  td_b_c: 0.0\n",
-            c.max_features,
-            list(&calib.intrinsic),
-            list(&calib.distortion),
-            c.resolution[0],
-            c.resolution[1],
-            list(&calib.q_b_c),
-            list(&calib.t_b_c)
-        )
-    });
-    let body = format!(
-        "# Estimator configuration for this simulated sequence (IC-GVINS field names). The IMU figures\n\
-         # are the profile's datasheet values a user would configure (turn-on biases as the start's\n\
-         # bias prior); the lever arm and the camera calibration carry the scenario's\n\
-         # calibration_error; nothing here comes from the truth.\n\
-         imudatarate: {rate}\n\
-         iswithearth: true\n\
-         antlever: [{l0}, {l1}, {l2}]\n\
-         imumodel:\n  arw: {arw}\n  vrw: {vrw}\n  gbstd: {gb}\n  abstd: {ab}\n  corrtime: {ct}\n\
-         gnssthreshold: 20\n\
-         optimize_windows_size: 10\n\
-         optimize_num_iterations: 20\n\
-         imu_topic: /imu0\n\
-         gnss_topic: /gnss0\n\
-         image_topic: /cam0\n\
-         init:\n  heading: {heading}\n  gyro_bias_prior: {gb_on}\n  accel_bias_prior: {ab_on}\n{align}",
-        rate = s.imu_rate_hz,
-        l0 = calib.lever_arm[0],
-        l1 = calib.lever_arm[1],
-        l2 = calib.lever_arm[2],
-        arw = p.arw,
-        vrw = p.vrw,
-        gb = p.gb_std,
-        ab = p.ab_std,
-        ct = p.corr_time_h,
-        // The datasheet's turn-on spread, not IC-GVINS's 7200 deg/h / 20 mg: with 20 mg the roll (or
-        // pitch) and the accelerometer bias that a straight start cannot tell apart wandered by 1.3
-        // deg before the first turn (`robot` seed 2; ARE 0.36 against 0.17 deg). A unit beyond its
-        // datasheet (robot-hard's 13 mg) is still found: the turns observe it.
-        gb_on = p.gb_turn_on,
-        ab_on = p.ab_turn_on,
-        // A free-moving body has no forward axis to trust: align positions instead.
-        heading = if free_body { "alignment" } else { "velocity" },
-        // Its zero-velocity thresholds from the sensor's own noise (3 sigma per sample), and the
-        // alignment accepted at seed 002's 1 deg.
-        align = if free_body {
-            let rate = s.imu_rate_hz.sqrt();
-            let gyro = 3.0 * p.arw.to_radians() / 60.0 * rate;
-            let accel = 3.0 * p.vrw / 60.0 * rate;
-            format!(
-                "  zupt_gyro_std: {:.4}\n  zupt_accel_std: {:.4}\n  yaw_std_deg: 1.0\n  min_distance: 0.5\n",
-                gyro.max(0.002),
-                accel.max(0.1)
-            )
-        } else {
-            String::new()
-        },
-    );
-    // The time offset is left at 0 for the estimator to find (the truth's td is not a calibration).
-    body + &cam.unwrap_or_default()
+    let mut cfg = Config {
+        imudatarate: s.imu_rate_hz,
+        iswithearth: true,
+        antlever: calib.lever_arm,
+        imumodel: Some(IcGvinsImuModel { arw: p.arw, vrw: p.vrw, gbstd: p.gb_std, abstd: p.ab_std, corrtime: p.corr_time_h }),
+        gnssthreshold: 20.0,
+        optimize_windows_size: 10,
+        optimize_num_iterations: 20,
+        imu_topic: "/imu0".into(),
+        gnss_topic: "/gnss0".into(),
+        image_topic: "/cam0".into(),
+        ..Config::default()
+    };
+    // The datasheet's turn-on spread, not IC-GVINS's 7200 deg/h / 20 mg: with 20 mg the roll (or
+    // pitch) and the accelerometer bias that a straight start cannot tell apart wandered by 1.3
+    // deg before the first turn (`robot` seed 2; ARE 0.36 against 0.17 deg). A unit beyond its
+    // datasheet (robot-hard's 13 mg) is still found: the turns observe it.
+    cfg.init.gyro_bias_prior = p.gb_turn_on;
+    cfg.init.accel_bias_prior = p.ab_turn_on;
+    if free_body {
+        // A free-moving body has no forward axis to trust: align positions instead, with its
+        // zero-velocity thresholds from the sensor's own noise (3 sigma per sample, to the 0.1 mrad/s
+        // and 1 mm/s^2 a user would write) and the alignment accepted at seed 002's 1 deg.
+        let rate = s.imu_rate_hz.sqrt();
+        let four_places = |x: f64| format!("{x:.4}").parse().unwrap_or(x);
+        cfg.init.heading = HeadingSource::Alignment;
+        cfg.init.zupt_gyro_std = four_places((3.0 * p.arw.to_radians() / 60.0 * rate).max(0.002));
+        cfg.init.zupt_accel_std = four_places((3.0 * p.vrw / 60.0 * rate).max(0.1));
+        cfg.init.yaw_std_deg = 1.0;
+        cfg.init.min_distance = 0.5;
+    }
+    if let Some(c) = &s.camera {
+        cfg.track_max_features = c.max_features;
+        // The time offset is left at 0 for the estimator to find (the truth's td is not a calibration).
+        cfg.cam0 = Some(CameraConfig {
+            intrinsic: calib.intrinsic.clone(),
+            distortion: calib.distortion.clone(),
+            resolution: c.resolution,
+            q_b_c: calib.q_b_c,
+            t_b_c: calib.t_b_c,
+            td_b_c: 0.0,
+        });
+    }
+    let header = "# Estimator configuration for this simulated sequence (IC-GVINS field names, every field\n\
+                  # written). The IMU figures are the profile's datasheet values a user would configure\n\
+                  # (turn-on biases as the start's bias prior); the lever arm and the camera calibration\n\
+                  # carry the scenario's calibration_error; nothing here comes from the truth.\n";
+    cfg.to_yaml(header)
 }

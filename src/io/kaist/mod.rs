@@ -9,9 +9,11 @@ pub mod frames;
 use self::files::{CameraInfo, Extrinsic};
 use self::frames::KaistFrames;
 use crate::anomaly::{Anomalies, AnomalyKind};
+use crate::config::{CameraConfig, Config};
 use crate::geo::utm::{to_utm, UtmZone};
 use crate::geo::{Geodetic, LocalFrame};
 use crate::geometry::{quat_to_xyzw, Mat3, Quat, Vec3};
+use crate::imu::error_model::IcGvinsImuModel;
 use crate::io::bag::BagWriter;
 use crate::io::ros_msgs::{self, Header, Image, Imu, NavSatFix};
 use crate::io::tum;
@@ -51,7 +53,8 @@ pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String
     let imu = files::read_xsens(&root.join("sensor_data/xsens_imu.csv"), &mut anomalies)?;
     let vrs = files::read_vrs(&root.join("sensor_data/vrs_gps.csv"), &mut anomalies)?;
     let truth_rows = files::read_global_pose(&root.join("global_pose.csv"), &mut anomalies)?;
-    let t0 = imu[0].t + opts.start;
+    let first_imu = imu.first().ok_or_else(|| format!("{}: no IMU rows", root.join("sensor_data/xsens_imu.csv").display()))?;
+    let t0 = first_imu.t + opts.start;
     let t1 = opts.duration.map(|d| t0 + d).unwrap_or(f64::INFINITY);
     let inside = |t: f64| t >= t0 && t <= t1;
 
@@ -69,6 +72,25 @@ pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String
     let first = fixes
         .first()
         .ok_or_else(|| format!("{}: no GPS fix between t={t0:.3} and t={t1:.3}", root.join("sensor_data/vrs_gps.csv").display()))?;
+    let frames = place_world(first, imu_ext)?;
+    let origin = frames.world.origin;
+    let lever = lever_or_zero(root, &frames)?;
+
+    let camera = if opts.images { camera_setup(root, &frames, &mut anomalies)? } else { None };
+
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let (n_imu, n_fix, n_img, last_t) = write_bag(root, out, &imu, &fixes, camera.as_ref(), &frames, (t0, t1), &mut anomalies)?;
+
+    let n_truth = write_truth(out, &truth_rows, &frames, (t0, t1))?;
+
+    let rate = imu_rate(&imu);
+    let text = config(&origin, rate, &lever, camera.as_ref()).to_yaml(CONFIG_HEADER)?;
+    std::fs::write(out.join("config.yaml"), text).map_err(|e| format!("cannot write config.yaml: {e}"))?;
+    Ok(Report { imu: n_imu, fixes: n_fix, images: n_img, truth: n_truth, duration: last_t - t0, anomalies })
+}
+
+/// The world frame: local NED at the first usable fix, on the UTM zone the truth uses.
+fn place_world(first: &files::VrsFix, imu_ext: Extrinsic) -> Result<KaistFrames, String> {
     let origin = Geodetic::from_degrees(first.lat_deg, first.lon_deg, first.altitude);
     let zone = UtmZone::of(first.lat_deg, first.lon_deg);
     let (e, n) = to_utm(origin.lat, origin.lon, zone);
@@ -79,16 +101,27 @@ pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String
             first.utm.0, first.utm.1, zone.number, first.lat_deg, first.lon_deg
         ));
     }
-    let frames = KaistFrames { imu: imu_ext, zone, world: LocalFrame::new(origin) };
-    let lever = lever_or_zero(root, &frames)?;
+    Ok(KaistFrames { imu: imu_ext, zone, world: LocalFrame::new(origin) })
+}
 
-    let camera = if opts.images { camera_setup(root, &frames, &mut anomalies)? } else { None };
-
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+/// `kaist.bag`: IMU, fixes and images of the span `[t0, t1]` in one time-ordered stream; the counts
+/// written and the last stamp.
+#[allow(clippy::too_many_arguments)]
+fn write_bag(
+    root: &Path,
+    out: &Path,
+    imu: &[files::XsensSample],
+    fixes: &[&files::VrsFix],
+    camera: Option<&CameraSetup>,
+    frames: &KaistFrames,
+    (t0, t1): (f64, f64),
+    anomalies: &mut Anomalies,
+) -> Result<(usize, usize, usize, f64), String> {
+    let inside = |t: f64| t >= t0 && t <= t1;
     let mut bag = BagWriter::create(&out.join("kaist.bag"))?;
     let imu_conn = bag.connection("/imu0", &ros_msgs::IMU);
     let gnss_conn = bag.connection("/gnss0", &ros_msgs::NAVSATFIX);
-    let cam_conn = camera.as_ref().map(|_| bag.connection("/cam0", &ros_msgs::IMAGE));
+    let cam_conn = camera.map(|_| bag.connection("/cam0", &ros_msgs::IMAGE));
 
     // One time-ordered stream: IMU, fixes, images.
     enum Ev {
@@ -99,7 +132,7 @@ pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String
     let mut events: Vec<(f64, u8, Ev)> = Vec::new();
     events.extend(imu.iter().enumerate().filter(|(_, s)| inside(s.t)).map(|(i, s)| (s.t, 0, Ev::Imu(i))));
     events.extend(fixes.iter().enumerate().map(|(i, f)| (f.t, 1, Ev::Fix(i))));
-    if let Some(c) = &camera {
+    if let Some(c) = camera {
         events.extend(c.stamps.iter().enumerate().filter(|(_, s)| inside(s.0)).map(|(i, s)| (s.0, 2, Ev::Image(i))));
     }
     events.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
@@ -137,7 +170,7 @@ pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String
                 n_fix += 1;
             }
             Ev::Image(i) => {
-                let (Some(c), Some(conn)) = (&camera, cam_conn) else { continue };
+                let (Some(c), Some(conn)) = (camera, cam_conn) else { continue };
                 let (ts, name) = &c.stamps[*i];
                 let path = root.join("image/stereo_left").join(format!("{name}.png"));
                 match read_left_image(&path, c.info.resolution) {
@@ -161,7 +194,12 @@ pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String
         }
     }
     bag.finish()?;
+    Ok((n_imu, n_fix, n_img, last_t))
+}
 
+/// `groundtruth.tum`: the IMU pose of each `global_pose.csv` row in the span, in the world frame.
+fn write_truth(out: &Path, truth_rows: &[files::VehiclePose], frames: &KaistFrames, (t0, t1): (f64, f64)) -> Result<usize, String> {
+    let inside = |t: f64| t >= t0 && t <= t1;
     let gt_path = out.join("groundtruth.tum");
     let mut gt = std::io::BufWriter::new(std::fs::File::create(&gt_path).map_err(|e| format!("cannot create {}: {e}", gt_path.display()))?);
     writeln!(gt, "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the first GPS fix), from global_pose.csv")
@@ -173,11 +211,7 @@ pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String
         n_truth += 1;
     }
     gt.flush().map_err(|e| e.to_string())?;
-
-    let rate = imu_rate(&imu);
-    let text = config_text(&origin, rate, &lever, camera.as_ref());
-    std::fs::write(out.join("config.yaml"), text).map_err(|e| format!("cannot write config.yaml: {e}"))?;
-    Ok(Report { imu: n_imu, fixes: n_fix, images: n_img, truth: n_truth, duration: last_t - t0, anomalies })
+    Ok(n_truth)
 }
 
 struct CameraSetup {
@@ -228,40 +262,39 @@ fn imu_rate(imu: &[files::XsensSample]) -> f64 {
     (1.0 / dts[dts.len() / 2]).round()
 }
 
-fn config_text(origin: &Geodetic, rate: f64, lever: &Vec3, cam: Option<&CameraSetup>) -> String {
-    let list = |v: &[f64]| v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", ");
-    let mut s = format!(
-        "# KAIST Complex Urban sequence converted by `icgvins kaist`: the sequence's own calibration in\n\
-         # IC-GVINS field names. The IMU figures are the Xsens MTi-300 datasheet's (config/kaist.yaml).\n\
-         imudatarate: {rate}\n\
-         iswithearth: true\n\
-         # The world origin is the first fix the converter kept; groundtruth.tum is in NED at it.\n\
-         origin: [{}, {}, {}]\n\
-         antlever: [{}]\n\
-         imumodel:\n  arw: 0.6\n  vrw: 0.035\n  gbstd: 10.0\n  abstd: 15.0\n  corrtime: 1.0\n\
-         gnssthreshold: 20\n\
-         optimize_windows_size: 10\n\
-         optimize_num_iterations: 20\n\
-         imu_topic: /imu0\n\
-         gnss_topic: /gnss0\n\
-         image_topic: /cam0\n",
-        origin.lat.to_degrees(),
-        origin.lon.to_degrees(),
-        origin.h,
-        list(lever.as_slice())
-    );
+const CONFIG_HEADER: &str = "# KAIST Complex Urban sequence converted by `icgvins kaist`: the sequence's own calibration in\n\
+     # IC-GVINS field names, every field written. The IMU figures are the Xsens MTi-300 datasheet's\n\
+     # (config/kaist.yaml); the world origin is the first fix the converter kept (groundtruth.tum is\n\
+     # in NED at it).\n";
+
+/// The sequence's estimator config.
+fn config(origin: &Geodetic, rate: f64, lever: &Vec3, cam: Option<&CameraSetup>) -> Config {
+    let mut cfg = Config {
+        imudatarate: rate,
+        iswithearth: true,
+        origin: Some([origin.lat.to_degrees(), origin.lon.to_degrees(), origin.h]),
+        antlever: [lever.x, lever.y, lever.z],
+        imumodel: Some(IcGvinsImuModel { arw: 0.6, vrw: 0.035, gbstd: 10.0, abstd: 15.0, corrtime: 1.0 }),
+        gnssthreshold: 20.0,
+        optimize_windows_size: 10,
+        optimize_num_iterations: 20,
+        imu_topic: "/imu0".into(),
+        gnss_topic: "/gnss0".into(),
+        image_topic: "/cam0".into(),
+        ..Config::default()
+    };
     if let Some(c) = cam {
-        let mut q = [0.0; 4];
-        quat_to_xyzw(&Quat::from_matrix(&c.r_bc), &mut q);
-        s += &format!(
-            "track_max_features: 200\ncam0:\n  intrinsic: [{}]\n  distortion: [{}]\n  resolution: [{}, {}]\n  q_b_c: [{}]\n  t_b_c: [{}]\n  td_b_c: 0.0\n",
-            list(&c.info.intrinsic),
-            list(&c.info.distortion),
-            c.info.resolution[0],
-            c.info.resolution[1],
-            list(&q),
-            list(c.t_bc.as_slice())
-        );
+        let mut q_b_c = [0.0; 4];
+        quat_to_xyzw(&Quat::from_matrix(&c.r_bc), &mut q_b_c);
+        cfg.track_max_features = 200;
+        cfg.cam0 = Some(CameraConfig {
+            intrinsic: c.info.intrinsic.to_vec(),
+            distortion: c.info.distortion.clone(),
+            resolution: c.info.resolution,
+            q_b_c,
+            t_b_c: [c.t_bc.x, c.t_bc.y, c.t_bc.z],
+            td_b_c: 0.0,
+        });
     }
-    s
+    cfg
 }
