@@ -8,6 +8,7 @@ use super::window::{SlidingWindow, WindowConfig};
 use crate::imu::ins::{EarthModel, NavState};
 use crate::imu::{ImuErrorModel, ImuSample, Preintegration};
 use crate::solver::BlockKind;
+use crate::time::SAME_TIME_S;
 use nalgebra::{DMatrix, DVector};
 
 /// The batch window; None when it has no node.
@@ -20,8 +21,8 @@ pub fn batch_window(res: &InitResult, earth: &EarthModel, noise: ImuErrorModel, 
         let state = *state;
         let pre = prev_state.map(|p| {
             let mut pre = Preintegration::at_node(&p, earth, noise, before);
-            while let Some(s) = samples.next_if(|s| s.t <= state.t + 1e-9) {
-                if s.t > p.t + 1e-9 {
+            while let Some(s) = samples.next_if(|s| s.t <= state.t + SAME_TIME_S) {
+                if s.t > p.t + SAME_TIME_S {
                     pre.add(s);
                     before = Some(*s);
                 }

@@ -9,6 +9,7 @@ use super::state::GnssFix;
 use crate::geo::normal_gravity;
 use crate::geometry::{rot_z, rotation_between, Mat3, Quat, Vec3};
 use crate::imu::ins::{EarthModel, Ins, NavState};
+use crate::time::SAME_TIME_S;
 use crate::imu::{ImuErrorModel, ImuSample};
 use nalgebra::{Matrix4, Vector4};
 use std::collections::VecDeque;
@@ -291,7 +292,7 @@ impl Initializer {
         let mut fixes = moving.iter().filter(|f| f.t > t_start).peekable();
         let last = replay.last().map(|p| p.t).unwrap_or(t_start);
         for p in replay.iter().filter(|p| p.t > t_start) {
-            while let Some(f) = fixes.next_if(|f| f.t < p.t - 1e-9 && f.t < last - 1e-9) {
+            while let Some(f) = fixes.next_if(|f| f.t < p.t - SAME_TIME_S && f.t < last - SAME_TIME_S) {
                 a.record(f, &self.lever_b);
             }
             a.ins.propagate(p);

@@ -203,7 +203,7 @@ impl Navigator {
         }
         let (mut head, mut tail) = (Vec::new(), Vec::new());
         for s in &r.since_node {
-            if s.t <= t + 1e-12 {
+            if s.t <= t + SAME_TIME_S {
                 head.push(*s);
             } else if s.t - s.dt < t {
                 head.push(s.head(t));
@@ -344,7 +344,7 @@ impl Navigator {
             if fix.t <= rest.t - rest.dt {
                 // Older than this interval: the IMU went past it already (a late message).
                 let late = rest.t - rest.dt - fix.t;
-                if late > 1e-6 {
+                if late > SAME_TIME_S {
                     self.anomalies.record(AnomalyKind::GnssLate, || {
                         format!("GNSS fix at t={} arrived {late:.3} s after the IMU passed it; skipped", fix.t)
                     });

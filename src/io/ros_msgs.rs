@@ -38,7 +38,7 @@ pub fn to_ros_time(t: f64) -> (u32, u32) {
 }
 
 pub fn from_ros_time(sec: u32, nsec: u32) -> f64 {
-    sec as f64 + nsec as f64 * 1e-9
+    crate::time::from_sec_nsec(sec.into(), nsec.into())
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -8,11 +8,10 @@ pub fn open(path: &Path) -> Result<std::io::BufReader<std::fs::File>, String> {
     std::fs::File::open(path).map(std::io::BufReader::new).map_err(|e| format!("cannot open {}: {e}", path.display()))
 }
 
-/// An integer-nanosecond field (EuRoC, KAIST) to seconds: the integer part goes through i128 so no
-/// precision is lost in a double's mantissa before the division.
+/// An integer-nanosecond field (EuRoC, KAIST) to seconds: split at the second before the conversion
+/// so no precision is lost in a double's mantissa; a negative stamp is not one.
 pub fn ns_to_s(field: &str) -> Option<f64> {
-    let ns: i128 = field.trim().parse().ok()?;
-    Some((ns / 1_000_000_000) as f64 + (ns % 1_000_000_000) as f64 * 1e-9)
+    field.trim().parse::<u64>().ok().map(crate::time::from_ns)
 }
 
 /// Calls `f` with the numeric fields of every data line (comments `#` and `%` and blank lines

@@ -21,6 +21,7 @@ use crate::frontend::{FrameOutput, FrameStats, Frontend, FrontendConfig, LateDet
 use crate::geometry::Extrinsic;
 use crate::geometry::{Quat, Vec3};
 use crate::measurements::{FrameFeedback, FrameKind};
+use crate::time::{same_time, SAME_TIME_S};
 use crate::vision::{GrayImage, ImageError, OpenCvOps};
 use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, Sender};
 use std::collections::HashSet;
@@ -254,13 +255,13 @@ impl VisualRunner {
     /// The INS pose at `t`: the current one, or interpolated in the history when the INS is past `t`.
     fn prior_at(&self, nav: &Navigator, t: f64) -> Option<(Quat, Vec3)> {
         let now = nav.ins_state()?;
-        if now.t <= t + 1e-6 {
+        if now.t <= t + SAME_TIME_S {
             return Some((now.q_wb, now.p_wb));
         }
         let k = self.history.iter().position(|h| h.0 >= t)?;
         let b = self.history[k];
         if k == 0 {
-            return ((b.0 - t).abs() < 1e-6).then_some((b.1, b.2));
+            return same_time(b.0, t).then_some((b.1, b.2));
         }
         let a = self.history[k - 1];
         let w = ((t - a.0) / (b.0 - a.0).max(1e-12)).clamp(0.0, 1.0);
@@ -319,7 +320,7 @@ impl VisualRunner {
             if t_img > rest.t {
                 break;
             }
-            if t_img > rest.t - rest.dt + 1e-9 {
+            if t_img > rest.t - rest.dt + SAME_TIME_S {
                 let head = rest.head(t_img);
                 self.before_imu(nav, head.t);
                 nav.feed_imu_head(&head);

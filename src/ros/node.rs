@@ -30,7 +30,7 @@ enum Input {
 }
 
 fn stamp(t: &rosrust::Time) -> f64 {
-    t.sec as f64 + t.nsec as f64 * 1e-9
+    crate::time::from_sec_nsec(t.sec.into(), t.nsec.into())
 }
 
 fn ros_time(t: f64) -> rosrust::Time {

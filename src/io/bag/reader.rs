@@ -84,7 +84,7 @@ impl BagReader {
                     Ok(MessageRecord::MessageData(d)) => {
                         let Some((topic, ty)) = conns.get(&d.conn_id) else { continue };
                         if topics.is_empty() || topics.contains(&topic.as_str()) {
-                            let time = (d.time / 1_000_000_000) as f64 + (d.time % 1_000_000_000) as f64 * 1e-9;
+                            let time = crate::time::from_ns(d.time);
                             n += 1;
                             if !f(BagMessage { topic: topic.clone(), msg_type: ty.clone(), time, data: d.data.to_vec() }) {
                                 return Ok(warning);

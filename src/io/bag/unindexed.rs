@@ -136,10 +136,10 @@ pub fn stream(path: &Path, topics: &[&str], mut f: impl FnMut(BagMessage) -> boo
                     };
                     let Some((topic, ty)) = conns.get(&id) else { continue };
                     if topics.is_empty() || topics.contains(&topic.as_str()) {
-                        let sec = u32::from_le_bytes([t[0], t[1], t[2], t[3]]) as f64;
-                        let nsec = u32::from_le_bytes([t[4], t[5], t[6], t[7]]) as f64;
+                        let sec = u32::from_le_bytes([t[0], t[1], t[2], t[3]]);
+                        let nsec = u32::from_le_bytes([t[4], t[5], t[6], t[7]]);
                         n += 1;
-                        if !f(BagMessage { topic: topic.clone(), msg_type: ty.clone(), time: sec + nsec * 1e-9, data: rd.to_vec() }) {
+                        if !f(BagMessage { topic: topic.clone(), msg_type: ty.clone(), time: crate::time::from_sec_nsec(sec.into(), nsec.into()), data: rd.to_vec() }) {
                             return Ok(None);
                         }
                     }
