@@ -14,6 +14,30 @@ use crate::imu::error_model::{IcGvinsImuModel, ImuErrorModel, KalibrImuModel};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// What is wrong with a config, in one line that names the field.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read config {}: {source}", path.display())]
+    Read { path: std::path::PathBuf, source: std::io::Error },
+    /// The YAML does not parse into `Config` (an unknown or misspelt field, a wrong type): serde's
+    /// message, on one line.
+    #[error("{0}")]
+    Syntax(String),
+    #[error("field `{field}` {why}")]
+    Field { field: &'static str, why: String },
+    /// Fields that only make sense together (one IMU model, a camera section for vins and gvins).
+    #[error("{0}")]
+    Combination(&'static str),
+    #[error("cam0: {0}")]
+    Camera(String),
+    #[error("config {}: {inner}", path.display())]
+    InFile { path: std::path::PathBuf, inner: Box<ConfigError> },
+}
+
+fn field(field: &'static str, why: impl Into<String>) -> ConfigError {
+    ConfigError::Field { field, why: why.into() }
+}
+
 /// Chi-square threshold (2 dof, 95 %) for reprojection factors after the first step (IC-GVINS).
 const REPROJECTION_CHI2: f64 = 5.991;
 /// Observation and landmark culling thresholds of III.D.5, px.
@@ -284,26 +308,31 @@ impl Default for Config {
 impl Config {
     /// The config as YAML, every field written, after a comment `header`; what `from_yaml` reads
     /// back to the same config.
-    pub fn to_yaml(&self, header: &str) -> Result<String, String> {
+    pub fn to_yaml(&self, header: &str) -> Result<String, ConfigError> {
         self.validate()?;
-        let body = serde_yaml::to_string(self).map_err(|e| format!("cannot write the config: {e}"))?;
+        let body = serde_yaml::to_string(self).map_err(|e| ConfigError::Syntax(e.to_string()))?;
         Ok(format!("{header}{body}"))
     }
 
-    pub fn from_yaml(text: &str) -> Result<Self, String> {
-        let cfg: Config = serde_yaml::from_str(text).map_err(|e| e.to_string().replace('\n', " "))?;
+    pub fn from_yaml(text: &str) -> Result<Self, ConfigError> {
+        let cfg: Config = serde_yaml::from_str(text).map_err(|e| ConfigError::Syntax(e.to_string().replace('\n', " ")))?;
         cfg.validate()?;
         Ok(cfg)
     }
 
-    pub fn load(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read config {}: {e}", path.display()))?;
-        Self::from_yaml(&text).map_err(|e| format!("config {}: {e}", path.display()))
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Read { path: path.to_path_buf(), source: e })?;
+        Self::from_yaml(&text).map_err(|e| ConfigError::InFile { path: path.to_path_buf(), inner: Box::new(e) })
     }
 
-    fn validate(&self) -> Result<(), String> {
-        let positive =
-            |name: &str, v: f64| if v > 0.0 && v.is_finite() { Ok(()) } else { Err(format!("field `{name}` must be positive, got {v}")) };
+    fn validate(&self) -> Result<(), ConfigError> {
+        let positive = |name: &'static str, v: f64| {
+            if v > 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(field(name, format!("must be positive, got {v}")))
+            }
+        };
         positive("imudatarate", self.imudatarate)?;
         positive("gnssthreshold", self.gnssthreshold)?;
         positive("node_max_interval", self.node_max_interval)?;
@@ -312,31 +341,32 @@ impl Config {
         // 0 leaves the in-run `imumodel` figure; a negative or NaN prior would do so silently.
         for (name, v) in [("init.gyro_bias_prior", self.init.gyro_bias_prior), ("init.accel_bias_prior", self.init.accel_bias_prior)] {
             if !(v >= 0.0 && v.is_finite()) {
-                return Err(format!("field `{name}` must be finite and not negative, got {v}"));
+                return Err(field(name, format!("must be finite and not negative, got {v}")));
             }
         }
         if self.optimize_windows_size < 2 {
-            return Err(format!("field `optimize_windows_size` must be at least 2, got {}", self.optimize_windows_size));
+            return Err(field("optimize_windows_size", format!("must be at least 2, got {}", self.optimize_windows_size)));
         }
         match (&self.imumodel, &self.imu_noise_kalibr) {
-            (None, None) => return Err("one of the fields `imumodel` or `imu_noise_kalibr` is required".into()),
-            (Some(_), Some(_)) => return Err("give only one of the fields `imumodel` and `imu_noise_kalibr`".into()),
+            (None, None) => return Err(ConfigError::Combination("one of the fields `imumodel` or `imu_noise_kalibr` is required")),
+            (Some(_), Some(_)) => return Err(ConfigError::Combination("give only one of the fields `imumodel` and `imu_noise_kalibr`")),
             _ => {}
         }
         let r = nalgebra::Matrix3::from_row_slice(&self.imu_to_body);
         if ((r.transpose() * r) - nalgebra::Matrix3::identity()).amax() > 1e-6 || (r.determinant() - 1.0).abs() > 1e-6 {
-            return Err("field `imu_to_body` must be a rotation matrix (row-major, orthonormal, det +1)".into());
+            return Err(field("imu_to_body", "must be a rotation matrix (row-major, orthonormal, det +1)"));
         }
         Ok(())
     }
 
     /// The camera of `cam0`, or a one-line error.
-    pub fn camera(&self) -> Result<(crate::vision::Camera, crate::geometry::Extrinsic), String> {
-        let c = self.cam0.as_ref().ok_or("the config has no `cam0` section (needed for vins and gvins modes)")?;
-        let cam = crate::vision::Camera::pinhole_radtan(c.resolution, &c.intrinsic, &c.distortion).map_err(|e| format!("cam0: {e}"))?;
+    pub fn camera(&self) -> Result<(crate::vision::Camera, crate::geometry::Extrinsic), ConfigError> {
+        let c = self.cam0.as_ref().ok_or(ConfigError::Combination("the config has no `cam0` section (needed for vins and gvins modes)"))?;
+        let cam = crate::vision::Camera::pinhole_radtan(c.resolution, &c.intrinsic, &c.distortion)
+            .map_err(|e| ConfigError::Camera(e.to_string()))?;
         let norm = c.q_b_c.iter().map(|x| x * x).sum::<f64>().sqrt();
         if !((norm - 1.0).abs() <= 1e-3) || !c.t_b_c.iter().all(|x| x.is_finite()) {
-            return Err(format!("field `cam0.q_b_c` must be a unit quaternion [x y z w] (norm {norm:.4}) and `cam0.t_b_c` finite"));
+            return Err(field("cam0.q_b_c", format!("must be a unit quaternion [x y z w] (norm {norm:.4}) and `cam0.t_b_c` finite")));
         }
         let ex = crate::geometry::Extrinsic { q_bc: crate::geometry::quat_from_xyzw(&c.q_b_c), t_bc: crate::geometry::Vec3::from(c.t_b_c) };
         Ok((cam, ex))
@@ -390,7 +420,7 @@ impl Config {
     }
 
     /// Everything the estimator needs for a run in `mode`; `live` for input at the data's pace.
-    pub fn estimator_options(&self, mode: Mode, live: bool) -> Result<EstimatorOptions, String> {
+    pub fn estimator_options(&self, mode: Mode, live: bool) -> Result<EstimatorOptions, ConfigError> {
         let lever_b = Vec3::from(self.antlever);
         let visual = match mode {
             Mode::Gins => None,
@@ -467,7 +497,7 @@ mod tests {
         assert_eq!(again.to_yaml("# header\n").unwrap(), text);
         assert_eq!((again.antlever, again.cam0.as_ref().map(|c| c.q_b_c)), (c.antlever, c.cam0.as_ref().map(|c| c.q_b_c)));
         // Not valid without an IMU model: no config is written that would not load.
-        assert!(Config::default().to_yaml("").unwrap_err().contains("imumodel"));
+        assert!(Config::default().to_yaml("").unwrap_err().to_string().contains("imumodel"));
     }
 
     #[test]
@@ -480,14 +510,14 @@ mod tests {
 
     #[test]
     fn a_wrong_field_is_named_on_one_line() {
-        let e = Config::from_yaml(&IC_GVINS.replace("gnssthreshold", "gnss_threshold")).unwrap_err();
+        let e = Config::from_yaml(&IC_GVINS.replace("gnssthreshold", "gnss_threshold")).unwrap_err().to_string();
         assert!(e.contains("gnss_threshold") && !e.contains('\n'), "{e}");
-        let e = Config::from_yaml(&IC_GVINS.replace("arw: 0.1", "arw: fast")).unwrap_err();
+        let e = Config::from_yaml(&IC_GVINS.replace("arw: 0.1", "arw: fast")).unwrap_err().to_string();
         assert!(e.contains("arw") || e.contains("imumodel"), "{e}");
-        let e = Config::from_yaml(&IC_GVINS.replace("imudatarate: 200", "imudatarate: -5")).unwrap_err();
+        let e = Config::from_yaml(&IC_GVINS.replace("imudatarate: 200", "imudatarate: -5")).unwrap_err().to_string();
         assert!(e.contains("imudatarate"), "{e}");
         for bad in ["-1", ".nan"] {
-            let e = Config::from_yaml(&format!("{IC_GVINS}init:\n  accel_bias_prior: {bad}\n")).unwrap_err();
+            let e = Config::from_yaml(&format!("{IC_GVINS}init:\n  accel_bias_prior: {bad}\n")).unwrap_err().to_string();
             assert!(e.contains("init.accel_bias_prior") && !e.contains('\n'), "{e}");
         }
     }

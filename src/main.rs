@@ -3,6 +3,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use icgvins::config::Config;
 use icgvins::config::Mode;
 use icgvins::eval::{self, Alignment};
+use icgvins::io::IoError;
 use icgvins::pipeline::frontend_sim;
 use icgvins::pipeline::replay;
 use icgvins::sim::scenario::Scenario;
@@ -206,7 +207,7 @@ fn mode_of(arg: Option<ModeArg>, camera: bool) -> Mode {
     }
 }
 
-fn run(cli: Cli) -> Result<(), String> {
+fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
     match cli.cmd {
         Cmd::Run(a) => run_cmd(a),
         Cmd::Sim(a) => sim_cmd(a),
@@ -217,7 +218,7 @@ fn run(cli: Cli) -> Result<(), String> {
     }
 }
 
-fn run_cmd(a: RunArgs) -> Result<(), String> {
+fn run_cmd(a: RunArgs) -> Result<(), Box<dyn std::error::Error>> {
     let RunArgs { config, bag, imu, gnss, out, mode, realtime, gt, plot } = a;
     let cfg = Config::load(&config)?;
     let mode = mode_of(mode, cfg.cam0.is_some() && bag.is_some());
@@ -251,22 +252,21 @@ fn run_cmd(a: RunArgs) -> Result<(), String> {
             log::warn!("{w}");
         }
         if let Some(p) = plot {
-            std::fs::write(&p, eval::plot_svg(&reference, &estimate, Alignment::Se3)?)
-                .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+            std::fs::write(&p, eval::plot_svg(&reference, &estimate, Alignment::Se3)?).map_err(|e| IoError::write(&p, e))?;
             println!("plot: {}", p.display());
         }
     }
     Ok(())
 }
 
-fn sim_cmd(a: SimArgs) -> Result<(), String> {
+fn sim_cmd(a: SimArgs) -> Result<(), Box<dyn std::error::Error>> {
     let SimArgs { scenario, spec, seed, duration, no_camera, out } = a;
     let mut s = match (scenario, spec) {
         (Some(name), _) => {
             Scenario::builtin(&name).ok_or_else(|| format!("unknown scenario `{name}` (built in: {})", Scenario::BUILTINS.join(", ")))?
         }
         (None, Some(path)) => {
-            let text = std::fs::read_to_string(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            let text = std::fs::read_to_string(&path).map_err(|e| IoError::read(&path, e))?;
             Scenario::from_yaml(&text).map_err(|e| format!("spec {}: {e}", path.display()))?
         }
         (None, None) => return Err("give --scenario or --spec".into()),
@@ -288,7 +288,7 @@ fn sim_cmd(a: SimArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn kaist_cmd(a: KaistArgs) -> Result<(), String> {
+fn kaist_cmd(a: KaistArgs) -> Result<(), Box<dyn std::error::Error>> {
     let KaistArgs { root, out, start, duration, no_images } = a;
     let r = icgvins::io::kaist::convert(&root, &out, &icgvins::io::kaist::Options { start, duration, images: !no_images })?;
     println!(
@@ -306,7 +306,7 @@ fn kaist_cmd(a: KaistArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn ros_cmd(a: RosArgs) -> Result<(), String> {
+fn ros_cmd(a: RosArgs) -> Result<(), Box<dyn std::error::Error>> {
     let RosArgs { config, out, mode } = a;
     let cfg = Config::load(&config)?;
     let mode = mode_of(mode, cfg.cam0.is_some());
@@ -328,7 +328,7 @@ fn ros_cmd(a: RosArgs) -> Result<(), String> {
     Ok(())
 }
 
-fn bench_cmd(a: BenchArgs) -> Result<(), String> {
+fn bench_cmd(a: BenchArgs) -> Result<(), Box<dyn std::error::Error>> {
     let BenchArgs { what: BenchArg::Frontend, scenario, seed, from, to, measure_from, features, json } = a;
     let s = Scenario::builtin(&scenario)
         .ok_or_else(|| format!("unknown scenario `{scenario}` (built in: {})", Scenario::BUILTINS.join(", ")))?;
@@ -347,13 +347,12 @@ fn bench_cmd(a: BenchArgs) -> Result<(), String> {
         );
     }
     if let Some(j) = json {
-        std::fs::write(&j, serde_json::to_string_pretty(&reports).map_err(|e| e.to_string())?)
-            .map_err(|e| format!("cannot write {}: {e}", j.display()))?;
+        std::fs::write(&j, serde_json::to_string_pretty(&reports)?).map_err(|e| IoError::write(&j, e))?;
     }
     Ok(())
 }
 
-fn eval_cmd(a: EvalArgs) -> Result<(), String> {
+fn eval_cmd(a: EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
     let EvalArgs { gt, est, align, json, plot } = a;
     let reference = icgvins::io::read_trajectory(&gt)?;
     let estimate = icgvins::io::read_trajectory(&est)?;
@@ -372,12 +371,11 @@ fn eval_cmd(a: EvalArgs) -> Result<(), String> {
         log::warn!("{w}");
     }
     if let Some(j) = json {
-        std::fs::write(&j, serde_json::to_string_pretty(&m).map_err(|e| e.to_string())?)
-            .map_err(|e| format!("cannot write {}: {e}", j.display()))?;
+        std::fs::write(&j, serde_json::to_string_pretty(&m)?).map_err(|e| IoError::write(&j, e))?;
     }
     if let Some(p) = plot {
         let svg = eval::plot_svg(&reference, &estimate, alignment)?;
-        std::fs::write(&p, svg).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+        std::fs::write(&p, svg).map_err(|e| IoError::write(&p, e))?;
     }
     Ok(())
 }

@@ -9,8 +9,8 @@ use super::state::GnssFix;
 use crate::geo::normal_gravity;
 use crate::geometry::{rot_z, rotation_between, Mat3, Quat, Vec3};
 use crate::imu::ins::{EarthModel, Ins, NavState};
-use crate::time::SAME_TIME_S;
 use crate::imu::{ImuErrorModel, ImuSample};
+use crate::time::SAME_TIME_S;
 use nalgebra::{Matrix4, Vector4};
 use std::collections::VecDeque;
 

@@ -14,7 +14,7 @@ use super::gnss_gate::GnssGate;
 use super::init_batch::batch_window;
 use super::initialization::{InitResult, Initializer};
 use super::joining::{place_frame, place_node, Anchor, FramePlace, NodePlace};
-use super::optimizer::{Job, Optimizer, OptimizerThread, Outcome, VisualInput};
+use super::optimizer::{Job, Optimizer, OptimizerStopped, OptimizerThread, Outcome, VisualInput};
 use super::options::{EstimatorOptions, VisualOptions};
 use super::output::{NavEvent, NavStats};
 use super::state::{GnssFix, VisualFrame};
@@ -525,7 +525,8 @@ impl Navigator {
 
     fn optimizer_lost(&mut self) {
         let Some(r) = self.run_mut() else { return };
-        let why = r.optimizer.take().and_then(|mut o| o.join().err()).unwrap_or_else(|| "the optimizer thread stopped".into());
+        let why =
+            r.optimizer.take().and_then(|mut o| o.join().err()).map(|e| e.to_string()).unwrap_or_else(|| OptimizerStopped.to_string());
         self.anomalies.record(AnomalyKind::OptimizerStopped, || format!("{why}; the INS goes on without the window"));
     }
 
@@ -595,7 +596,7 @@ impl Navigator {
             self.events.extend(o.map_points.into_iter().map(|(id, p_w)| NavEvent::MapPoint { id, p_w }));
         }
         if let Err(e) = opt.join() {
-            self.anomalies.record(AnomalyKind::OptimizerStopped, || e.clone());
+            self.anomalies.record(AnomalyKind::OptimizerStopped, || e.to_string());
         }
     }
 }

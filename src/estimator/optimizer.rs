@@ -201,6 +201,15 @@ impl Optimizer {
 #[error("the optimizer thread stopped")]
 pub struct OptimizerStopped;
 
+/// The optimizer thread could not start, or it panicked.
+#[derive(Debug, thiserror::Error)]
+pub enum OptimizerThreadError {
+    #[error("cannot start the optimizer thread: {0}")]
+    Start(std::io::Error),
+    #[error("the optimizer thread panicked")]
+    Panicked,
+}
+
 /// The optimizer on its own thread, joined by bounded channels, and the protocol with it: at most one
 /// job that answers is in flight; its outcome is taken (waited for, or polled live) before the next
 /// one goes.
@@ -212,7 +221,7 @@ pub struct OptimizerThread {
 }
 
 impl OptimizerThread {
-    pub fn spawn(mut opt: Optimizer) -> Result<Self, String> {
+    pub fn spawn(mut opt: Optimizer) -> Result<Self, OptimizerThreadError> {
         let (jobs, job_rx) = bounded::<Job>(1);
         let (out_tx, outcomes) = bounded::<Outcome>(1);
         let worker = std::thread::Builder::new()
@@ -226,7 +235,7 @@ impl OptimizerThread {
                     }
                 }
             })
-            .map_err(|e| format!("cannot start the optimizer thread: {e}"))?;
+            .map_err(OptimizerThreadError::Start)?;
         Ok(Self { jobs: Some(jobs), outcomes, worker: Some(worker), in_flight: false })
     }
 
@@ -277,10 +286,10 @@ impl OptimizerThread {
     }
 
     /// Stops the thread; an error if it panicked.
-    pub fn join(&mut self) -> Result<(), String> {
+    pub fn join(&mut self) -> Result<(), OptimizerThreadError> {
         self.jobs = None;
         match self.worker.take() {
-            Some(w) => w.join().map_err(|_| "the optimizer thread panicked".to_string()),
+            Some(w) => w.join().map_err(|_| OptimizerThreadError::Panicked),
             None => Ok(()),
         }
     }

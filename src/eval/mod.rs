@@ -11,6 +11,14 @@ use serde::Serialize;
 
 pub const MAX_DIFF_S: f64 = 0.01;
 
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum EvalError {
+    #[error("only {pairs} poses match in time (within {MAX_DIFF_S} s); are both files on the same clock?")]
+    TooFewMatches { pairs: usize },
+    #[error("alignment failed (degenerate trajectory)")]
+    Degenerate,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Alignment {
     Se3,
@@ -88,16 +96,16 @@ pub fn associate(reference: &[Pose], estimate: &[Pose], max_diff: f64) -> Vec<(u
 }
 
 /// The matched pairs (truth pose, estimate pose moved by the alignment).
-fn aligned_pairs(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<Vec<(Pose, Pose)>, String> {
+fn aligned_pairs(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<Vec<(Pose, Pose)>, EvalError> {
     let pairs = associate(reference, estimate, MAX_DIFF_S);
     if pairs.len() < 3 {
-        return Err(format!("only {} poses match in time (within {} s); are both files on the same clock?", pairs.len(), MAX_DIFF_S));
+        return Err(EvalError::TooFewMatches { pairs: pairs.len() });
     }
     let (r, t) = match alignment {
         Alignment::Se3 => {
             let src: Vec<Vec3> = pairs.iter().map(|&(_, j)| estimate[j].1).collect();
             let dst: Vec<Vec3> = pairs.iter().map(|&(i, _)| reference[i].1).collect();
-            align::umeyama_se3(&src, &dst).ok_or("alignment failed (degenerate trajectory)")?
+            align::umeyama_se3(&src, &dst).ok_or(EvalError::Degenerate)?
         }
         Alignment::None => (Quat::identity(), Vec3::zeros()),
     };
@@ -105,14 +113,14 @@ fn aligned_pairs(reference: &[Pose], estimate: &[Pose], alignment: Alignment) ->
 }
 
 /// The pose errors over time after association and alignment: (t, position error m, angle deg).
-pub fn errors(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<Vec<(f64, f64, f64)>, String> {
+pub fn errors(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<Vec<(f64, f64, f64)>, EvalError> {
     Ok(aligned_pairs(reference, estimate, alignment)?
         .iter()
         .map(|((tr, pr, qr), (_, p, q))| (*tr, (pr - p).norm(), qr.angle_to(q).to_degrees()))
         .collect())
 }
 
-pub fn evaluate(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<Metrics, String> {
+pub fn evaluate(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<Metrics, EvalError> {
     let e = errors(reference, estimate, alignment)?;
     let n = e.len() as f64;
     let ate_m = (e.iter().map(|x| x.1 * x.1).sum::<f64>() / n).sqrt();
@@ -143,7 +151,7 @@ pub fn evaluate(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> 
 }
 
 /// The evaluation as an SVG (top view and error over time).
-pub fn plot_svg(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<String, String> {
+pub fn plot_svg(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<String, EvalError> {
     let pairs = aligned_pairs(reference, estimate, alignment)?;
     let truth: Vec<(f64, f64)> = pairs.iter().map(|(g, _)| (g.1.x, g.1.y)).collect();
     let est: Vec<(f64, f64)> = pairs.iter().map(|(_, e)| (e.1.x, e.1.y)).collect();

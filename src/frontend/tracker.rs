@@ -304,7 +304,7 @@ impl<O: ImageOps> Frontend<O> {
         let t0 = Instant::now();
         self.pending = None;
         img.check_usable((self.camera.width as usize, self.camera.height as usize))?;
-        let cur = self.ops.prepare(img).map_err(ImageError::Corrupt)?;
+        let cur = self.ops.prepare(img)?;
         let pose = prior.map(|(q, p)| CameraPose::from_body(&q, &p, &self.extrinsic));
         let mean = img.data.iter().step_by(31).map(|&v| v as f64).sum::<f64>() / img.data.iter().step_by(31).count().max(1) as f64;
         if self.prev.as_ref().map(|p| t - p.t > self.params.cfg.max_track_gap).unwrap_or(false) {

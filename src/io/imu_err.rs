@@ -3,6 +3,7 @@
 use crate::anomaly::AnomalyKind;
 use crate::geometry::Vec3;
 use crate::imu::error_model::{DEG, HOUR, MGAL};
+use crate::io::IoError;
 use std::io::Write;
 
 pub fn write(w: &mut impl Write, t: f64, bg: &Vec3, ba: &Vec3) -> std::io::Result<()> {
@@ -13,7 +14,7 @@ pub fn write(w: &mut impl Write, t: f64, bg: &Vec3, ba: &Vec3) -> std::io::Resul
 
 /// Reads the rows back: (t, bg rad/s, ba m/s^2). These files are written by this program, so a row
 /// that is not 7 numbers is an error (a truncated or foreign file), not a skip.
-pub fn read(path: &std::path::Path) -> Result<Vec<(f64, Vec3, Vec3)>, String> {
+pub fn read(path: &std::path::Path) -> Result<Vec<(f64, Vec3, Vec3)>, IoError> {
     const KIND: AnomalyKind = AnomalyKind::ImuErrMalformedLine;
     let mut out = Vec::new();
     let mut an = crate::anomaly::Anomalies::quiet();
@@ -22,7 +23,7 @@ pub fn read(path: &std::path::Path) -> Result<Vec<(f64, Vec3, Vec3)>, String> {
     })?;
     match an.count(KIND) {
         0 => Ok(out),
-        n => Err(format!("{}: {n} rows are not `t bg_x bg_y bg_z ba_x ba_y ba_z`", path.display())),
+        n => Err(IoError::content(path, format!("{n} rows are not `t bg_x bg_y bg_z ba_x ba_y ba_z`"))),
     }
 }
 
@@ -44,7 +45,7 @@ mod tests {
         assert!((rows[0].1 - bg).norm() < 1e-6 && (rows[0].2 - ba).norm() < 1e-6, "{rows:?}");
         text.extend_from_slice(b"13.0 1 2 3\n");
         std::fs::write(&path, &text).unwrap();
-        let err = read(&path).unwrap_err();
+        let err = read(&path).unwrap_err().to_string();
         assert!(err.contains("1 rows"), "{err}");
         std::fs::remove_dir_all(&dir).ok();
     }

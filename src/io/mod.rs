@@ -1,6 +1,7 @@
 //! Text formats at the edge of the system: EuRoC ASL, i2Nav (KF-GINS) IMU and GNSS files, TUM
 //! trajectories and the IC-GVINS nav output. Readers skip and count malformed lines.
 pub mod bag;
+pub mod error;
 pub mod euroc;
 pub mod i2nav;
 pub mod imu_err;
@@ -14,4 +15,5 @@ pub mod text;
 pub mod trajectory;
 pub mod tum;
 
+pub use error::IoError;
 pub use trajectory::read_trajectory;

@@ -6,6 +6,7 @@ use super::ros_msgs::{Imu, NavSatFix};
 use crate::anomaly::{Anomalies, AnomalyKind};
 use crate::geo::Geodetic;
 use crate::geometry::Vec3;
+use crate::io::IoError;
 use crate::measurements::{GeodeticFix, RawImu};
 
 pub fn imu(m: &Imu) -> RawImu {
@@ -29,16 +30,16 @@ pub fn gnss(m: &NavSatFix, anomalies: &mut Anomalies) -> Option<GeodeticFix> {
 
 /// A camera message (`sensor_msgs/Image` or `sensor_msgs/CompressedImage`) to its stamp and a grey
 /// image; a message that cannot be decoded gives the reason.
-pub fn image(msg_type: &str, data: &[u8]) -> Result<(f64, crate::vision::GrayImage), String> {
+pub fn image(msg_type: &str, data: &[u8]) -> Result<(f64, crate::vision::GrayImage), IoError> {
     use crate::vision::GrayImage;
     if msg_type.ends_with("CompressedImage") {
-        let m = super::ros_msgs::CompressedImage::deserialize(data).map_err(|e| e.to_string())?;
-        let img = crate::vision::decode_compressed(&m.data).map_err(|e| e.to_string())?;
+        let m = super::ros_msgs::CompressedImage::deserialize(data).map_err(IoError::decode)?;
+        let img = crate::vision::decode_compressed(&m.data).map_err(IoError::decode)?;
         Ok((m.header.stamp, img))
     } else {
-        let m = super::ros_msgs::Image::deserialize(data).map_err(|e| e.to_string())?;
+        let m = super::ros_msgs::Image::deserialize(data).map_err(IoError::decode)?;
         let img = GrayImage::from_raw(m.width as usize, m.height as usize, m.step as usize, &m.encoding, m.is_bigendian != 0, &m.data)
-            .map_err(|e| e.to_string())?;
+            .map_err(IoError::decode)?;
         Ok((m.header.stamp, img))
     }
 }

@@ -1,11 +1,12 @@
 //! Shared line handling for the whitespace/comma separated text formats.
 use crate::anomaly::{Anomalies, AnomalyKind};
+use crate::io::IoError;
 use std::io::BufRead;
 use std::path::Path;
 
 /// Opens a file with a one-line message naming it when it cannot be read.
-pub fn open(path: &Path) -> Result<std::io::BufReader<std::fs::File>, String> {
-    std::fs::File::open(path).map(std::io::BufReader::new).map_err(|e| format!("cannot open {}: {e}", path.display()))
+pub fn open(path: &Path) -> Result<std::io::BufReader<std::fs::File>, IoError> {
+    std::fs::File::open(path).map(std::io::BufReader::new).map_err(|e| IoError::open(path, e))
 }
 
 /// An integer-nanosecond field (EuRoC, KAIST) to seconds: split at the second before the conversion
@@ -23,10 +24,10 @@ pub fn for_each_row(
     kind: AnomalyKind,
     anomalies: &mut Anomalies,
     mut f: impl FnMut(&[f64], &str),
-) -> Result<(), String> {
+) -> Result<(), IoError> {
     let reader = open(path)?;
     for (no, line) in reader.lines().enumerate() {
-        let line = line.map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        let line = line.map_err(|e| IoError::read(path, e))?;
         let l = line.trim();
         if l.is_empty() || l.starts_with('#') || l.starts_with('%') {
             continue;

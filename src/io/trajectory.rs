@@ -2,11 +2,12 @@
 //! ground truth (nanosecond CSV), told apart by their first data row.
 use crate::anomaly::Anomalies;
 use crate::io::tum::Pose;
+use crate::io::IoError;
 use std::path::Path;
 
 /// Reads a trajectory in TUM or EuRoC ASL (nanosecond CSV) format.
-pub fn read_trajectory(path: &Path) -> Result<Vec<Pose>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+pub fn read_trajectory(path: &Path) -> Result<Vec<Pose>, IoError> {
+    let text = std::fs::read_to_string(path).map_err(|e| IoError::read(path, e))?;
     let first = text.lines().map(str::trim).find(|l| !l.is_empty() && !l.starts_with('#')).unwrap_or("");
     let mut an = Anomalies::default();
     let mut poses =
@@ -17,7 +18,7 @@ pub fn read_trajectory(path: &Path) -> Result<Vec<Pose>, String> {
         };
     poses.sort_by(|a, b| a.0.total_cmp(&b.0));
     if poses.is_empty() {
-        return Err(format!("{}: no poses", path.display()));
+        return Err(IoError::content(path, "no poses"));
     }
     Ok(poses)
 }

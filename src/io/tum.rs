@@ -2,12 +2,13 @@
 use super::text::for_each_row;
 use crate::anomaly::{Anomalies, AnomalyKind};
 use crate::geometry::{quat_from_xyzw, Quat, Vec3};
+use crate::io::IoError;
 use std::io::Write;
 use std::path::Path;
 
 pub type Pose = (f64, Vec3, Quat);
 
-pub fn read(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<Pose>, String> {
+pub fn read(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<Pose>, IoError> {
     let mut out = Vec::new();
     for_each_row(path, 8, AnomalyKind::TumMalformedLine, anomalies, |v, _| {
         out.push((v[0], Vec3::new(v[1], v[2], v[3]), quat_from_xyzw(&v[4..8])));

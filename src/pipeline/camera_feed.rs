@@ -1,8 +1,10 @@
 //! Where a run's images come from: a bag's camera messages, decoded on their own thread and handed
 //! over through a bounded channel in bag order (a replay holds a few images, never the whole camera
 //! stream), or images pushed as they arrive (the ROS node), held in a short queue.
+use super::error::RunError;
 use crate::io::bag::BagReader;
 use crate::io::ros_convert;
+use crate::io::IoError;
 use crate::vision::GrayImage;
 use crossbeam_channel::{bounded, Receiver};
 use std::collections::VecDeque;
@@ -22,7 +24,7 @@ pub struct CameraMsg {
 }
 
 pub enum CameraFeed {
-    Bag { rx: Option<Receiver<CameraMsg>>, reader: Option<JoinHandle<Result<Option<String>, String>>> },
+    Bag { rx: Option<Receiver<CameraMsg>>, reader: Option<JoinHandle<Result<Option<String>, IoError>>> },
     Pushed { queue: VecDeque<CameraMsg>, dropped: usize },
 }
 
@@ -35,7 +37,7 @@ impl CameraFeed {
                 BagReader::stream(&bag, &[topic.as_str()], |m| {
                     let msg = match ros_convert::image(&m.msg_type, &m.data) {
                         Ok((t, image)) => CameraMsg { t, image: Ok(image) },
-                        Err(e) => CameraMsg { t: m.time, image: Err(e) },
+                        Err(e) => CameraMsg { t: m.time, image: Err(e.to_string()) },
                     };
                     // The receiver is gone when the replay stopped early: stop reading.
                     tx.send(msg).is_ok()
@@ -79,14 +81,14 @@ impl CameraFeed {
     }
 
     /// Stops the reader and waits for it; its warning (a damaged bag) or error.
-    pub fn finish(&mut self) -> Result<Option<String>, String> {
+    pub fn finish(&mut self) -> Result<Option<String>, RunError> {
         match self {
             CameraFeed::Bag { rx, reader } => {
                 *rx = None;
                 match reader.take().map(|h| h.join()) {
-                    Some(Ok(r)) => r,
-                    Some(Err(_)) => Err("the camera reader thread panicked".into()),
-                    None => Err("the camera reader thread could not be started".into()),
+                    Some(Ok(r)) => Ok(r?),
+                    Some(Err(_)) => Err(RunError::Thread("the camera reader thread panicked".into())),
+                    None => Err(RunError::Thread("the camera reader thread could not be started".into())),
                 }
             }
             CameraFeed::Pushed { .. } => Ok(None),

@@ -5,6 +5,7 @@
 use crate::frontend::{FrameStats, Frontend, FrontendOptions};
 use crate::measurements::FrameKind;
 use crate::sim::camera_sim::CameraSim;
+use crate::sim::error::SimError;
 use crate::sim::scenario::Scenario;
 use crate::vision::{GrayImage, OpenCvOps};
 use std::collections::BTreeMap;
@@ -66,7 +67,7 @@ pub fn run(
     to: f64,
     measure_from: f64,
     variants: &[Variant],
-) -> Result<Vec<VariantReport>, String> {
+) -> Result<Vec<VariantReport>, SimError> {
     let spec = scenario.camera.as_ref().ok_or("the scenario has no camera")?;
     let motion = scenario.motion(Some(to + 2.0))?;
     let mut cam = CameraSim::new(scenario, spec, motion.as_ref(), seed)?;

@@ -1,6 +1,7 @@
 //! Drivers around the estimator: the `Session` (one run, fed by a replay or the ROS node), the
 //! replay of recorded data, the camera side's threads, output files and the run summary.
 pub mod camera_feed;
+pub mod error;
 pub mod frontend_sim;
 pub mod outputs;
 pub mod progress;

@@ -4,51 +4,65 @@
 use crate::estimator::state::Node;
 use crate::geo::LocalFrame;
 use crate::imu::NavState;
-use crate::io::{nav, tum};
+use crate::io::{nav, tum, IoError};
 use std::fs::File;
 use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 pub struct Outputs {
-    trajectory: BufWriter<File>,
-    keyframes: BufWriter<File>,
-    nav: BufWriter<File>,
-    imu_err: BufWriter<File>,
+    trajectory: OutFile,
+    keyframes: OutFile,
+    nav: OutFile,
+    imu_err: OutFile,
     pub realtime_count: usize,
     pub keyframe_count: usize,
 }
 
-fn create(dir: &Path, name: &str) -> Result<BufWriter<File>, String> {
-    let p = dir.join(name);
-    File::create(&p).map(BufWriter::new).map_err(|e| format!("cannot create {}: {e}", p.display()))
+/// A buffered output file that knows its path (for the errors).
+struct OutFile {
+    w: BufWriter<File>,
+    path: PathBuf,
+}
+
+impl OutFile {
+    fn create(dir: &Path, name: &str) -> Result<Self, IoError> {
+        let path = dir.join(name);
+        let w = File::create(&path).map(BufWriter::new).map_err(|e| IoError::create(&path, e))?;
+        Ok(Self { w, path })
+    }
+
+    /// Runs `f` on the writer; its I/O error names the file.
+    fn put(&mut self, f: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>) -> Result<(), IoError> {
+        f(&mut self.w).map_err(|e| IoError::write(&self.path, e))
+    }
 }
 
 impl Outputs {
-    pub fn create(dir: &Path) -> Result<Self, String> {
-        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create output directory {}: {e}", dir.display()))?;
-        let mut trajectory = create(dir, "trajectory.tum")?;
-        let mut keyframes = create(dir, "keyframes.tum")?;
-        let nav = create(dir, "gvins.nav")?;
-        let mut imu_err = create(dir, "imu_err.txt")?;
-        writeln!(imu_err, "# t bg_x bg_y bg_z [deg/h] ba_x ba_y ba_z [mGal]: each node's final IMU bias estimate (body frame)")
-            .map_err(|e| e.to_string())?;
+    pub fn create(dir: &Path) -> Result<Self, IoError> {
+        std::fs::create_dir_all(dir).map_err(|e| IoError::create(dir, e))?;
+        let mut trajectory = OutFile::create(dir, "trajectory.tum")?;
+        let mut keyframes = OutFile::create(dir, "keyframes.tum")?;
+        let nav = OutFile::create(dir, "gvins.nav")?;
+        let mut imu_err = OutFile::create(dir, "imu_err.txt")?;
+        imu_err
+            .put(|w| writeln!(w, "# t bg_x bg_y bg_z [deg/h] ba_x ba_y ba_z [mGal]: each node's final IMU bias estimate (body frame)"))?;
         let header = "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the origin)";
-        writeln!(trajectory, "{header}").map_err(|e| e.to_string())?;
-        writeln!(keyframes, "{header}").map_err(|e| e.to_string())?;
+        trajectory.put(|w| writeln!(w, "{header}"))?;
+        keyframes.put(|w| writeln!(w, "{header}"))?;
         Ok(Self { trajectory, keyframes, nav, imu_err, realtime_count: 0, keyframe_count: 0 })
     }
 
-    pub fn realtime(&mut self, frame: &LocalFrame, s: &NavState) -> Result<(), String> {
-        tum::write_pose(&mut self.trajectory, s.t, &s.p_wb, &s.q_wb).map_err(|e| e.to_string())?;
-        nav::write_state(&mut self.nav, frame, s).map_err(|e| e.to_string())?;
+    pub fn realtime(&mut self, frame: &LocalFrame, s: &NavState) -> Result<(), IoError> {
+        self.trajectory.put(|w| tum::write_pose(w, s.t, &s.p_wb, &s.q_wb))?;
+        self.nav.put(|w| nav::write_state(w, frame, s))?;
         self.realtime_count += 1;
         Ok(())
     }
 
-    pub fn keyframe(&mut self, n: &Node) -> Result<(), String> {
+    pub fn keyframe(&mut self, n: &Node) -> Result<(), IoError> {
         let s = n.nav();
-        tum::write_pose(&mut self.keyframes, s.t, &s.p_wb, &s.q_wb).map_err(|e| e.to_string())?;
-        crate::io::imu_err::write(&mut self.imu_err, s.t, &s.bg, &s.ba).map_err(|e| e.to_string())?;
+        self.keyframes.put(|w| tum::write_pose(w, s.t, &s.p_wb, &s.q_wb))?;
+        self.imu_err.put(|w| crate::io::imu_err::write(w, s.t, &s.bg, &s.ba))?;
         self.keyframe_count += 1;
         Ok(())
     }
@@ -59,15 +73,14 @@ impl Outputs {
         dir: &Path,
         calibration: &[(f64, crate::geometry::Extrinsic, f64)],
         points: &[(u64, crate::geometry::Vec3)],
-    ) -> Result<(), String> {
-        let mut e = create(dir, "extrinsic.txt")?;
-        let mut l = create(dir, "landmarks.txt")?;
-        let mut put = || -> std::io::Result<()> {
-            writeln!(e, "# t tx ty tz [m] roll pitch yaw [deg] td [s]: camera in the body frame (P_b = R_bc P_c + t_bc)")?;
+    ) -> Result<(), IoError> {
+        let mut e = OutFile::create(dir, "extrinsic.txt")?;
+        e.put(|w| {
+            writeln!(w, "# t tx ty tz [m] roll pitch yaw [deg] td [s]: camera in the body frame (P_b = R_bc P_c + t_bc)")?;
             for (t, ex, td) in calibration {
                 let a = crate::geometry::euler_zyx(&ex.q_bc);
                 writeln!(
-                    e,
+                    w,
                     "{t:.6} {:.5} {:.5} {:.5} {:.4} {:.4} {:.4} {td:.6}",
                     ex.t_bc.x,
                     ex.t_bc.y,
@@ -77,19 +90,21 @@ impl Outputs {
                     a.z.to_degrees()
                 )?;
             }
-            writeln!(l, "# id x y z [m]: landmarks in the world frame (local NED at the origin)")?;
+            w.flush()
+        })?;
+        let mut l = OutFile::create(dir, "landmarks.txt")?;
+        l.put(|w| {
+            writeln!(w, "# id x y z [m]: landmarks in the world frame (local NED at the origin)")?;
             for (id, p) in points {
-                writeln!(l, "{id} {:.4} {:.4} {:.4}", p.x, p.y, p.z)?;
+                writeln!(w, "{id} {:.4} {:.4} {:.4}", p.x, p.y, p.z)?;
             }
-            e.flush()?;
-            l.flush()
-        };
-        put().map_err(|e| format!("cannot write extrinsic.txt / landmarks.txt: {e}"))
+            w.flush()
+        })
     }
 
-    pub fn flush(&mut self) -> Result<(), String> {
-        for w in [&mut self.trajectory, &mut self.keyframes, &mut self.nav, &mut self.imu_err] {
-            w.flush().map_err(|e| e.to_string())?;
+    pub fn flush(&mut self) -> Result<(), IoError> {
+        for f in [&mut self.trajectory, &mut self.keyframes, &mut self.nav, &mut self.imu_err] {
+            f.put(|w| w.flush())?;
         }
         Ok(())
     }

@@ -2,45 +2,45 @@
 //! `Session` in time order. Deterministic by default (the same input always gives the same files);
 //! `--realtime` paces the IMU at the data's rate and lets the front end drop frames.
 use super::camera_feed::CameraFeed;
+use super::error::RunError;
 use super::progress::Progress;
 use super::session::{Session, SessionOptions};
 use super::summary::Summary;
 use crate::anomaly::{Anomalies, AnomalyKind};
 use crate::config::{Config, Mode};
 use crate::io::bag::BagReader;
-use crate::io::{euroc, i2nav, ros_convert, ros_msgs};
+use crate::io::{euroc, i2nav, ros_convert, ros_msgs, IoError};
 use crate::measurements::{GeodeticFix, RawImu};
 use std::path::Path;
 use std::time::Instant;
 
 /// EuRoC CSV (rates, comma separated, ns stamps) or i2Nav text (increments, white space).
-pub fn read_imu_file(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<RawImu>, String> {
+pub fn read_imu_file(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<RawImu>, RunError> {
     let text_start = {
         use std::io::Read;
         let mut f = crate::io::text::open(path)?;
         let mut buf = [0u8; 4096];
-        let n = f.get_mut().read(&mut buf).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        let n = f.get_mut().read(&mut buf).map_err(|e| IoError::read(path, e))?;
         String::from_utf8_lossy(&buf[..n]).into_owned()
     };
     let first = text_start.lines().map(str::trim).find(|l| !l.is_empty() && !l.starts_with('#') && !l.starts_with('%')).unwrap_or("");
-    if first.contains(',') {
-        euroc::read_imu(path, anomalies)
-    } else {
-        i2nav::read_imu(path, anomalies)
-    }
+    Ok(if first.contains(',') { euroc::read_imu(path, anomalies)? } else { i2nav::read_imu(path, anomalies)? })
 }
 
 /// IMU and GNSS text files (gins only: there is no camera).
-pub fn run_files(cfg: &Config, imu_path: &Path, gnss_path: &Path, out: &Path, mode: Mode) -> Result<Summary, String> {
+pub fn run_files(cfg: &Config, imu_path: &Path, gnss_path: &Path, out: &Path, mode: Mode) -> Result<Summary, RunError> {
     if mode != Mode::Gins {
-        return Err(format!("mode {} needs camera images, which come from a bag (--bag); with --imu/--gnss use --mode gins", mode.name()));
+        return Err(RunError::Input(format!(
+            "mode {} needs camera images, which come from a bag (--bag); with --imu/--gnss use --mode gins",
+            mode.name()
+        )));
     }
     let wall = Instant::now();
     let mut anomalies = Anomalies::default();
     let imu = read_imu_file(imu_path, &mut anomalies)?;
     let gnss = i2nav::read_gnss(gnss_path, &mut anomalies)?;
     if imu.is_empty() {
-        return Err(format!("{}: no IMU data rows", imu_path.display()));
+        return Err(IoError::content(imu_path, "no IMU data rows").into());
     }
     let received = (
         imu.len() + anomalies.count(AnomalyKind::ImuMalformedLine) as usize,
@@ -52,7 +52,7 @@ pub fn run_files(cfg: &Config, imu_path: &Path, gnss_path: &Path, out: &Path, mo
 
 /// A bag: the config's IMU and GNSS topics (sensor_msgs/Imu, sensor_msgs/NavSatFix), and for vins and
 /// gvins its image topic (sensor_msgs/Image or CompressedImage), streamed.
-pub fn run_bag(cfg: &Config, bag: &Path, out: &Path, mode: Mode, realtime: bool) -> Result<Summary, String> {
+pub fn run_bag(cfg: &Config, bag: &Path, out: &Path, mode: Mode, realtime: bool) -> Result<Summary, RunError> {
     if mode != Mode::Gins {
         cfg.camera()?;
     }
@@ -80,7 +80,7 @@ pub fn run_bag(cfg: &Config, bag: &Path, out: &Path, mode: Mode, realtime: bool)
         }
     }
     if imu.is_empty() {
-        return Err(format!("{}: no sensor_msgs/Imu on {}", bag.display(), cfg.imu_topic));
+        return Err(IoError::content(bag, format!("no sensor_msgs/Imu on {}", cfg.imu_topic)).into());
     }
     // Replay in header-stamp order: the record times of a bag are when the recorder got them.
     imu.sort_by(|a, b| a.t().total_cmp(&b.t()));
@@ -97,7 +97,7 @@ fn replay(
     gnss: Vec<GeodeticFix>,
     received: (usize, usize),
     realtime: bool,
-) -> Result<Summary, String> {
+) -> Result<Summary, RunError> {
     session.count_received(received.0, received.1);
     // In time order, as from a bag: a fix out of place (a damaged stamp) must not hold back the ones
     // after it.

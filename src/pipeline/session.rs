@@ -9,6 +9,7 @@
 //!                (front-end thread)
 //! ```
 use super::camera_feed::{CameraFeed, CameraMsg};
+use super::error::RunError;
 use super::outputs::Outputs;
 use super::summary::{MinMean, Stat, Summary};
 use super::visual::VisualRunner;
@@ -73,7 +74,7 @@ impl Session {
         camera: Option<CameraFeed>,
         anomalies: Anomalies,
         wall: Instant,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, RunError> {
         let outputs = Outputs::create(&opts.out)?;
         let r_bs = SensorToBody(nalgebra::Matrix3::from_row_slice(&cfg.imu_to_body));
         let sanitizer = ImuSanitizer::new(r_bs, cfg.imudatarate);
@@ -153,7 +154,7 @@ impl Session {
     }
 
     /// Writes what the navigator produced since the last call and returns it.
-    pub fn drain(&mut self) -> Result<Drained, String> {
+    pub fn drain(&mut self) -> Result<Drained, RunError> {
         let mut d = Drained::default();
         let Some(frame) = self.nav.frame().cloned() else { return Ok(d) };
         let events: Vec<NavEvent> = self.nav.drain_events().collect();
@@ -193,7 +194,7 @@ impl Session {
     }
 
     /// Ends the run: the last frame, the window's last nodes, every file flushed, summary.json.
-    pub fn finish(mut self) -> Result<Summary, String> {
+    pub fn finish(mut self) -> Result<Summary, RunError> {
         // Fixes stamped well after the IMU ended are never reached: say so rather than lose them.
         let end = self.t_clean_end;
         for f in self.held_fixes.iter().filter(|f| end.is_some_and(|e| f.t > e + 1.0)) {

@@ -1,4 +1,5 @@
 //! `summary.json`: what a run processed, how long it took and what it had to skip.
+use crate::io::IoError;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -60,8 +61,10 @@ pub struct Summary {
 
 impl Summary {
     /// `DIR/summary.json`.
-    pub fn write(&self, dir: &std::path::Path) -> Result<(), String> {
-        let json = serde_json::to_string_pretty(self).map_err(|e| e.to_string())?;
-        std::fs::write(dir.join("summary.json"), json + "\n").map_err(|e| format!("cannot write summary.json: {e}"))
+    pub fn write(&self, dir: &std::path::Path) -> Result<(), IoError> {
+        let path = dir.join("summary.json");
+        // Plain numbers, strings and maps: serialising cannot fail.
+        let json = serde_json::to_string_pretty(self).unwrap_or_default();
+        std::fs::write(&path, json + "\n").map_err(|e| IoError::write(&path, e))
     }
 }

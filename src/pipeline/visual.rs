@@ -14,12 +14,14 @@
 //! dropped and counted, results are taken when they are ready, and the INS goes on during each
 //! optimization (its outcome is applied when it comes).
 use super::camera_feed::{CameraFeed, CameraMsg};
+use super::error::RunError;
 use crate::anomaly::AnomalyKind;
 use crate::config::Config;
 use crate::estimator::navigator::Navigator;
 use crate::frontend::{FrameOutput, FrameStats, Frontend, FrontendConfig, LateDetection};
 use crate::geometry::Extrinsic;
 use crate::geometry::{Quat, Vec3};
+use crate::io::IoError;
 use crate::measurements::{FrameFeedback, FrameKind};
 use crate::time::{same_time, SAME_TIME_S};
 use crate::vision::{GrayImage, ImageError, OpenCvOps};
@@ -95,7 +97,7 @@ const HISTORY_S: f64 = 2.0;
 
 impl VisualRunner {
     /// Starts the front-end thread.
-    pub fn new(cfg: &Config, feed: CameraFeed, realtime: bool) -> Result<Self, String> {
+    pub fn new(cfg: &Config, feed: CameraFeed, realtime: bool) -> Result<Self, RunError> {
         let (camera, ex) = cfg.camera()?;
         let td0 = cfg.cam0.as_ref().map(|c| c.td_b_c).unwrap_or(0.0);
         let ops = image_ops(&cfg.frontend);
@@ -105,7 +107,7 @@ impl VisualRunner {
         let worker = std::thread::Builder::new()
             .name("front-end".into())
             .spawn(move || front_end_thread(fe, job_rx, res_tx))
-            .map_err(|e| format!("cannot start the front-end thread: {e}"))?;
+            .map_err(|e| RunError::Thread(format!("cannot start the front-end thread: {e}")))?;
         Ok(Self {
             feed,
             next: None,
@@ -280,9 +282,9 @@ impl VisualRunner {
     }
 
     /// `frontend.csv`: one line per processed frame.
-    pub fn write_log(&self, path: &std::path::Path) -> Result<(), String> {
+    pub fn write_log(&self, path: &std::path::Path) -> Result<(), IoError> {
         use std::io::Write;
-        let f = std::fs::File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+        let f = std::fs::File::create(path).map_err(|e| IoError::create(path, e))?;
         let mut w = std::io::BufWriter::new(f);
         let mut put = || -> std::io::Result<()> {
             writeln!(w, "t,kind,features,tracked,lost,new,landmarks,parallax_px,track_ms,detect_ms,total_ms")?;
@@ -300,7 +302,7 @@ impl VisualRunner {
             }
             w.flush()
         };
-        put().map_err(|e| format!("cannot write {}: {e}", path.display()))
+        put().map_err(|e| IoError::write(path, e))
     }
 
     /// One clean IMU sample with the images inside it: the INS is brought to each image time for its
@@ -335,11 +337,11 @@ impl VisualRunner {
     }
 
     /// Takes the last frame, stops the threads; the camera reader's warning (a damaged bag).
-    pub fn finish(&mut self, nav: &mut Navigator) -> Result<Option<String>, String> {
+    pub fn finish(&mut self, nav: &mut Navigator) -> Result<Option<String>, RunError> {
         self.collect(nav, true);
         self.jobs = None;
         if let Some(w) = self.worker.take() {
-            w.join().map_err(|_| "the front-end thread panicked".to_string())?;
+            w.join().map_err(|_| RunError::Thread("the front-end thread panicked".into()))?;
         }
         // Images the pushed queue lost before the front end saw them are dropped frames too.
         self.dropped += self.feed.dropped();

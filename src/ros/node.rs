@@ -11,6 +11,7 @@ use crate::estimator::state::Node;
 use crate::imu::NavState;
 use crate::measurements::RawImu;
 use crate::pipeline::camera_feed::{CameraFeed, CameraMsg};
+use crate::pipeline::error::RunError;
 use crate::pipeline::session::{Session, SessionOptions};
 use crate::pipeline::summary::Summary;
 use crossbeam_channel::{bounded, Receiver};
@@ -82,8 +83,8 @@ struct Publishers {
 }
 
 impl Publishers {
-    fn new() -> Result<Self, String> {
-        let e = |e: rosrust::error::Error| format!("cannot advertise: {e}");
+    fn new() -> Result<Self, RunError> {
+        let e = |e: rosrust::error::Error| RunError::Ros(format!("cannot advertise: {e}"));
         Ok(Self {
             odometry: rosrust::publish("~odometry", 1000).map_err(e)?,
             path: rosrust::publish("~path", 10).map_err(e)?,
@@ -147,17 +148,17 @@ fn ros_log(level: log::Level, text: &str, file: &str, line: u32) {
 }
 
 /// Runs the node until ROS shuts it down (SIGINT, `rosnode kill`, the master gone).
-pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, String> {
+pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
     let wall = Instant::now();
     rosrust::try_init_with_options("icgvins", true)
-        .map_err(|e| format!("cannot reach the ROS master (is roscore running, ROS_MASTER_URI set?): {e}"))?;
+        .map_err(|e| RunError::Ros(format!("cannot reach the ROS master (is roscore running, ROS_MASTER_URI set?): {e}")))?;
     // From here on the log goes to rosout (and the terminal, as rosrust prints it).
     crate::logging::route_to(ros_log);
     let (tx, rx) = bounded::<Input>(QUEUE);
     let (cam_tx, cam_rx) = bounded::<CameraMsg>(CAMERA_QUEUE);
     let sub_err = |topic: &str| {
         let topic = topic.to_string();
-        move |e: rosrust::error::Error| format!("cannot subscribe to {topic}: {e}")
+        move |e: rosrust::error::Error| RunError::Ros(format!("cannot subscribe to {topic}: {e}"))
     };
     let imu_tx = tx.clone();
     let _imu = rosrust::subscribe(&cfg.imu_topic, QUEUE, move |m: sensor_msgs::Imu| {
@@ -224,7 +225,7 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, String> {
 
 /// The estimator loop: readings from the subscribers into the session, what it produced out to the
 /// publishers, until ROS shuts down or the subscribers are gone.
-fn estimate(session: &mut Session, rx: &Receiver<Input>, cam_rx: &Receiver<CameraMsg>, pubs: &mut Publishers) -> Result<(), String> {
+fn estimate(session: &mut Session, rx: &Receiver<Input>, cam_rx: &Receiver<CameraMsg>, pubs: &mut Publishers) -> Result<(), RunError> {
     let mut cam_rx = cam_rx.clone();
     while rosrust::is_ok() {
         let input = crossbeam_channel::select! {

@@ -1,5 +1,6 @@
 //! Camera output of a simulated sequence: the world built for the scenario, textures loaded, and one
 //! mono8 image per camera time at the IMU time of its exposure (`t_imu = t_cam + td`).
+use super::error::SimError;
 use super::motion::Motion;
 use super::noise::Noise;
 use super::render::Renderer;
@@ -48,8 +49,9 @@ fn load_textures(spec: &CameraSpec, seed: u64) -> Vec<Texture> {
 }
 
 impl CameraSim {
-    pub fn new(s: &Scenario, spec: &CameraSpec, motion: &dyn Motion, seed: u64) -> Result<Self, String> {
-        let camera = Camera::pinhole_radtan(spec.resolution, &spec.intrinsic, &spec.distortion)?;
+    pub fn new(s: &Scenario, spec: &CameraSpec, motion: &dyn Motion, seed: u64) -> Result<Self, SimError> {
+        let camera = Camera::pinhole_radtan(spec.resolution, &spec.intrinsic, &spec.distortion)
+            .map_err(|e| SimError::Spec(format!("camera: {e}")))?;
         let textures = load_textures(spec, seed);
         let world = if s.track.as_ref().map(|t| t.format == super::track::TrackFormat::Poses).unwrap_or(false) {
             World::room(motion, textures, seed.wrapping_add(7))

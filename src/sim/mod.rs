@@ -1,6 +1,7 @@
 //! The simulator (issue 3, in progress): smooth trajectories and IMU synthesis consistent with the
 //! project's INS model. Rendering, GNSS models, scenarios and bag output follow.
 pub mod camera_sim;
+pub mod error;
 pub mod gnss_model;
 pub mod imu_errors;
 pub mod imu_synth;

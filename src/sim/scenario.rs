@@ -1,6 +1,7 @@
 //! Scenario specs: a land vehicle's route as segments (stops, speed changes, straights, turns,
 //! slopes, speed bumps), its IMU profile and its GNSS conditions. Built-in scenarios are specs too,
 //! scaled to `--duration` by repeating their route.
+use super::error::SimError;
 use super::gnss_model::GnssModel;
 use super::imu_errors::ImuErrorProfile;
 use super::motion::{LandVehicle, Motion};
@@ -178,21 +179,21 @@ impl Scenario {
 
     pub const BUILTINS: [&'static str; 4] = ["urban", "robot", "robot-hard", "euroc"];
 
-    pub fn from_yaml(text: &str) -> Result<Self, String> {
+    pub fn from_yaml(text: &str) -> Result<Self, SimError> {
         let s: Scenario = serde_yaml::from_str(text).map_err(|e| e.to_string().replace('\n', " "))?;
         s.validate()?;
         Ok(s)
     }
 
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), SimError> {
         self.imu_profile()?;
         match (self.segments.is_empty(), &self.track) {
-            (true, None) => return Err("give the field `segments` (a route) or `track` (a real track)".into()),
-            (false, Some(_)) => return Err("give only one of the fields `segments` and `track`".into()),
+            (true, None) => return Err(SimError::Spec("give the field `segments` (a route) or `track` (a real track)".into())),
+            (false, Some(_)) => return Err(SimError::Spec("give only one of the fields `segments` and `track`".into())),
             _ => {}
         }
         if !(self.imu_rate_hz > 0.0) {
-            return Err(format!("field `imu_rate_hz` must be positive, got {}", self.imu_rate_hz));
+            return Err(format!("field `imu_rate_hz` must be positive, got {}", self.imu_rate_hz).into());
         }
         for s in &self.segments {
             let bad = match s {
@@ -204,37 +205,36 @@ impl Scenario {
                 Segment::Bumps { spacing, .. } => *spacing <= BUMP_LENGTH,
             };
             if bad {
-                return Err(format!("segment {s:?} has a negative or zero length, time or radius"));
+                return Err(format!("segment {s:?} has a negative or zero length, time or radius").into());
             }
         }
         let e = &self.calibration_error;
         if ![e.extrinsic_m, e.extrinsic_deg, e.lever_arm_m, e.intrinsic_px, e.distortion].iter().all(|v| v.is_finite() && *v >= 0.0) {
-            return Err(format!("field `calibration_error` must hold finite non-negative std devs, got {e:?}"));
+            return Err(format!("field `calibration_error` must hold finite non-negative std devs, got {e:?}").into());
         }
         Ok(())
     }
 
-    pub fn imu_profile(&self) -> Result<ImuErrorProfile, String> {
+    pub fn imu_profile(&self) -> Result<ImuErrorProfile, SimError> {
         match &self.imu {
-            ImuChoice::Named(n) => {
-                ImuErrorProfile::named(n).ok_or_else(|| format!("unknown IMU profile `{n}` (known: {})", ImuErrorProfile::NAMES.join(", ")))
-            }
+            ImuChoice::Named(n) => ImuErrorProfile::named(n)
+                .ok_or_else(|| format!("unknown IMU profile `{n}` (known: {})", ImuErrorProfile::NAMES.join(", ")).into()),
             ImuChoice::Profile(p) => Ok(p.clone()),
         }
     }
 
     /// The motion over `duration` s (the spec's own when None; a track gives what it has).
-    pub fn motion(&self, duration: Option<f64>) -> Result<Box<dyn Motion>, String> {
+    pub fn motion(&self, duration: Option<f64>) -> Result<Box<dyn Motion>, SimError> {
         if let Some(t) = &self.track {
             return track::motion(t);
         }
         Ok(Box::new(self.route_motion(duration)?))
     }
 
-    fn route_motion(&self, duration: Option<f64>) -> Result<LandVehicle, String> {
+    fn route_motion(&self, duration: Option<f64>) -> Result<LandVehicle, SimError> {
         let duration = duration.unwrap_or(self.duration);
         if !(duration > 1.0) {
-            return Err(format!("duration must be over 1 s, got {duration}"));
+            return Err(format!("duration must be over 1 s, got {duration}").into());
         }
         let mut route = Route {
             p: Vec3::zeros(),
@@ -363,9 +363,9 @@ mod tests {
 
     #[test]
     fn a_malformed_spec_names_what_is_wrong() {
-        let e = Scenario::from_yaml("imu: adis16465\norigin: [30, 114, 20]\nsegments: [{straigt: 10}]\n").unwrap_err();
+        let e = Scenario::from_yaml("imu: adis16465\norigin: [30, 114, 20]\nsegments: [{straigt: 10}]\n").unwrap_err().to_string();
         assert!(e.contains("straigt") && !e.contains('\n'), "{e}");
-        let e = Scenario::from_yaml("imu: nosuchimu\norigin: [30, 114, 20]\nsegments: [{straight: 10}]\n").unwrap_err();
+        let e = Scenario::from_yaml("imu: nosuchimu\norigin: [30, 114, 20]\nsegments: [{straight: 10}]\n").unwrap_err().to_string();
         assert!(e.contains("nosuchimu"), "{e}");
     }
 
@@ -374,7 +374,7 @@ mod tests {
         let base = "imu: adis16465\norigin: [30, 114, 20]\nsegments: [{straight: 30}]\n";
         assert!(Scenario::from_yaml(base).is_ok());
         for bad in ["{lever_arm_m: -0.01}", "{extrinsic_deg: .nan}", "{extrinsic_m: .inf}", "{intrinsic_px: -1}", "{distortion: .nan}"] {
-            let e = Scenario::from_yaml(&format!("{base}calibration_error: {bad}\n")).unwrap_err();
+            let e = Scenario::from_yaml(&format!("{base}calibration_error: {bad}\n")).unwrap_err().to_string();
             assert!(e.contains("calibration_error") && !e.contains('\n'), "{e}");
         }
     }

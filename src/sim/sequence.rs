@@ -3,6 +3,7 @@
 //! world frame the estimator will use: local NED at the first fix) and `config.yaml` (the estimator's
 //! configuration, IC-GVINS field names, nothing from the truth: the calibration carries a user's errors).
 use super::camera_sim::CameraSim;
+use super::error::SimError;
 use super::imu_errors::ImuCorruptor;
 use super::scenario::Scenario;
 use crate::config::{CameraConfig, Config, HeadingSource};
@@ -24,7 +25,7 @@ pub struct SimReport {
     pub distance: f64,
 }
 
-pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path) -> Result<SimReport, String> {
+pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path) -> Result<SimReport, SimError> {
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let motion = s.motion(duration)?;
     let origin = Geodetic::from_degrees(s.origin[0], s.origin[1], s.origin[2]);
@@ -187,7 +188,7 @@ impl Calibration {
 }
 
 /// The estimator's `config.yaml` for this sequence: `Config` serialised, every field written.
-fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile, calib: &Calibration) -> Result<String, String> {
+fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile, calib: &Calibration) -> Result<String, SimError> {
     let free_body = matches!(&s.track, Some(t) if t.format == super::track::TrackFormat::Poses);
     let mut cfg = Config {
         imudatarate: s.imu_rate_hz,
@@ -236,5 +237,5 @@ fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile, calib:
                   # written). The IMU figures are the profile's datasheet values a user would configure\n\
                   # (turn-on biases as the start's bias prior); the lever arm and the camera calibration\n\
                   # carry the scenario's calibration_error; nothing here comes from the truth.\n";
-    cfg.to_yaml(header)
+    Ok(cfg.to_yaml(header)?)
 }

@@ -12,7 +12,7 @@ pub struct Texture {
 
 impl Texture {
     /// A grayscale PNG (8-bit gray or RGB(A), converted to gray).
-    pub fn from_png(path: &Path) -> Result<Self, String> {
+    pub fn from_png(path: &Path) -> Result<Self, crate::io::IoError> {
         let img = crate::io::png_image::read_gray_png(path)?;
         Ok(Self { w: img.width, h: img.height, data: img.data.iter().map(|&v| v as f32).collect() })
     }

@@ -1,6 +1,7 @@
 //! Motions from real tracks: a TUM or EuRoC ASL pose file (a free-moving body; its world frame is
 //! taken as ENU, z up, and turned into NED) or an i2Nav GNSS file (a land vehicle on the 1 Hz RTK
 //! positions). Samples are resampled uniformly and used as B-spline control points.
+use super::error::SimError;
 use super::motion::{FreeBody, LandVehicle, Motion};
 use super::so3_spline::So3Spline;
 use super::spline::CubicBSpline;
@@ -61,13 +62,13 @@ fn resample(poses: &[Pose], dt: f64) -> Vec<Pose> {
 }
 
 /// The motion of a track, with its time starting at 0.
-pub fn motion(track: &Track) -> Result<Box<dyn Motion>, String> {
+pub fn motion(track: &Track) -> Result<Box<dyn Motion>, SimError> {
     let path = resolve(&track.file);
     match track.format {
         TrackFormat::Poses => {
             let poses = crate::io::read_trajectory(&path)?;
             if poses.len() < 8 {
-                return Err(format!("track {}: too few poses", path.display()));
+                return Err(format!("track {}: too few poses", path.display()).into());
             }
             let spacing = (poses[poses.len() - 1].0 - poses[0].0) / (poses.len() - 1) as f64;
             let dt = spacing.max(0.005);
@@ -89,7 +90,7 @@ pub fn motion(track: &Track) -> Result<Box<dyn Motion>, String> {
             let mut an = Anomalies::quiet();
             let fixes = crate::io::i2nav::read_gnss(&path, &mut an)?;
             if fixes.len() < 8 {
-                return Err(format!("track {}: too few fixes", path.display()));
+                return Err(format!("track {}: too few fixes", path.display()).into());
             }
             let frame = LocalFrame::new(fixes[0].pos);
             let dt = (fixes[fixes.len() - 1].t - fixes[0].t) / (fixes.len() - 1) as f64;

@@ -22,15 +22,19 @@ pub struct Camera {
     pub distortion: Distortion,
 }
 
+/// A camera model needs 4 intrinsics and 4 or 5 distortion coefficients.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("camera needs 4 intrinsics and 4 or 5 distortion coefficients, got {intrinsics} and {distortion}")]
+pub struct CameraModelError {
+    pub intrinsics: usize,
+    pub distortion: usize,
+}
+
 impl Camera {
     /// From IC-GVINS `cam0` fields: intrinsic [fx fy cx cy], distortion [k1 k2 p1 p2 (k3)].
-    pub fn pinhole_radtan(resolution: [u32; 2], intrinsic: &[f64], distortion: &[f64]) -> Result<Self, String> {
+    pub fn pinhole_radtan(resolution: [u32; 2], intrinsic: &[f64], distortion: &[f64]) -> Result<Self, CameraModelError> {
         if intrinsic.len() < 4 || !(4..=5).contains(&distortion.len()) {
-            return Err(format!(
-                "camera needs 4 intrinsics and 4 or 5 distortion coefficients, got {} and {}",
-                intrinsic.len(),
-                distortion.len()
-            ));
+            return Err(CameraModelError { intrinsics: intrinsic.len(), distortion: distortion.len() });
         }
         let k3 = distortion.get(4).copied().unwrap_or(0.0);
         Ok(Self {

@@ -149,8 +149,8 @@ impl OpenCvOps {
 impl ImageOps for OpenCvOps {
     type Prepared = Prepared;
 
-    fn prepare(&self, img: &GrayImage) -> Result<Prepared, String> {
-        self.prepare_cv(img).map_err(|e| e.to_string())
+    fn prepare(&self, img: &GrayImage) -> Result<Prepared, ImageError> {
+        self.prepare_cv(img).map_err(|e| ImageError::Corrupt(e.to_string()))
     }
 
     fn detect(&self, img: &Prepared, cells: &[CellRequest], occupied: &[Vec2], min_distance: f64) -> Vec<Vec<Vec2>> {

@@ -1,7 +1,7 @@
 //! What the front end needs from an image library: corner detection, pyramidal Lucas-Kanade and a
 //! RANSAC fundamental-matrix test. `vision::opencv_ops` implements it with OpenCV; the front-end logic
 //! sees only this trait, pixels as `Vec2` and `GrayImage`.
-use super::{GrayImage, Vec2};
+use super::{GrayImage, ImageError, Vec2};
 
 /// A rectangle of the image in which up to `count` corners are wanted.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -16,7 +16,7 @@ pub struct CellRequest {
 pub trait ImageOps {
     /// An image ready for tracking (its pyramid), kept from one frame to the next.
     type Prepared;
-    fn prepare(&self, img: &GrayImage) -> Result<Self::Prepared, String>;
+    fn prepare(&self, img: &GrayImage) -> Result<Self::Prepared, ImageError>;
     /// Corners per cell, strongest first, each at least `min_distance` from `occupied` and from each
     /// other; the cells are processed in parallel.
     fn detect(&self, img: &Self::Prepared, cells: &[CellRequest], occupied: &[Vec2], min_distance: f64) -> Vec<Vec<Vec2>>;

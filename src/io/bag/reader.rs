@@ -2,6 +2,7 @@
 //! uncompressed, bz2 or lz4 chunks. A damaged chunk is skipped with a warning; a damaged record
 //! between chunks ends the reading, keeping what was read before it.
 use super::BagMessage;
+use crate::io::IoError;
 use rosbag::{ChunkRecord, MessageRecord, RosBag};
 use std::collections::HashMap;
 use std::path::Path;
@@ -11,19 +12,18 @@ pub struct BagReader;
 /// Whether the header's `index_pos` points into the file. The `rosbag` crate slices the file there
 /// without checking it, so a truncated or unindexed bag (a recorder that was killed) would panic in
 /// it: such a bag is read record by record instead (`unindexed`).
-fn check_index_pos(path: &Path) -> Result<bool, String> {
+fn check_index_pos(path: &Path) -> Result<bool, IoError> {
     use std::io::Read;
-    let name = path.display();
-    let len = std::fs::metadata(path).map_err(|e| format!("cannot open bag {name}: {e}"))?.len();
+    let len = std::fs::metadata(path).map_err(|e| IoError::open(path, e))?.len();
     let mut head = vec![0u8; 4096 + 13];
-    let mut f = std::fs::File::open(path).map_err(|e| format!("cannot open bag {name}: {e}"))?;
-    let n = f.read(&mut head).map_err(|e| format!("cannot read bag {name}: {e}"))?;
+    let mut f = std::fs::File::open(path).map_err(|e| IoError::open(path, e))?;
+    let n = f.read(&mut head).map_err(|e| IoError::read(path, e))?;
     let head = &head[..n];
     if !head.starts_with(b"#ROSBAG V2.0\n") || head.len() < 17 {
-        return Err(format!("{name} is not a ROS 1 bag (format 2.0)"));
+        return Err(IoError::content(path, "not a ROS 1 bag (format 2.0)"));
     }
     let hlen = u32::from_le_bytes([head[13], head[14], head[15], head[16]]) as usize;
-    let fields = head.get(17..17 + hlen).ok_or_else(|| format!("bag {name}: header truncated"))?;
+    let fields = head.get(17..17 + hlen).ok_or_else(|| IoError::content(path, "bag header truncated"))?;
     let mut i = 0;
     let mut index_pos = None;
     while i + 4 <= fields.len() {
@@ -45,7 +45,7 @@ fn check_index_pos(path: &Path) -> Result<bool, String> {
 impl BagReader {
     /// All messages on `topics` (all topics when empty), sorted by record time; plus a warning when
     /// the bag is damaged after some point.
-    pub fn read(path: &Path, topics: &[&str]) -> Result<(Vec<BagMessage>, Option<String>), String> {
+    pub fn read(path: &Path, topics: &[&str]) -> Result<(Vec<BagMessage>, Option<String>), IoError> {
         let mut out = Vec::new();
         let warning = Self::stream(path, topics, |m| {
             out.push(m);
@@ -58,11 +58,11 @@ impl BagReader {
     /// Calls `f` with each message of `topics` (all when empty) in the bag's chunk order, without
     /// holding the bag in memory (a camera bag is gigabytes); `f` returns false to stop. Returns a
     /// warning when the bag is damaged.
-    pub fn stream(path: &Path, topics: &[&str], mut f: impl FnMut(BagMessage) -> bool) -> Result<Option<String>, String> {
+    pub fn stream(path: &Path, topics: &[&str], mut f: impl FnMut(BagMessage) -> bool) -> Result<Option<String>, IoError> {
         if !check_index_pos(path)? {
             return super::unindexed::stream(path, topics, f);
         }
-        let bag = RosBag::new(path).map_err(|e| format!("cannot open bag {}: {e}", path.display()))?;
+        let bag = RosBag::new(path).map_err(|e| IoError::open(path, e))?;
         let mut conns: HashMap<u32, (String, String)> = HashMap::new();
         let mut warning = None;
         let mut damaged = 0;

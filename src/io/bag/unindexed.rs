@@ -3,6 +3,7 @@
 //! file was cut off. The `rosbag` crate needs the index; `rosbag reindex` needs a ROS install. Chunks
 //! (uncompressed, lz4 or bz2) are read up to the last complete message.
 use super::BagMessage;
+use crate::io::IoError;
 use std::collections::HashMap;
 use std::io::{BufReader, Read};
 use std::path::Path;
@@ -98,14 +99,14 @@ fn chunk_records(data: &[u8]) -> Vec<(&[u8], &[u8])> {
 
 /// Streams the messages on `topics` (all when empty) in file order; returns a warning when chunks
 /// were skipped or the file ends inside a record.
-pub fn stream(path: &Path, topics: &[&str], mut f: impl FnMut(BagMessage) -> bool) -> Result<Option<String>, String> {
+pub fn stream(path: &Path, topics: &[&str], mut f: impl FnMut(BagMessage) -> bool) -> Result<Option<String>, IoError> {
     let name = path.display();
-    let file = std::fs::File::open(path).map_err(|e| format!("cannot open bag {name}: {e}"))?;
+    let file = std::fs::File::open(path).map_err(|e| IoError::open(path, e))?;
     let mut r = BufReader::with_capacity(1 << 20, file);
     let mut magic = [0u8; 13];
-    r.read_exact(&mut magic).map_err(|e| format!("cannot read bag {name}: {e}"))?;
+    r.read_exact(&mut magic).map_err(|e| IoError::read(path, e))?;
     if &magic != b"#ROSBAG V2.0\n" {
-        return Err(format!("{name} is not a ROS 1 bag (format 2.0)"));
+        return Err(IoError::content(path, "not a ROS 1 bag (format 2.0)"));
     }
     let mut conns: HashMap<u32, (String, String)> = HashMap::new();
     let (mut chunks, mut unknown, mut n) = (0usize, 0usize, 0usize);
@@ -139,7 +140,12 @@ pub fn stream(path: &Path, topics: &[&str], mut f: impl FnMut(BagMessage) -> boo
                         let sec = u32::from_le_bytes([t[0], t[1], t[2], t[3]]);
                         let nsec = u32::from_le_bytes([t[4], t[5], t[6], t[7]]);
                         n += 1;
-                        if !f(BagMessage { topic: topic.clone(), msg_type: ty.clone(), time: crate::time::from_sec_nsec(sec.into(), nsec.into()), data: rd.to_vec() }) {
+                        if !f(BagMessage {
+                            topic: topic.clone(),
+                            msg_type: ty.clone(),
+                            time: crate::time::from_sec_nsec(sec.into(), nsec.into()),
+                            data: rd.to_vec(),
+                        }) {
                             return Ok(None);
                         }
                     }

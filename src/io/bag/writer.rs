@@ -2,6 +2,7 @@
 //! the connection and chunk-info index at the end. Nothing depends on the wall clock, so the same
 //! messages always give the same bytes.
 use crate::io::ros_msgs::{to_ros_time, MsgType};
+use crate::io::IoError;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Seek, SeekFrom, Write};
@@ -33,6 +34,8 @@ pub struct BagWriter {
     conn_in_chunk: Vec<bool>,
     chunk_times: Option<((u32, u32), (u32, u32))>,
     infos: Vec<ChunkInfo>,
+    /// For the errors.
+    path: std::path::PathBuf,
 }
 
 fn field(out: &mut Vec<u8>, name: &str, value: &[u8]) {
@@ -56,14 +59,9 @@ fn record(out: &mut Vec<u8>, header: &[u8], data: &[u8]) {
     out.extend_from_slice(data);
 }
 
-fn io_err(path: &str) -> impl Fn(std::io::Error) -> String + '_ {
-    move |e| format!("cannot write bag {path}: {e}")
-}
-
 impl BagWriter {
-    pub fn create(path: &Path) -> Result<Self, String> {
-        let name = path.display().to_string();
-        let file = File::create(path).map_err(|e| format!("cannot create bag {name}: {e}"))?;
+    pub fn create(path: &Path) -> Result<Self, IoError> {
+        let file = File::create(path).map_err(|e| IoError::create(path, e))?;
         let mut w = Self {
             out: BufWriter::new(file),
             pos: 0,
@@ -73,6 +71,7 @@ impl BagWriter {
             conn_in_chunk: Vec::new(),
             chunk_times: None,
             infos: Vec::new(),
+            path: path.to_path_buf(),
         };
         let head = w.bag_header(0, 0, 0);
         w.emit(MAGIC)?;
@@ -80,8 +79,8 @@ impl BagWriter {
         Ok(w)
     }
 
-    fn emit(&mut self, b: &[u8]) -> Result<(), String> {
-        self.out.write_all(b).map_err(|e| format!("cannot write bag: {e}"))?;
+    fn emit(&mut self, b: &[u8]) -> Result<(), IoError> {
+        self.out.write_all(b).map_err(|e| IoError::write(&self.path, e))?;
         self.pos += b.len() as u64;
         Ok(())
     }
@@ -124,7 +123,7 @@ impl BagWriter {
         (self.conns.len() - 1) as u32
     }
 
-    pub fn write(&mut self, conn: u32, t: f64, data: &[u8]) -> Result<(), String> {
+    pub fn write(&mut self, conn: u32, t: f64, data: &[u8]) -> Result<(), IoError> {
         if !self.conn_in_chunk[conn as usize] {
             let rec = self.connection_record(conn);
             self.chunk.extend_from_slice(&rec);
@@ -148,7 +147,7 @@ impl BagWriter {
         Ok(())
     }
 
-    fn flush_chunk(&mut self) -> Result<(), String> {
+    fn flush_chunk(&mut self) -> Result<(), IoError> {
         let Some((start, end)) = self.chunk_times.take() else { return Ok(()) };
         let pos = self.pos;
         let mut h = Vec::new();
@@ -182,7 +181,7 @@ impl BagWriter {
     }
 
     /// Writes the last chunk and the index, and completes the bag header.
-    pub fn finish(mut self) -> Result<(), String> {
+    pub fn finish(mut self) -> Result<(), IoError> {
         self.flush_chunk()?;
         let index_pos = self.pos;
         let mut out = Vec::new();
@@ -206,9 +205,9 @@ impl BagWriter {
         }
         self.emit(&out)?;
         let head = self.bag_header(index_pos, self.conns.len() as u32, self.infos.len() as u32);
-        self.out.seek(SeekFrom::Start(MAGIC.len() as u64)).map_err(io_err("header"))?;
-        self.out.write_all(&head).map_err(io_err("header"))?;
-        self.out.flush().map_err(io_err("flush"))?;
+        self.out.seek(SeekFrom::Start(MAGIC.len() as u64)).map_err(|e| IoError::write(&self.path, e))?;
+        self.out.write_all(&head).map_err(|e| IoError::write(&self.path, e))?;
+        self.out.flush().map_err(|e| IoError::write(&self.path, e))?;
         Ok(())
     }
 }

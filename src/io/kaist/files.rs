@@ -13,6 +13,7 @@
 //!   frame (P_vehicle = R P_sensor + T); `calibration/left.yaml`: a ROS camera_info file.
 use crate::anomaly::{Anomalies, AnomalyKind};
 use crate::geometry::{Mat3, Vec3};
+use crate::io::IoError;
 use std::io::BufRead;
 use std::path::Path;
 
@@ -62,11 +63,11 @@ fn for_each_line(
     kind: AnomalyKind,
     anomalies: &mut Anomalies,
     mut f: impl FnMut(&[&str]) -> Result<(), String>,
-) -> Result<usize, String> {
+) -> Result<usize, IoError> {
     let reader = crate::io::text::open(path)?;
     let mut rows = 0;
     for (no, line) in reader.lines().enumerate() {
-        let line = line.map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        let line = line.map_err(|e| IoError::read(path, e))?;
         let l = line.trim();
         if l.is_empty() {
             continue;
@@ -98,7 +99,7 @@ fn stamp(fields: &[&str]) -> Result<f64, String> {
     fields.first().and_then(|s| crate::io::text::ns_to_s(s)).ok_or_else(|| "the stamp is not integer nanoseconds".to_string())
 }
 
-pub fn read_xsens(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<XsensSample>, String> {
+pub fn read_xsens(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<XsensSample>, IoError> {
     let mut out = Vec::new();
     let mut orientation_only = 0usize;
     for_each_line(path, AnomalyKind::KaistImuMalformed, anomalies, |f| {
@@ -116,18 +117,15 @@ pub fn read_xsens(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<XsensSam
     })?;
     if out.is_empty() {
         return Err(if orientation_only > 0 {
-            format!(
-                "{}: only orientation rows (the dataset's early 8-field format); raw gyro and accelerometer data are needed",
-                path.display()
-            )
+            IoError::content(path, "only orientation rows (the dataset's early 8-field format); raw gyro and accelerometer data are needed")
         } else {
-            format!("{}: no IMU rows", path.display())
+            IoError::content(path, "no IMU rows")
         });
     }
     Ok(out)
 }
 
-pub fn read_vrs(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<VrsFix>, String> {
+pub fn read_vrs(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<VrsFix>, IoError> {
     let mut out = Vec::new();
     for_each_line(path, AnomalyKind::KaistGnssMalformed, anomalies, |f| {
         if f.len() < 17 {
@@ -149,7 +147,7 @@ pub fn read_vrs(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<VrsFix>, S
     Ok(out)
 }
 
-pub fn read_global_pose(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<VehiclePose>, String> {
+pub fn read_global_pose(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<VehiclePose>, IoError> {
     let mut out = Vec::new();
     for_each_line(path, AnomalyKind::KaistTruthMalformed, anomalies, |f| {
         let t = stamp(f)?;
@@ -165,7 +163,7 @@ pub fn read_global_pose(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<Ve
     Ok(out)
 }
 
-pub fn read_stamps(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<(f64, String)>, String> {
+pub fn read_stamps(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<(f64, String)>, IoError> {
     let mut out = Vec::new();
     for_each_line(path, AnomalyKind::KaistStampMalformed, anomalies, |f| {
         let t = stamp(f)?;
@@ -176,48 +174,49 @@ pub fn read_stamps(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<(f64, S
 }
 
 /// `calibration/Vehicle2<Sensor>.txt`.
-pub fn read_extrinsic(path: &Path) -> Result<Extrinsic, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let values = |key: &str, n: usize| -> Result<Vec<f64>, String> {
-        let line = text.lines().find(|l| l.trim_start().starts_with(key)).ok_or_else(|| format!("{}: no `{key}` line", path.display()))?;
+pub fn read_extrinsic(path: &Path) -> Result<Extrinsic, IoError> {
+    let text = std::fs::read_to_string(path).map_err(|e| IoError::read(path, e))?;
+    let values = |key: &str, n: usize| -> Result<Vec<f64>, IoError> {
+        let line =
+            text.lines().find(|l| l.trim_start().starts_with(key)).ok_or_else(|| IoError::content(path, format!("no `{key}` line")))?;
         let v: Result<Vec<f64>, _> = line.trim_start()[key.len()..].split_whitespace().map(str::parse::<f64>).collect();
         match v {
             Ok(v) if v.len() == n && v.iter().all(|x| x.is_finite()) => Ok(v),
-            _ => Err(format!("{}: `{key}` needs {n} numbers", path.display())),
+            _ => Err(IoError::content(path, format!("`{key}` needs {n} numbers"))),
         }
     };
     let r = values("R:", 9)?;
     let t = values("T:", 3)?;
     let r = Mat3::new(r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8]);
     if ((r.transpose() * r) - Mat3::identity()).amax() > 1e-3 || r.determinant() < 0.0 {
-        return Err(format!("{}: R is not a rotation", path.display()));
+        return Err(IoError::content(path, "R is not a rotation"));
     }
     Ok(Extrinsic { r, t: Vec3::new(t[0], t[1], t[2]) })
 }
 
 /// `calibration/left.yaml` (ROS camera_info: image_width, image_height, camera_matrix.data,
 /// distortion_coefficients.data).
-pub fn read_camera_info(path: &Path) -> Result<CameraInfo, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+pub fn read_camera_info(path: &Path) -> Result<CameraInfo, IoError> {
+    let text = std::fs::read_to_string(path).map_err(|e| IoError::read(path, e))?;
     // OpenCV writes a `%YAML:1.0` directive YAML parsers reject.
     let body: String = text.lines().filter(|l| !l.starts_with('%')).collect::<Vec<_>>().join("\n");
-    let y: serde_yaml::Value = serde_yaml::from_str(&body).map_err(|e| format!("{}: {e}", path.display()))?;
+    let y: serde_yaml::Value = serde_yaml::from_str(&body).map_err(|e| IoError::content(path, e))?;
     let num = |v: &serde_yaml::Value| v.as_f64().or_else(|| v.as_i64().map(|i| i as f64));
-    let list = |key: &str| -> Result<Vec<f64>, String> {
+    let list = |key: &str| -> Result<Vec<f64>, IoError> {
         let data = y
             .get(key)
             .and_then(|m| m.get("data"))
             .and_then(|d| d.as_sequence())
-            .ok_or_else(|| format!("{}: no `{key}.data`", path.display()))?;
-        data.iter().map(|v| num(v).ok_or_else(|| format!("{}: `{key}.data` holds a non-number", path.display()))).collect()
+            .ok_or_else(|| IoError::content(path, format!("no `{key}.data`")))?;
+        data.iter().map(|v| num(v).ok_or_else(|| IoError::content(path, format!("`{key}.data` holds a non-number")))).collect()
     };
     let size = |key: &str| {
-        y.get(key).and_then(num).filter(|v| *v >= 1.0).map(|v| v as u32).ok_or_else(|| format!("{}: no `{key}`", path.display()))
+        y.get(key).and_then(num).filter(|v| *v >= 1.0).map(|v| v as u32).ok_or_else(|| IoError::content(path, format!("no `{key}`")))
     };
     let k = list("camera_matrix")?;
     let d = list("distortion_coefficients")?;
     if k.len() != 9 || !(4..=5).contains(&d.len()) {
-        return Err(format!("{}: camera_matrix needs 9 numbers and distortion_coefficients 4 or 5", path.display()));
+        return Err(IoError::content(path, "camera_matrix needs 9 numbers and distortion_coefficients 4 or 5"));
     }
     Ok(CameraInfo { resolution: [size("image_width")?, size("image_height")?], intrinsic: [k[0], k[4], k[2], k[5]], distortion: d })
 }

@@ -17,6 +17,7 @@ use crate::imu::error_model::IcGvinsImuModel;
 use crate::io::bag::BagWriter;
 use crate::io::ros_msgs::{self, Header, Image, Imu, NavSatFix};
 use crate::io::tum;
+use crate::io::IoError;
 use std::io::Write;
 use std::path::Path;
 
@@ -37,7 +38,7 @@ pub struct Report {
 }
 
 /// The GPS antenna is taken at the IMU when the sequence has no `Vehicle2VRS.txt`.
-fn lever_or_zero(root: &Path, frames: &KaistFrames) -> Result<Vec3, String> {
+fn lever_or_zero(root: &Path, frames: &KaistFrames) -> Result<Vec3, IoError> {
     let path = root.join("calibration/Vehicle2VRS.txt");
     if !path.exists() {
         log::warn!("kaist: {} is missing; the antenna lever arm is set to zero", path.display());
@@ -46,14 +47,14 @@ fn lever_or_zero(root: &Path, frames: &KaistFrames) -> Result<Vec3, String> {
     Ok(frames.in_body(&files::read_extrinsic(&path)?).1)
 }
 
-pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String> {
+pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, IoError> {
     let mut anomalies = Anomalies::default();
     let calib = root.join("calibration");
     let imu_ext = files::read_extrinsic(&calib.join("Vehicle2IMU.txt"))?;
     let imu = files::read_xsens(&root.join("sensor_data/xsens_imu.csv"), &mut anomalies)?;
     let vrs = files::read_vrs(&root.join("sensor_data/vrs_gps.csv"), &mut anomalies)?;
     let truth_rows = files::read_global_pose(&root.join("global_pose.csv"), &mut anomalies)?;
-    let first_imu = imu.first().ok_or_else(|| format!("{}: no IMU rows", root.join("sensor_data/xsens_imu.csv").display()))?;
+    let first_imu = imu.first().ok_or_else(|| IoError::content(root.join("sensor_data/xsens_imu.csv"), "no IMU rows"))?;
     let t0 = first_imu.t + opts.start;
     let t1 = opts.duration.map(|d| t0 + d).unwrap_or(f64::INFINITY);
     let inside = |t: f64| t >= t0 && t <= t1;
@@ -71,34 +72,37 @@ pub fn convert(root: &Path, out: &Path, opts: &Options) -> Result<Report, String
         .collect();
     let first = fixes
         .first()
-        .ok_or_else(|| format!("{}: no GPS fix between t={t0:.3} and t={t1:.3}", root.join("sensor_data/vrs_gps.csv").display()))?;
+        .ok_or_else(|| IoError::content(root.join("sensor_data/vrs_gps.csv"), format!("no GPS fix between t={t0:.3} and t={t1:.3}")))?;
     let frames = place_world(first, imu_ext)?;
     let origin = frames.world.origin;
     let lever = lever_or_zero(root, &frames)?;
 
     let camera = if opts.images { camera_setup(root, &frames, &mut anomalies)? } else { None };
 
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    std::fs::create_dir_all(out).map_err(|e| IoError::create(out, e))?;
     let (n_imu, n_fix, n_img, last_t) = write_bag(root, out, &imu, &fixes, camera.as_ref(), &frames, (t0, t1), &mut anomalies)?;
 
     let n_truth = write_truth(out, &truth_rows, &frames, (t0, t1))?;
 
     let rate = imu_rate(&imu);
     let text = config(&origin, rate, &lever, camera.as_ref()).to_yaml(CONFIG_HEADER)?;
-    std::fs::write(out.join("config.yaml"), text).map_err(|e| format!("cannot write config.yaml: {e}"))?;
+    std::fs::write(out.join("config.yaml"), text).map_err(|e| IoError::write(out.join("config.yaml"), e))?;
     Ok(Report { imu: n_imu, fixes: n_fix, images: n_img, truth: n_truth, duration: last_t - t0, anomalies })
 }
 
 /// The world frame: local NED at the first usable fix, on the UTM zone the truth uses.
-fn place_world(first: &files::VrsFix, imu_ext: Extrinsic) -> Result<KaistFrames, String> {
+fn place_world(first: &files::VrsFix, imu_ext: Extrinsic) -> Result<KaistFrames, IoError> {
     let origin = Geodetic::from_degrees(first.lat_deg, first.lon_deg, first.altitude);
     let zone = UtmZone::of(first.lat_deg, first.lon_deg);
     let (e, n) = to_utm(origin.lat, origin.lon, zone);
     // The file's own UTM columns are on the grid the truth uses: they must agree with this zone.
     if ((e - first.utm.0).powi(2) + (n - first.utm.1).powi(2)).sqrt() > 1.0 {
-        return Err(format!(
-            "the VRS UTM columns ({:.1}, {:.1}) are not zone {}'s ({e:.1}, {n:.1}) for lat {} lon {}; cannot place global_pose.csv",
-            first.utm.0, first.utm.1, zone.number, first.lat_deg, first.lon_deg
+        return Err(IoError::content(
+            "sensor_data/vrs_gps.csv",
+            format!(
+                "the VRS UTM columns ({:.1}, {:.1}) are not zone {}'s ({e:.1}, {n:.1}) for lat {} lon {}; cannot place global_pose.csv",
+                first.utm.0, first.utm.1, zone.number, first.lat_deg, first.lon_deg
+            ),
         ));
     }
     Ok(KaistFrames { imu: imu_ext, zone, world: LocalFrame::new(origin) })
@@ -116,7 +120,7 @@ fn write_bag(
     frames: &KaistFrames,
     (t0, t1): (f64, f64),
     anomalies: &mut Anomalies,
-) -> Result<(usize, usize, usize, f64), String> {
+) -> Result<(usize, usize, usize, f64), IoError> {
     let inside = |t: f64| t >= t0 && t <= t1;
     let mut bag = BagWriter::create(&out.join("kaist.bag"))?;
     let imu_conn = bag.connection("/imu0", &ros_msgs::IMU);
@@ -188,7 +192,7 @@ fn write_bag(
                         bag.write(conn, *ts, &msg.serialize())?;
                         n_img += 1;
                     }
-                    Err(e) => anomalies.record(AnomalyKind::KaistImageUnreadable, || e),
+                    Err(e) => anomalies.record(AnomalyKind::KaistImageUnreadable, || e.to_string()),
                 }
             }
         }
@@ -198,19 +202,19 @@ fn write_bag(
 }
 
 /// `groundtruth.tum`: the IMU pose of each `global_pose.csv` row in the span, in the world frame.
-fn write_truth(out: &Path, truth_rows: &[files::VehiclePose], frames: &KaistFrames, (t0, t1): (f64, f64)) -> Result<usize, String> {
+fn write_truth(out: &Path, truth_rows: &[files::VehiclePose], frames: &KaistFrames, (t0, t1): (f64, f64)) -> Result<usize, IoError> {
     let inside = |t: f64| t >= t0 && t <= t1;
     let gt_path = out.join("groundtruth.tum");
-    let mut gt = std::io::BufWriter::new(std::fs::File::create(&gt_path).map_err(|e| format!("cannot create {}: {e}", gt_path.display()))?);
+    let mut gt = std::io::BufWriter::new(std::fs::File::create(&gt_path).map_err(|e| IoError::create(&gt_path, e))?);
     writeln!(gt, "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the first GPS fix), from global_pose.csv")
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| IoError::write(&gt_path, e))?;
     let mut n_truth = 0;
     for v in truth_rows.iter().filter(|v| inside(v.t)) {
         let (p, q) = frames.body_pose(v);
-        tum::write_pose(&mut gt, v.t, &p, &q).map_err(|e| e.to_string())?;
+        tum::write_pose(&mut gt, v.t, &p, &q).map_err(|e| IoError::write(&gt_path, e))?;
         n_truth += 1;
     }
-    gt.flush().map_err(|e| e.to_string())?;
+    gt.flush().map_err(|e| IoError::write(&gt_path, e))?;
     Ok(n_truth)
 }
 
@@ -221,7 +225,7 @@ struct CameraSetup {
     stamps: Vec<(f64, String)>,
 }
 
-fn camera_setup(root: &Path, frames: &KaistFrames, anomalies: &mut Anomalies) -> Result<Option<CameraSetup>, String> {
+fn camera_setup(root: &Path, frames: &KaistFrames, anomalies: &mut Anomalies) -> Result<Option<CameraSetup>, IoError> {
     let stamps_path = root.join("sensor_data/stereo_stamp.csv");
     if !stamps_path.exists() {
         log::warn!("kaist: {} is missing; converting without images", stamps_path.display());
@@ -235,13 +239,13 @@ fn camera_setup(root: &Path, frames: &KaistFrames, anomalies: &mut Anomalies) ->
 
 /// The left image as mono8: KAIST stores the raw 8-bit Bayer mosaic as a one-channel PNG; an image
 /// already in colour (a user's own debayering) is converted to grey as it is.
-fn read_left_image(path: &Path, resolution: [u32; 2]) -> Result<Vec<u8>, String> {
-    let file = std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+fn read_left_image(path: &Path, resolution: [u32; 2]) -> Result<Vec<u8>, IoError> {
+    let file = std::fs::File::open(path).map_err(|e| IoError::open(path, e))?;
     let dec = png::Decoder::new(std::io::BufReader::new(file));
-    let info = dec.read_info().map_err(|e| format!("{}: {e}", path.display()))?.info().clone();
+    let info = dec.read_info().map_err(|e| IoError::content(path, e))?.info().clone();
     let (w, h) = (info.width as usize, info.height as usize);
     if [info.width, info.height] != resolution {
-        return Err(format!("{} is {w}x{h}, left.yaml says {}x{}", path.display(), resolution[0], resolution[1]));
+        return Err(IoError::content(path, format!("{w}x{h}, left.yaml says {}x{}", resolution[0], resolution[1])));
     }
     let mosaic = info.color_type == png::ColorType::Grayscale && info.bit_depth == png::BitDepth::Eight;
     if mosaic {
