@@ -306,6 +306,25 @@ impl Default for Config {
 }
 
 impl Config {
+    /// What a simulated or converted sequence ships with: its IMU rate (Hz), antenna lever arm (m) and
+    /// IMU model, with the Earth rotation on, IC-GVINS's 20 m GNSS threshold, 10-node window, 20
+    /// iterations and topics `/imu0`, `/gnss0`, `/cam0`.
+    pub fn for_sequence(imudatarate: f64, antlever: [f64; 3], imumodel: IcGvinsImuModel) -> Self {
+        Config {
+            imudatarate,
+            iswithearth: true,
+            antlever,
+            imumodel: Some(imumodel),
+            gnssthreshold: 20.0,
+            optimize_windows_size: 10,
+            optimize_num_iterations: 20,
+            imu_topic: "/imu0".into(),
+            gnss_topic: "/gnss0".into(),
+            image_topic: "/cam0".into(),
+            ..Config::default()
+        }
+    }
+
     /// The config as YAML, every field written, after a comment `header`; what `from_yaml` reads
     /// back to the same config.
     pub fn to_yaml(&self, header: &str) -> Result<String, ConfigError> {

@@ -190,19 +190,8 @@ impl Calibration {
 /// The estimator's `config.yaml` for this sequence: `Config` serialised, every field written.
 fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile, calib: &Calibration) -> Result<String, SimError> {
     let free_body = matches!(&s.track, Some(t) if t.format == super::track::TrackFormat::Poses);
-    let mut cfg = Config {
-        imudatarate: s.imu_rate_hz,
-        iswithearth: true,
-        antlever: calib.lever_arm,
-        imumodel: Some(IcGvinsImuModel { arw: p.arw, vrw: p.vrw, gbstd: p.gb_std, abstd: p.ab_std, corrtime: p.corr_time_h }),
-        gnssthreshold: 20.0,
-        optimize_windows_size: 10,
-        optimize_num_iterations: 20,
-        imu_topic: "/imu0".into(),
-        gnss_topic: "/gnss0".into(),
-        image_topic: "/cam0".into(),
-        ..Config::default()
-    };
+    let imumodel = IcGvinsImuModel { arw: p.arw, vrw: p.vrw, gbstd: p.gb_std, abstd: p.ab_std, corrtime: p.corr_time_h };
+    let mut cfg = Config::for_sequence(s.imu_rate_hz, calib.lever_arm, imumodel);
     // The datasheet's turn-on spread, not IC-GVINS's 7200 deg/h / 20 mg: with 20 mg the roll (or
     // pitch) and the accelerometer bias that a straight start cannot tell apart wandered by 1.3
     // deg before the first turn (`robot` seed 2; ARE 0.36 against 0.17 deg). A unit beyond its

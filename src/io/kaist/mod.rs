@@ -273,20 +273,9 @@ const CONFIG_HEADER: &str = "# KAIST Complex Urban sequence converted by `icgvin
 
 /// The sequence's estimator config.
 fn config(origin: &Geodetic, rate: f64, lever: &Vec3, cam: Option<&CameraSetup>) -> Config {
-    let mut cfg = Config {
-        imudatarate: rate,
-        iswithearth: true,
-        origin: Some([origin.lat.to_degrees(), origin.lon.to_degrees(), origin.h]),
-        antlever: [lever.x, lever.y, lever.z],
-        imumodel: Some(IcGvinsImuModel { arw: 0.6, vrw: 0.035, gbstd: 10.0, abstd: 15.0, corrtime: 1.0 }),
-        gnssthreshold: 20.0,
-        optimize_windows_size: 10,
-        optimize_num_iterations: 20,
-        imu_topic: "/imu0".into(),
-        gnss_topic: "/gnss0".into(),
-        image_topic: "/cam0".into(),
-        ..Config::default()
-    };
+    let xsens = IcGvinsImuModel { arw: 0.6, vrw: 0.035, gbstd: 10.0, abstd: 15.0, corrtime: 1.0 };
+    let mut cfg = Config::for_sequence(rate, [lever.x, lever.y, lever.z], xsens);
+    cfg.origin = Some([origin.lat.to_degrees(), origin.lon.to_degrees(), origin.h]);
     if let Some(c) = cam {
         let mut q_b_c = [0.0; 4];
         quat_to_xyzw(&Quat::from_matrix(&c.r_bc), &mut q_b_c);
