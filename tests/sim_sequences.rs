@@ -3,6 +3,7 @@
 mod common;
 
 use common::{bin, data_file, out_dir};
+use std::path::Path;
 use std::process::Command;
 
 fn sim(args: &[&str], out: &std::path::Path) -> std::process::Output {
@@ -167,4 +168,52 @@ fn robot_camera_renders_textured_frames() {
     // The start's bias prior is the IMU's datasheet turn-on spread, not IC-GVINS's 7200 deg/h / 20 mg.
     let imu = icgvins::sim::imu_errors::ImuErrorProfile::named("adis16465").unwrap();
     assert_eq!((cfg.init.gyro_bias_prior, cfg.init.accel_bias_prior), (imu.gb_turn_on, imu.ab_turn_on));
+}
+
+/// Every EuRoC truth track drives the simulated ADIS16448 within its +-1000 deg/s, +-18 g, with an
+/// IMU stream the sanitizer takes whole (the 200 Hz motion-capture jitter once asked for 2000 deg/s
+/// on MH_03), V1_01 no faster than its real recording turns; a motion beyond a profile's range is a
+/// one-line error of the spec.
+#[test]
+fn euroc_tracks_stay_within_the_imu() {
+    use icgvins::anomaly::Anomalies;
+    use icgvins::imu::sample::SensorToBody;
+    use icgvins::imu::sanitize::ImuSanitizer;
+    let spec_of = |track: &str, imu: &str| {
+        let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("src/sim/scenarios/euroc.yaml")).unwrap();
+        text.replace("file: euroc_v101/groundtruth.tum", &format!("file: {track}")).replace("imu: adis16448", imu)
+    };
+    for track in ["trajectories/euroc_V1_01_easy.txt", "trajectories/euroc_MH_03_medium.txt", "trajectories/euroc_V2_03_difficult.txt"] {
+        let Some(_) = data_file(track) else { continue };
+        let name = Path::new(track).file_stem().unwrap().to_string_lossy().to_string();
+        let out = out_dir(&format!("sim_track_{name}"));
+        let spec = out.join("spec.yaml");
+        std::fs::write(&spec, spec_of(track, "imu: adis16448")).unwrap();
+        let o = sim(&["--spec", spec.to_str().unwrap(), "--no-camera"], &out);
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+        let (msgs, _) = icgvins::io::bag::BagReader::read(&out.join("sequence.bag"), &["/imu0"]).unwrap();
+        let mut san = ImuSanitizer::new(SensorToBody(icgvins::geometry::Mat3::identity()), 200.0);
+        let mut an = Anomalies::quiet();
+        let (mut max_w, mut max_f): (f64, f64) = (0.0, 0.0);
+        for m in &msgs {
+            let imu = icgvins::io::ros_msgs::Imu::deserialize(&m.data).unwrap();
+            max_w = max_w.max(imu.angular_velocity.iter().map(|x| x.abs()).fold(0.0, f64::max));
+            max_f = max_f.max(imu.linear_acceleration.iter().map(|x| x.abs()).fold(0.0, f64::max));
+            san.push(&icgvins::io::ros_convert::imu(&imu), &mut an);
+        }
+        println!("{name}: {} IMU messages, max rate {:.0} deg/s, max specific force {max_f:.1} m/s^2", msgs.len(), max_w.to_degrees());
+        assert!(an.by_name().is_empty(), "{name}: {:?}", an.by_name());
+        assert!(max_w.to_degrees() < 1000.0 && max_f < 18.0 * 9.80665, "{name}: {max_w} rad/s, {max_f} m/s^2");
+        if name.contains("V1_01") {
+            // The real V1_01 recording turns at 48 deg/s at the most (and 16.4 m/s^2 with the
+            // airframe's vibration); the track's motion alone must not turn faster (44 deg/s here).
+            assert!(max_w.to_degrees() < 48.0, "{name}: {} deg/s", max_w.to_degrees());
+        }
+        // A unit with a +-20 deg/s range cannot follow a MAV: the spec is refused, on one line.
+        let narrow = "imu:\n  arw: 0.58\n  vrw: 0.12\n  gb_std: 14.5\n  ab_std: 250\n  corr_time_h: 1\n  gb_turn_on: 500\n  ab_turn_on: 5000\n  scale_ppm: 1000\n  range_dps: 20\n  range_g: 18";
+        std::fs::write(&spec, spec_of(track, narrow)).unwrap();
+        let o = sim(&["--spec", spec.to_str().unwrap(), "--no-camera", "--duration", "60"], &out_dir(&format!("sim_narrow_{name}")));
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && e.contains("deg/s") && e.contains("range") && e.trim().lines().count() == 1, "{e}");
+    }
 }

@@ -30,6 +30,8 @@ pub struct InitResult {
     pub std_bg: f64,
     pub std_ba: f64,
     pub method: &'static str,
+    /// The heading's own std when it was accepted (the alignment's, or the velocity heading's), rad.
+    pub heading_std: f64,
 }
 
 /// The yaw std of the first node's prior after an alignment: loose, so that the batch over the whole
@@ -320,10 +322,10 @@ impl Initializer {
         let a = self.aligning.as_mut()?;
         let s = a.ins.state;
         a.record(fix, &self.lever_b);
-        let (yaw, std_yaw, std_p, method) = match self.cfg.heading {
+        let (yaw, std_yaw, std_p, method, heading_std) = match self.cfg.heading {
             HeadingSource::Velocity => {
                 let (yaw, std_yaw) = velocity_heading(&a.pairs, self.cfg.min_speed, &mut self.last_status)?;
-                (yaw, std_yaw, Vec3::repeat(fix.std.amax()), "GNSS velocity heading")
+                (yaw, std_yaw, Vec3::repeat(fix.std.amax()), "GNSS velocity heading", std_yaw)
             }
             HeadingSource::Alignment => {
                 let al = align_4dof(&a.pairs, &self.noise)?;
@@ -340,7 +342,7 @@ impl Initializer {
                 }
                 // The first node's yaw and position priors are loose: the batch's GNSS/INS data settle
                 // them (its own fixes place it).
-                (al.yaw, al.std_yaw.max(ALIGNED_YAW_PRIOR), Vec3::repeat(ALIGNED_POSITION_PRIOR), "4-DoF GNSS/INS alignment")
+                (al.yaw, al.std_yaw.max(ALIGNED_YAW_PRIOR), Vec3::repeat(ALIGNED_POSITION_PRIOR), "4-DoF GNSS/INS alignment", al.std_yaw)
             }
         };
         let rz = rot_z(yaw);
@@ -388,6 +390,7 @@ impl Initializer {
             std_bg,
             std_ba,
             method,
+            heading_std,
         })
     }
 }

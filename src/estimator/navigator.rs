@@ -443,7 +443,13 @@ impl Navigator {
         }));
         self.stats.init_done_t = Some(res.state.t);
         self.stats.init_method = Some(res.method);
-        log::info!("initialized at t={:.3} by {} over {} nodes", res.state.t, res.method, res.nodes.len());
+        log::info!(
+            "initialized at t={:.3} by {}, yaw std {:.2} deg, over {} nodes",
+            res.state.t,
+            res.method,
+            res.heading_std.to_degrees(),
+            res.nodes.len()
+        );
     }
 
     /// A node now, with a fix (and the std inflation it enters with) and/or a keyframe, handed to the

@@ -1,6 +1,9 @@
 //! Normal gravity (Somigliana with the free-air height correction, WGS84 constants).
 use super::wgs84::{A, E2, F, GM, OMEGA_E};
 
+/// Standard gravity (m/s^2): the unit `g` of datasheets.
+pub const G0: f64 = 9.80665;
+
 /// Normal gravity magnitude (m/s^2) at geodetic latitude `lat` (rad) and height `h` (m). It includes
 /// the centrifugal part, so it is the gravity an Earth-fixed frame sees.
 pub fn normal_gravity(lat: f64, h: f64) -> f64 {

@@ -36,19 +36,32 @@ pub struct ImuErrorProfile {
     pub gyro_turn_on_dph: Option<[f64; 3]>,
     #[serde(default)]
     pub accel_turn_on_mg: Option<[f64; 3]>,
+    /// The measurement range: +- deg/s and +- g per axis (datasheet). A motion beyond it is an
+    /// error of the scenario, not something to clip.
+    #[serde(default = "default_range_dps")]
+    pub range_dps: f64,
+    #[serde(default = "default_range_g")]
+    pub range_g: f64,
 }
 
 /// 1 mg of standard gravity, m/s^2.
-const MILLI_G: f64 = 9.80665e-3;
+const MILLI_G: f64 = crate::geo::gravity::G0 * 1e-3;
 
 fn default_vib_hz() -> f64 {
     37.0
+}
+/// Without a datasheet range: what a MEMS unit reads at the most (the sanitizer's glitch bounds).
+fn default_range_dps() -> f64 {
+    2000.0
+}
+fn default_range_g() -> f64 {
+    50.0
 }
 
 impl ImuErrorProfile {
     /// A named profile: adis16465 (i2Nav robot), mti300 (KAIST), adis16448 (EuRoC), leador-a15 (KF-GINS).
     pub fn named(name: &str) -> Option<Self> {
-        let p = |arw, vrw, gb_std, ab_std, corr_time_h, gb_turn_on, ab_turn_on, scale_ppm| ImuErrorProfile {
+        let p = |arw, vrw, gb_std, ab_std, corr_time_h, gb_turn_on, ab_turn_on, scale_ppm, (range_dps, range_g)| ImuErrorProfile {
             arw,
             vrw,
             gb_std,
@@ -62,16 +75,22 @@ impl ImuErrorProfile {
             vib_hz: default_vib_hz(),
             gyro_turn_on_dph: None,
             accel_turn_on_mg: None,
+            range_dps,
+            range_g,
         };
         Some(match name {
             // i2Nav's tuned figures (awesome-gins-datasets); ADI datasheet turn-on ranges.
-            "adis16465" => p(0.1, 0.1, 25.0, 200.0, 1.0, 100.0, 2000.0, 500.0),
+            // Ranges: ADIS16465-2 +-500 deg/s, +-8 g.
+            "adis16465" => p(0.1, 0.1, 25.0, 200.0, 1.0, 100.0, 2000.0, 500.0, (500.0, 8.0)),
             // Xsens MTi-300: 10 deg/h in-run, 0.01 deg/s/sqrt(Hz), 60 ug/sqrt(Hz).
-            "mti300" => p(0.6, 0.035, 10.0, 150.0, 1.0, 200.0, 3000.0, 1000.0),
+            // +-450 deg/s, +-20 g (MTi-300 standard ranges).
+            "mti300" => p(0.6, 0.035, 10.0, 150.0, 1.0, 200.0, 3000.0, 1000.0, (450.0, 20.0)),
             // EuRoC's ADIS16448 (sensor.yaml densities; 14.5 deg/h, 0.25 mg instability).
-            "adis16448" => p(0.58, 0.12, 14.5, 250.0, 1.0, 500.0, 5000.0, 1000.0),
+            // +-1000 deg/s, +-18 g (ADIS16448 datasheet).
+            "adis16448" => p(0.58, 0.12, 14.5, 250.0, 1.0, 500.0, 5000.0, 1000.0, (1000.0, 18.0)),
             // KF-GINS's Leador-A15 (navigation-grade FOG/quartz).
-            "leador-a15" => p(0.003, 0.03, 0.027, 15.0, 4.0, 0.05, 50.0, 300.0),
+            // +-400 deg/s, +-20 g.
+            "leador-a15" => p(0.003, 0.03, 0.027, 15.0, 4.0, 0.05, 50.0, 300.0, (400.0, 20.0)),
             _ => return None,
         })
     }

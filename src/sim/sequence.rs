@@ -12,7 +12,7 @@ use crate::imu::error_model::IcGvinsImuModel;
 use crate::imu::ins::EarthModel;
 use crate::io::bag::BagWriter;
 use crate::io::ros_msgs::{self, Header, Image, Imu, NavSatFix};
-use crate::io::tum;
+use crate::io::{tum, IoError};
 use std::io::Write;
 use std::path::Path;
 
@@ -26,7 +26,7 @@ pub struct SimReport {
 }
 
 pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path) -> Result<SimReport, SimError> {
-    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    std::fs::create_dir_all(out).map_err(|e| IoError::create(out, e))?;
     let motion = s.motion(duration)?;
     let origin = Geodetic::from_degrees(s.origin[0], s.origin[1], s.origin[2]);
     let sim_frame = LocalFrame::new(origin);
@@ -55,13 +55,13 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
     let cam_conn = cam.as_ref().map(|_| bag.connection("/cam0", &ros_msgs::IMAGE));
     let mut frames = 0usize;
     let gt_path = out.join("groundtruth.tum");
-    let mut gt = std::io::BufWriter::new(std::fs::File::create(&gt_path).map_err(|e| format!("cannot create {}: {e}", gt_path.display()))?);
-    writeln!(gt, "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the first GNSS fix)").map_err(|e| e.to_string())?;
+    let mut gt = std::io::BufWriter::new(std::fs::File::create(&gt_path).map_err(|e| IoError::create(&gt_path, e))?);
+    writeln!(gt, "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the first GNSS fix)")
+        .map_err(|e| IoError::write(&gt_path, e))?;
     let bias_path = out.join("groundtruth_biases.txt");
-    let mut biases =
-        std::io::BufWriter::new(std::fs::File::create(&bias_path).map_err(|e| format!("cannot create {}: {e}", bias_path.display()))?);
+    let mut biases = std::io::BufWriter::new(std::fs::File::create(&bias_path).map_err(|e| IoError::create(&bias_path, e))?);
     writeln!(biases, "# t bg_x bg_y bg_z [deg/h] ba_x ba_y ba_z [mGal]: the simulated IMU's biases (turn-on + instability), 1 Hz")
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| IoError::write(&bias_path, e))?;
     let per_second = s.imu_rate_hz.round().max(1.0) as usize;
     let dt = 1.0 / s.imu_rate_hz;
     let length = duration.unwrap_or(s.duration).min(motion.end() - motion.start());
@@ -113,23 +113,25 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
         let q_bw = q.inverse();
         let w_ib = motion.body_rate(t) + q_bw * w_ie;
         let f = q_bw * (a - earth.gravity(&p) + 2.0 * w_ie.cross(&v));
+        check_range(&profile, t, &w_ib, &f)?;
         let (wm, fm) = corrupt.corrupt_rates(t, dt, &w_ib, &f);
         if k % per_second == 0 {
-            crate::io::imu_err::write(&mut biases, stamp(t), &corrupt.biases().0, &corrupt.biases().1).map_err(|e| e.to_string())?;
+            crate::io::imu_err::write(&mut biases, stamp(t), &corrupt.biases().0, &corrupt.biases().1)
+                .map_err(|e| IoError::write(&bias_path, e))?;
         }
         let msg = Imu::rates(k as u32, stamp(t), [wm.x, wm.y, wm.z], [fm.x, fm.y, fm.z]);
         bag.write(imu_conn, stamp(t), &msg.serialize())?;
-        tum::write_pose(&mut gt, stamp(t), &to_world(&p), &(r_ws * q)).map_err(|e| e.to_string())?;
+        tum::write_pose(&mut gt, stamp(t), &to_world(&p), &(r_ws * q)).map_err(|e| IoError::write(&gt_path, e))?;
         if let Some(lp) = last_p {
             distance += (p - lp).norm();
         }
         last_p = Some(p);
     }
     bag.finish()?;
-    gt.flush().map_err(|e| e.to_string())?;
-    biases.flush().map_err(|e| e.to_string())?;
+    gt.flush().map_err(|e| IoError::write(&gt_path, e))?;
+    biases.flush().map_err(|e| IoError::write(&bias_path, e))?;
     std::fs::write(out.join("config.yaml"), estimator_config(s, &profile, &Calibration::measured(s, seed))?)
-        .map_err(|e| format!("cannot write config.yaml: {e}"))?;
+        .map_err(|e| IoError::write(out.join("config.yaml"), e))?;
     Ok(SimReport {
         images: frames,
         imu_messages: n + 1,
@@ -185,6 +187,27 @@ impl Calibration {
         };
         Self { lever_arm: [lever.x, lever.y, lever.z], q_b_c, t_b_c, intrinsic, distortion }
     }
+}
+
+/// The error-free motion must stay within what the IMU measures: a track or route that asks for more
+/// is an error of the scenario (a real unit would saturate; silently clipped or skipped samples would
+/// hand the estimator an INS error the scenario does not state).
+fn check_range(
+    p: &super::imu_errors::ImuErrorProfile,
+    t: f64,
+    w_ib: &crate::geometry::Vec3,
+    f: &crate::geometry::Vec3,
+) -> Result<(), SimError> {
+    let (w_dps, f_g) = (w_ib.amax().to_degrees(), f.amax() / crate::geo::gravity::G0);
+    if w_dps > p.range_dps || f_g > p.range_g {
+        return Err(format!(
+            "the motion at t={t:.3} s needs {w_dps:.0} deg/s and {f_g:.1} g, beyond the IMU's +-{} deg/s, +-{} g \
+             (a jittery track? give a smoother one, or an IMU with the range: `range_dps`, `range_g`)",
+            p.range_dps, p.range_g
+        )
+        .into());
+    }
+    Ok(())
 }
 
 /// The estimator's `config.yaml` for this sequence: `Config` serialised, every field written.

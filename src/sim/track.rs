@@ -43,6 +43,40 @@ fn enu_to_ned() -> Mat3 {
     Mat3::new(0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, -1.0)
 }
 
+/// Knot spacing of a pose track's spline (s). A motion-capture truth at 200 Hz carries mm of jitter
+/// that a spline through every sample turns into hundreds of m/s^2 and deg/s (MH_03 asked 2000 deg/s
+/// of an IMU whose real recording never leaves +-1000); knots at 20 Hz, each the mean of the
+/// samples around it, keep a MAV's motion (a few Hz) and drop the jitter. A track already this
+/// sparse (the V1_01 truth is at 20 Hz) is used as it is.
+const POSE_KNOT_S: f64 = 0.05;
+
+/// The mean of the poses within `half` s of each `dt`-spaced time from the first pose: positions
+/// averaged, quaternions averaged on one hemisphere and normalised (the chordal mean).
+fn smooth(poses: &[Pose], dt: f64, half: f64) -> Vec<Pose> {
+    let (t0, t1) = (poses[0].0, poses[poses.len() - 1].0);
+    let n = ((t1 - t0) / dt).floor() as usize;
+    let mut lo = 0;
+    (0..=n)
+        .map(|k| {
+            let t = t0 + k as f64 * dt;
+            while lo + 1 < poses.len() && poses[lo].0 < t - half {
+                lo += 1;
+            }
+            let near = poses[lo..].iter().take_while(|p| p.0 <= t + half);
+            let (mut p_sum, mut q_sum, mut m) = (Vec3::zeros(), nalgebra::Vector4::<f64>::zeros(), 0.0f64);
+            let q_ref = poses[lo].2.coords;
+            for p in near {
+                let c = p.2.coords;
+                p_sum += p.1;
+                q_sum += if c.dot(&q_ref) < 0.0 { -c } else { c };
+                m += 1.0;
+            }
+            let q = Quat::from_quaternion(nalgebra::Quaternion::from(q_sum / m.max(1.0)));
+            (t, p_sum / m.max(1.0), q)
+        })
+        .collect()
+}
+
 /// Linear/slerp resampling at `dt` from the first pose.
 fn resample(poses: &[Pose], dt: f64) -> Vec<Pose> {
     let (t0, t1) = (poses[0].0, poses[poses.len() - 1].0);
@@ -71,12 +105,13 @@ pub fn motion(track: &Track) -> Result<Box<dyn Motion>, SimError> {
                 return Err(format!("track {}: too few poses", path.display()).into());
             }
             let spacing = (poses[poses.len() - 1].0 - poses[0].0) / (poses.len() - 1) as f64;
-            let dt = spacing.max(0.005);
+            let dense = spacing < 0.5 * POSE_KNOT_S;
+            let dt = if dense { POSE_KNOT_S } else { spacing.max(0.005) };
             let r = enu_to_ned();
             let q_r = Quat::from_matrix(&r);
             let t0 = poses[0].0;
             let p0 = r * poses[0].1;
-            let samples = resample(&poses, dt);
+            let samples = if dense { smooth(&poses, dt, 0.5 * dt) } else { resample(&poses, dt) };
             let pos: Vec<Vec3> = samples.iter().map(|s| r * s.1 - p0).collect();
             let att: Vec<Quat> = samples.iter().map(|s| q_r * s.2).collect();
             // The cumulative spline at t follows the sample one knot later: start one knot early.
