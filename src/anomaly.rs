@@ -39,6 +39,8 @@ kinds! {
     /// A gap bridged at the nominal rate.
     ImuGap = "imu_gap",
     ImuErrMalformedLine = "imu_err_malformed_line",
+    /// The configured `imudatarate` is not the data's: the data's is used.
+    ImuRateMismatch = "imu_rate_mismatch",
     GnssMalformedLine = "gnss_malformed_line",
     GnssNoFix = "gnss_no_fix",
     GnssBadCovariance = "gnss_bad_covariance",
@@ -60,6 +62,8 @@ kinds! {
     /// A frame whose time a later node had already passed.
     FrameLate = "frame_late",
     FgoUnusable = "fgo_unusable",
+    /// An IMU factor whose preintegration covariance is not positive definite: left out of the window.
+    ImuFactorLeftOut = "imu_factor_left_out",
     OptimizerStopped = "optimizer_stopped",
     TumMalformedLine = "tum_malformed_line",
     GtMalformedLine = "gt_malformed_line",

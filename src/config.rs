@@ -38,6 +38,9 @@ fn field(field: &'static str, why: impl Into<String>) -> ConfigError {
     ConfigError::Field { field, why: why.into() }
 }
 
+/// The fastest IMU a config may name (Hz): MEMS units sample at up to a few kHz.
+const MAX_IMU_RATE_HZ: f64 = 10_000.0;
+
 /// Chi-square threshold (2 dof, 95 %) for reprojection factors after the first step (IC-GVINS).
 const REPROJECTION_CHI2: f64 = 5.991;
 /// Observation and landmark culling thresholds of III.D.5, px.
@@ -353,6 +356,11 @@ impl Config {
             }
         };
         positive("imudatarate", self.imudatarate)?;
+        // The sanitizer bridges gaps at this rate: a rate far above any IMU's would ask it for
+        // millions of samples per gap.
+        if self.imudatarate > MAX_IMU_RATE_HZ {
+            return Err(field("imudatarate", format!("must be at most {MAX_IMU_RATE_HZ} Hz, got {}", self.imudatarate)));
+        }
         positive("gnssthreshold", self.gnssthreshold)?;
         positive("node_max_interval", self.node_max_interval)?;
         positive("init.zupt_window", self.init.zupt_window)?;
@@ -369,7 +377,57 @@ impl Config {
         match (&self.imumodel, &self.imu_noise_kalibr) {
             (None, None) => return Err(ConfigError::Combination("one of the fields `imumodel` or `imu_noise_kalibr` is required")),
             (Some(_), Some(_)) => return Err(ConfigError::Combination("give only one of the fields `imumodel` and `imu_noise_kalibr`")),
-            _ => {}
+            // A zero noise makes a factor's information infinite; a zero correlation time divides by it.
+            (Some(m), None) => {
+                for (name, v) in [
+                    ("imumodel.arw", m.arw),
+                    ("imumodel.vrw", m.vrw),
+                    ("imumodel.gbstd", m.gbstd),
+                    ("imumodel.abstd", m.abstd),
+                    ("imumodel.corrtime", m.corrtime),
+                ] {
+                    positive(name, v)?;
+                }
+            }
+            (None, Some(k)) => {
+                for (name, v) in [
+                    ("imu_noise_kalibr.gyroscope_noise_density", k.gyroscope_noise_density),
+                    ("imu_noise_kalibr.gyroscope_random_walk", k.gyroscope_random_walk),
+                    ("imu_noise_kalibr.accelerometer_noise_density", k.accelerometer_noise_density),
+                    ("imu_noise_kalibr.accelerometer_random_walk", k.accelerometer_random_walk),
+                    ("imu_noise_kalibr.gyroscope_bias_std", k.gyroscope_bias_std),
+                    ("imu_noise_kalibr.accelerometer_bias_std", k.accelerometer_bias_std),
+                ] {
+                    positive(name, v)?;
+                }
+            }
+        }
+        if !self.antlever.iter().all(|v| v.is_finite()) {
+            return Err(field("antlever", format!("must be finite, got {:?}", self.antlever)));
+        }
+        if let Some(o) = self.origin {
+            if !(o.iter().all(|v| v.is_finite()) && o[0].abs() <= 90.0 && o[1].abs() <= 180.0) {
+                return Err(field("origin", format!("must be [lat deg, lon deg, h m] with |lat| <= 90, |lon| <= 180, got {o:?}")));
+            }
+        }
+        let c = &self.calibration_std;
+        for (name, v) in [
+            ("calibration_std.extrinsic_m", c.extrinsic_m),
+            ("calibration_std.extrinsic_deg", c.extrinsic_deg),
+            ("calibration_std.td_s", c.td_s),
+        ] {
+            positive(name, v)?;
+        }
+        if let Some(cam) = &self.cam0 {
+            if cam.intrinsic.len() < 4 || !cam.intrinsic[..4].iter().all(|v| *v > 0.0 && v.is_finite()) {
+                return Err(field("cam0.intrinsic", format!("must be 4 positive numbers [fx fy cx cy], got {:?}", cam.intrinsic)));
+            }
+            if cam.resolution.contains(&0) {
+                return Err(field("cam0.resolution", format!("must be positive, got {:?}", cam.resolution)));
+            }
+            if !(cam.distortion.iter().all(|v| v.is_finite()) && cam.td_b_c.is_finite()) {
+                return Err(field("cam0.distortion", "and `cam0.td_b_c` must be finite"));
+            }
         }
         let r = nalgebra::Matrix3::from_row_slice(&self.imu_to_body);
         if ((r.transpose() * r) - nalgebra::Matrix3::identity()).amax() > 1e-6 || (r.determinant() - 1.0).abs() > 1e-6 {
@@ -535,6 +593,26 @@ mod tests {
         assert!(e.contains("arw") || e.contains("imumodel"), "{e}");
         let e = Config::from_yaml(&IC_GVINS.replace("imudatarate: 200", "imudatarate: -5")).unwrap_err().to_string();
         assert!(e.contains("imudatarate"), "{e}");
+        for (from, to, name) in [
+            ("arw: 0.1", "arw: 0", "imumodel.arw"),
+            ("corrtime: 1.0", "corrtime: 0", "imumodel.corrtime"),
+            ("antlever: [-0.37, 0.008, 0.353]", "antlever: [.nan, 0, 0]", "antlever"),
+            ("intrinsic: [787.16, 787.39, 664.40, 519.51]", "intrinsic: [0, 787.39, 664.40, 519.51]", "cam0.intrinsic"),
+            ("resolution: [1278, 1022]", "resolution: [0, 1022]", "cam0.resolution"),
+            ("imudatarate: 200", "imudatarate: 1e9", "imudatarate"),
+        ] {
+            assert!(IC_GVINS.contains(from), "{from}");
+            let e = Config::from_yaml(&IC_GVINS.replace(from, to)).unwrap_err().to_string();
+            assert!(e.contains(name) && !e.contains('\n'), "{to}: {e}");
+        }
+        for (extra, name) in [
+            ("origin: [91, 8, 400]\n", "origin"),
+            ("origin: [.nan, 8, 400]\n", "origin"),
+            ("calibration_std: {extrinsic_m: 0}\n", "calibration_std.extrinsic_m"),
+        ] {
+            let e = Config::from_yaml(&format!("{IC_GVINS}{extra}")).unwrap_err().to_string();
+            assert!(e.contains(name) && !e.contains('\n'), "{extra}: {e}");
+        }
         for bad in ["-1", ".nan"] {
             let e = Config::from_yaml(&format!("{IC_GVINS}init:\n  accel_bias_prior: {bad}\n")).unwrap_err().to_string();
             assert!(e.contains("init.accel_bias_prior") && !e.contains('\n'), "{e}");

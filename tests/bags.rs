@@ -210,3 +210,23 @@ fn subscriber_counts(script: &std::path::Path, env: &[(String, String)], bag: &s
     let _ = sub.wait();
     last
 }
+
+/// A header whose `index_pos` points into the header itself (or past the end) is read record by
+/// record, as a bag without its index: the rosbag crate would slice backwards and panic.
+#[test]
+fn a_damaged_index_position_reads_in_file_order() {
+    let dir = out_dir("bag_bad_index_pos");
+    let good = dir.join("good.bag");
+    write_test_bag(&good);
+    let data = std::fs::read(&good).unwrap();
+    let at = data.windows(10).position(|w| w == b"index_pos=").unwrap() + 10;
+    for pos in [14u64, 100, data.len() as u64, u64::MAX] {
+        let mut bad = data.clone();
+        bad[at..at + 8].copy_from_slice(&pos.to_le_bytes());
+        let path = dir.join(format!("index_{pos}.bag"));
+        std::fs::write(&path, &bad).unwrap();
+        let (msgs, warn) = BagReader::read(&path, &[]).unwrap();
+        assert!(warn.is_some_and(|w| w.contains("no index")), "index_pos {pos}");
+        assert_eq!(msgs.len(), 2010, "index_pos {pos}");
+    }
+}

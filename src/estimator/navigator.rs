@@ -546,6 +546,11 @@ impl Navigator {
                 .record(AnomalyKind::FgoUnusable, || "the window optimization returned an unusable solution; INS continues".into());
         }
         self.stats.gnss_used += o.gnss_used;
+        for (a, b) in &o.imu_factors_left_out {
+            self.anomalies.record(AnomalyKind::ImuFactorLeftOut, || {
+                format!("the IMU factor between window nodes {a} and {b} has a covariance that is not positive definite; left out")
+            });
+        }
         // The front end hears after each frame: the landmarks that frame's optimization culled, those
         // marginalized since the previous frame, the refined positions.
         self.retired_since_frame.extend(o.feedback.retired);

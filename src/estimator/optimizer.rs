@@ -73,6 +73,8 @@ pub struct Outcome {
     pub calibration: Option<(f64, Extrinsic, f64)>,
     /// Landmarks that left the window, at their final positions.
     pub map_points: Vec<(u64, Vec3)>,
+    /// Node pairs whose IMU factor was left out (each the first time).
+    pub imu_factors_left_out: Vec<(u64, u64)>,
 }
 
 pub struct Optimizer {
@@ -166,6 +168,7 @@ impl Optimizer {
             out.camera = Some((v.extrinsic(), v.td));
         }
         out.map_points.append(&mut self.window.retired_points);
+        out.imu_factors_left_out.append(&mut self.window.new_bad_imu);
         out
     }
 

@@ -52,6 +52,10 @@ pub struct SlidingWindow {
     pub retired: BTreeSet<u64>,
     /// Their final world positions (the map, `landmarks.txt`).
     pub retired_points: Vec<(u64, Vec3)>,
+    /// Node pairs whose IMU factor was left out (its covariance is not positive definite), each once;
+    /// the caller takes the new ones and counts them.
+    bad_imu: BTreeSet<(NodeId, NodeId)>,
+    pub new_bad_imu: Vec<(NodeId, NodeId)>,
 }
 
 struct Built {
@@ -60,6 +64,8 @@ struct Built {
     gnss: Vec<(usize, ResidualId)>,
     /// Reprojection residuals: landmark, observing node.
     visual: Vec<(u64, NodeId, ResidualId)>,
+    /// Node pairs whose IMU factor could not be built (covariance not positive definite).
+    bad_imu: Vec<(NodeId, NodeId)>,
 }
 
 impl SlidingWindow {
@@ -74,6 +80,15 @@ impl SlidingWindow {
             visual: None,
             retired: BTreeSet::new(),
             retired_points: Vec::new(),
+            bad_imu: BTreeSet::new(),
+            new_bad_imu: Vec::new(),
+        }
+    }
+
+    /// Notes an IMU factor left out of the problem (reported once per node pair).
+    fn imu_factor_left_out(&mut self, a: NodeId, b: NodeId) {
+        if self.bad_imu.insert((a, b)) {
+            self.new_bad_imu.push((a, b));
         }
     }
 
@@ -202,6 +217,7 @@ impl SlidingWindow {
     }
 
     fn build(&self) -> Built {
+        let mut bad_imu = Vec::new();
         let mut problem = Problem::new();
         let mut blocks = BTreeMap::new();
         for n in &self.nodes {
@@ -238,9 +254,12 @@ impl SlidingWindow {
         }
         for (i, pre) in self.preints.iter().enumerate() {
             let (a, b) = (self.nodes[i].id, self.nodes[i + 1].id);
-            if let Some(f) = ImuFactor::new(pre.clone()) {
-                let ids = [blocks[&Key::Pose(a)], blocks[&Key::SpeedBias(a)], blocks[&Key::Pose(b)], blocks[&Key::SpeedBias(b)]];
-                problem.add_residual(Box::new(f), &ids, Loss::None);
+            match ImuFactor::new(pre.clone()) {
+                Some(f) => {
+                    let ids = [blocks[&Key::Pose(a)], blocks[&Key::SpeedBias(a)], blocks[&Key::Pose(b)], blocks[&Key::SpeedBias(b)]];
+                    problem.add_residual(Box::new(f), &ids, Loss::None);
+                }
+                None => bad_imu.push((a, b)),
             }
         }
         let mut gnss = Vec::new();
@@ -263,7 +282,7 @@ impl SlidingWindow {
             let rid = problem.add_residual(Box::new(f.factor), &ids, Loss::Huber(huber));
             visual.push((f.id, f.node, rid));
         }
-        Built { problem, blocks, gnss, visual }
+        Built { problem, blocks, gnss, visual, bad_imu }
     }
 
     fn write_back(&mut self, b: &Built) {
@@ -289,6 +308,9 @@ impl SlidingWindow {
     /// Builds the problem from the window, solves it and takes the solution if usable.
     fn solve_step(&mut self, iterations: usize, report: &mut OptimizeReport) -> Built {
         let mut built = self.build();
+        for (a, b) in std::mem::take(&mut built.bad_imu) {
+            self.imu_factor_left_out(a, b);
+        }
         // Landmarks make the normal equations arrow-shaped: eliminate them first (Schur).
         let linear_solver = if built.visual.is_empty() { LinearSolver::SparseNormalCholesky } else { LinearSolver::DenseSchur };
         let s = built.problem.solve(&SolverOptions { max_iterations: iterations, linear_solver, ..SolverOptions::default() });
@@ -452,5 +474,34 @@ impl SlidingWindow {
     /// The node's GNSS observations currently reweighted as outliers.
     pub fn reweighted_fixes(&self) -> usize {
         self.nodes.iter().filter(|n| n.gnss.map(|g| g.inflation > 1.0).unwrap_or(false)).count()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::imu::ImuErrorModel;
+
+    #[test]
+    fn an_imu_factor_without_a_usable_covariance_is_reported_once() {
+        let cfg = WindowConfig { size: 10, lever_arm: Vec3::zeros(), iterations: 5, gnss_test: GnssTest::default() };
+        let mut w = SlidingWindow::new(cfg);
+        let noise = ImuErrorModel { arw: 1e-4, vrw: 1e-3, gb_rw: 1e-5, ab_rw: 1e-4, gb_std: 1e-3, ab_std: 0.01 };
+        let state = |t: f64| NavState {
+            t,
+            p_wb: Vec3::zeros(),
+            q_wb: crate::geometry::Quat::identity(),
+            v_wb: Vec3::zeros(),
+            bg: Vec3::zeros(),
+            ba: Vec3::zeros(),
+        };
+        let fix = |t: f64| GnssFix { t, p_w: Vec3::zeros(), std: Vec3::repeat(0.02) };
+        w.push(&state(0.0), None, Some(fix(0.0)));
+        // Nothing integrated: a zero covariance, which no Cholesky takes.
+        let empty = Preintegration::new(0.0, Vec3::zeros(), Vec3::zeros(), Vec3::new(0.0, 0.0, 9.8), Vec3::zeros(), noise, None);
+        let b = w.push(&state(0.0), Some(empty), Some(fix(0.0)));
+        w.optimize();
+        w.optimize();
+        assert_eq!(w.new_bad_imu, vec![(b - 1, b)], "reported once over two solves");
     }
 }

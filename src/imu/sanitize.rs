@@ -24,15 +24,42 @@ pub struct ImuSanitizer {
     nominal_dt: f64,
     last_t: Option<f64>,
     last_rates: Option<(Vec3, Vec3)>,
+    /// The first intervals of the data, to check the configured rate against (then None).
+    first_intervals: Option<Vec<f64>>,
 }
+
+/// Intervals of the data the configured rate is checked against.
+const RATE_CHECK_SAMPLES: usize = 20;
 
 impl ImuSanitizer {
     pub fn new(r_bs: SensorToBody, rate_hz: f64) -> Self {
-        Self { r_bs, nominal_dt: 1.0 / rate_hz, last_t: None, last_rates: None }
+        Self { r_bs, nominal_dt: 1.0 / rate_hz, last_t: None, last_rates: None, first_intervals: Some(Vec::new()) }
     }
 
     pub fn nominal_dt(&self) -> f64 {
         self.nominal_dt
+    }
+
+    /// The configured rate against the first intervals of the data: more than a factor of two off
+    /// (a wrong `imudatarate`), the data's median interval is taken instead, logged and counted;
+    /// bridging every interval as a gap at a rate far above the data's would ask for thousands of
+    /// samples per reading.
+    fn check_rate(&mut self, dt: f64, anomalies: &mut Anomalies) {
+        let Some(seen) = self.first_intervals.as_mut() else { return };
+        seen.push(dt);
+        if seen.len() < RATE_CHECK_SAMPLES {
+            return;
+        }
+        seen.sort_by(f64::total_cmp);
+        let median = seen[seen.len() / 2];
+        self.first_intervals = None;
+        if median > 2.0 * self.nominal_dt || median < 0.5 * self.nominal_dt {
+            let configured = 1.0 / self.nominal_dt;
+            anomalies.record(AnomalyKind::ImuRateMismatch, || {
+                format!("the IMU data comes at {:.1} Hz, the config says imudatarate {configured}; the data's rate is used", 1.0 / median)
+            });
+            self.nominal_dt = median;
+        }
     }
 
     /// Feeds one reading; returns the samples it completes (none, one, or several across a gap).
@@ -86,6 +113,7 @@ impl ImuSanitizer {
             return Vec::new();
         }
         let dt = t - last_t;
+        self.check_rate(dt, anomalies);
         let (w0, f0) = self.last_rates.unwrap_or((w, f));
         self.last_t = Some(t);
         self.last_rates = Some((w, f));
@@ -139,5 +167,21 @@ mod tests {
         assert!((out.last().unwrap().t - 2.02).abs() < 1e-12);
         let total: f64 = out.iter().map(|x| x.dt).sum();
         assert!((total - 2.02).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_wrong_configured_rate_gives_way_to_the_data() {
+        // 200 Hz data, the config saying 10 kHz: every interval would be a gap of 50 samples.
+        let mut san = ImuSanitizer::new(SensorToBody(Mat3::identity()), 10_000.0);
+        let mut an = Anomalies::quiet();
+        let mut out = 0;
+        for k in 0..400 {
+            let raw = RawImu::Rate { t: k as f64 * 0.005, gyro: Vec3::zeros(), accel: Vec3::new(0.0, 0.0, -9.8) };
+            out += san.push(&raw, &mut an).len();
+        }
+        assert_eq!(an.count(AnomalyKind::ImuRateMismatch), 1);
+        assert!((san.nominal_dt() - 0.005).abs() < 1e-12);
+        // The first 19 intervals were bridged at 10 kHz (50 samples each), the rest one each.
+        assert_eq!(out, 19 * 50 + 380);
     }
 }

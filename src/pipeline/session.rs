@@ -61,6 +61,8 @@ pub struct Session {
     t_clean_end: Option<f64>,
     calibration: Vec<(f64, Extrinsic, f64)>,
     map_points: Vec<(u64, Vec3)>,
+    /// Frames dropped before they reached the session (a full subscriber queue).
+    dropped_outside: usize,
     wall: Instant,
 }
 
@@ -96,8 +98,14 @@ impl Session {
             t_clean_end: None,
             calibration: Vec::new(),
             map_points: Vec::new(),
+            dropped_outside: 0,
             wall,
         })
+    }
+
+    /// Counts frames dropped before they reached the session (the ROS subscriber's full queue).
+    pub fn count_dropped_frames(&mut self, n: usize) {
+        self.dropped_outside += n;
     }
 
     /// Counts messages (rows) received, whether or not they became readings.
@@ -236,7 +244,7 @@ impl Session {
             frontend_ms,
             fgo_ms: Stat::of(&stats.fgo_ms),
             landmarks_per_keyframe: MinMean::of(&stats.landmarks_per_keyframe),
-            dropped_frames: dropped,
+            dropped_frames: dropped + self.dropped_outside,
             anomalies: self.nav.anomalies().by_name(),
             origin: self.nav.frame().map(|f| [f.origin.lat.to_degrees(), f.origin.lon.to_degrees(), f.origin.h]),
         };

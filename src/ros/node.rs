@@ -16,6 +16,8 @@ use crate::pipeline::session::{Session, SessionOptions};
 use crate::pipeline::summary::Summary;
 use crossbeam_channel::{bounded, Receiver};
 use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Readings buffered between the subscribers and the estimator (about 10 s of 200 Hz IMU).
@@ -189,17 +191,23 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
     .map_err(sub_err(&cfg.gnss_topic))?;
     drop(tx);
     let visual = mode != Mode::Gins;
+    // Images the estimator was too far behind to take: dropped here, counted into summary.json.
+    let dropped = Arc::new(AtomicUsize::new(0));
     let (_img, _cimg) = if visual {
-        let t1 = cam_tx.clone();
+        let (t1, d1) = (cam_tx.clone(), dropped.clone());
         // A full queue means the estimator is behind: the image is dropped here (real time).
         let img = rosrust::subscribe(&cfg.image_topic, 2, move |m: sensor_msgs::Image| {
-            let _ = t1.try_send(image_of(&m));
+            if t1.try_send(image_of(&m)).is_err() {
+                d1.fetch_add(1, Ordering::Relaxed);
+            }
         })
         .map_err(sub_err(&cfg.image_topic))?;
         let compressed_topic = format!("{}/compressed", cfg.image_topic);
-        let t2 = cam_tx.clone();
+        let (t2, d2) = (cam_tx.clone(), dropped.clone());
         let cimg = rosrust::subscribe(&compressed_topic, 2, move |m: sensor_msgs::CompressedImage| {
-            let _ = t2.try_send(compressed_of(&m));
+            if t2.try_send(compressed_of(&m)).is_err() {
+                d2.fetch_add(1, Ordering::Relaxed);
+            }
         })
         .map_err(sub_err(&compressed_topic))?;
         (Some(img), Some(cimg))
@@ -220,6 +228,7 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
     let mut session = Session::new(cfg, opts, visual.then(CameraFeed::pushed), Anomalies::default(), wall)?;
     estimate(&mut session, &rx, &cam_rx, &mut pubs)?;
     log::info!("shutting down; writing the outputs");
+    session.count_dropped_frames(dropped.load(Ordering::Relaxed));
     session.finish()
 }
 

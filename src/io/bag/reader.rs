@@ -38,8 +38,12 @@ fn check_index_pos(path: &Path) -> Result<bool, IoError> {
         }
         i += 4 + flen;
     }
+    // The index comes after the bag header record (its header, then its data: the padding): one
+    // that points into the header would have the crate slice backwards.
+    let data_len = head.get(17 + hlen..21 + hlen).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as u64);
+    let header_end = data_len.map(|d| 13 + 4 + hlen as u64 + 4 + d).unwrap_or(u64::MAX);
     // `index_pos=0` is what a recorder writes first and fixes when it closes the bag.
-    Ok(matches!(index_pos, Some(p) if p > 13 && p <= len))
+    Ok(matches!(index_pos, Some(p) if p >= header_end && p < len))
 }
 
 impl BagReader {
