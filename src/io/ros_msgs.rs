@@ -83,6 +83,21 @@ pub struct Image {
     pub data: Vec<u8>,
 }
 
+impl Image {
+    /// A mono8 image of `width` x `height` pixels, rows packed.
+    pub fn mono8(seq: u32, stamp: f64, frame_id: &str, width: u32, height: u32, data: Vec<u8>) -> Self {
+        Image {
+            header: Header { seq, stamp, frame_id: frame_id.into() },
+            height,
+            width,
+            encoding: "mono8".into(),
+            is_bigendian: 0,
+            step: width,
+            data,
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct CompressedImage {
     pub header: Header,

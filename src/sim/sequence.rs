@@ -96,15 +96,7 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
                 let t_cam = motion.start() + frames as f64 / rate;
                 let data = c.image(motion.as_ref(), t_cam);
                 let (w, h) = (c.camera.width, c.camera.height);
-                let msg = Image {
-                    header: Header { seq: frames as u32, stamp: stamp(t_cam), frame_id: "cam0".into() },
-                    height: h,
-                    width: w,
-                    encoding: "mono8".into(),
-                    is_bigendian: 0,
-                    step: w,
-                    data,
-                };
+                let msg = Image::mono8(frames as u32, stamp(t_cam), "cam0", w, h, data);
                 bag.write(conn, stamp(t_cam), &msg.serialize())?;
                 frames += 1;
             }

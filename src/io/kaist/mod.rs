@@ -180,15 +180,7 @@ fn write_bag(
                 match read_left_image(&path, c.info.resolution) {
                     Ok(data) => {
                         let [w, h] = c.info.resolution;
-                        let msg = Image {
-                            header: Header { seq: n_img as u32, stamp: *ts, frame_id: "cam0".into() },
-                            height: h,
-                            width: w,
-                            encoding: "mono8".into(),
-                            is_bigendian: 0,
-                            step: w,
-                            data,
-                        };
+                        let msg = Image::mono8(n_img as u32, *ts, "cam0", w, h, data);
                         bag.write(conn, *ts, &msg.serialize())?;
                         n_img += 1;
                     }
