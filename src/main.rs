@@ -222,6 +222,12 @@ fn run_cmd(a: RunArgs) -> Result<(), Box<dyn std::error::Error>> {
     let RunArgs { config, bag, imu, gnss, out, mode, realtime, gt, plot } = a;
     let cfg = Config::load(&config)?;
     let mode = mode_of(mode, cfg.cam0.is_some() && bag.is_some());
+    // Ctrl-C: the replay stops at the next sample and finishes every file; a second one exits at once.
+    ctrlc::set_handler(|| {
+        if icgvins::pipeline::stop::request_stop() {
+            std::process::exit(130);
+        }
+    })?;
     let s = match (bag, imu, gnss) {
         (Some(bag), _, _) => replay::run_bag(&cfg, &bag, &out, mode, realtime)?,
         (None, Some(imu), Some(gnss)) => replay::run_files(&cfg, &imu, &gnss, &out, mode)?,
@@ -255,6 +261,9 @@ fn run_cmd(a: RunArgs) -> Result<(), Box<dyn std::error::Error>> {
             std::fs::write(&p, eval::plot_svg(&reference, &estimate, Alignment::Se3)?).map_err(|e| IoError::write(&p, e))?;
             println!("plot: {}", p.display());
         }
+    }
+    if s.interrupted {
+        return Err(format!("interrupted; the outputs in {} hold what was processed", out.display()).into());
     }
     Ok(())
 }

@@ -217,3 +217,45 @@ fn euroc_tracks_stay_within_the_imu() {
         assert!(!o.status.success() && e.contains("deg/s") && e.contains("range") && e.trim().lines().count() == 1, "{e}");
     }
 }
+
+/// Ctrl-C during a run: the replay stops at the next sample and every file is complete (whole
+/// lines, summary.json saying it was interrupted), with a non-zero exit.
+#[test]
+fn ctrl_c_finishes_the_outputs() {
+    let out = out_dir("sim_ctrl_c");
+    let o = sim(&["--scenario", "robot", "--duration", "40", "--no-camera", "--seed", "2"], &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = out.join("run");
+    let child = Command::new(bin())
+        .args(["run", "--mode", "gins", "--realtime", "--config"])
+        .arg(out.join("config.yaml"))
+        .arg("--bag")
+        .arg(out.join("sequence.bag"))
+        .arg("--out")
+        .arg(&run)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // At the data's pace: 20 s is past the initialization (at 12 s), well before the end (40 s).
+    std::thread::sleep(std::time::Duration::from_secs(20));
+    let kill = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(kill.success());
+    let started = std::time::Instant::now();
+    let o = child.wait_with_output().unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && e.contains("interrupted"), "{e}");
+    assert!(started.elapsed().as_secs_f64() < 10.0, "the stop took {:?}", started.elapsed());
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["interrupted"], true, "{s}");
+    assert!(s["anomalies"].get("gnss_after_imu_end").is_none(), "{s}");
+    for (f, fields) in [("trajectory.tum", 8), ("keyframes.tum", 8), ("imu_err.txt", 7)] {
+        let text = std::fs::read_to_string(run.join(f)).unwrap();
+        assert!(text.ends_with('\n'), "{f}: the last line is cut");
+        let rows: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
+        assert!(rows.len() > 3, "{f}: {} rows", rows.len());
+        assert!(rows.iter().all(|l| l.split_whitespace().count() == fields), "{f}: a cut row");
+    }
+    let n = std::fs::read_to_string(run.join("trajectory.tum")).unwrap().lines().count();
+    // 28 s of output (from 12 s to 40 s) at 200 Hz would be 5600 poses: it stopped mid-way.
+    assert!(n < 4000, "{n} poses");
+}

@@ -7,5 +7,6 @@ pub mod outputs;
 pub mod progress;
 pub mod replay;
 pub mod session;
+pub mod stop;
 pub mod summary;
 pub mod visual;

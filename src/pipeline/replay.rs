@@ -98,6 +98,7 @@ fn replay(
     received: (usize, usize),
     realtime: bool,
 ) -> Result<Summary, RunError> {
+    let session_out = session.out_dir().to_path_buf();
     session.count_received(received.0, received.1);
     // In time order, as from a bag: a fix out of place (a damaged stamp) must not hold back the ones
     // after it.
@@ -106,7 +107,15 @@ fn replay(
     let t_end = imu.iter().rev().map(|r| r.t()).find(|t| t.is_finite()).unwrap_or(t0);
     let pace = Instant::now();
     let mut progress = Progress::new(t0, t_end);
+    let mut interrupted = false;
     for raw in imu {
+        if super::stop::stop_requested() {
+            log::warn!("interrupted at t={:.3}; finishing the outputs", raw.t());
+            // The fixes after this time were not reached because of the stop, not lost.
+            session.drop_held_fixes();
+            interrupted = true;
+            break;
+        }
         if realtime {
             // At the data's pace: wait until the wall clock reaches this sample's time.
             let ahead = (raw.t() - t0) - pace.elapsed().as_secs_f64();
@@ -119,5 +128,12 @@ fn replay(
         progress.update(raw.t(), session.keyframes_written());
     }
     progress.finish();
-    session.finish()
+    let mut summary = session.finish()?;
+    if interrupted {
+        // summary.json says so, and the caller exits non-zero: the files are complete but the data
+        // is not.
+        summary.interrupted = true;
+        summary.write(&session_out)?;
+    }
+    Ok(summary)
 }

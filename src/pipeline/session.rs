@@ -122,6 +122,11 @@ impl Session {
         self.held_fixes.extend(fixes);
     }
 
+    /// The fixes still held for the replay are not used (it was stopped before them).
+    pub fn drop_held_fixes(&mut self) {
+        self.held_fixes.clear();
+    }
+
     /// Live: a fix as it arrives (the navigator queues it until the IMU reaches its time).
     pub fn push_fix(&mut self, f: &GeodeticFix) {
         self.nav.feed_gnss(f);
@@ -247,6 +252,7 @@ impl Session {
             dropped_frames: dropped + self.dropped_outside,
             anomalies: self.nav.anomalies().by_name(),
             origin: self.nav.frame().map(|f| [f.origin.lat.to_degrees(), f.origin.lon.to_degrees(), f.origin.h]),
+            interrupted: false,
         };
         summary.write(&self.opts.out)?;
         Ok(summary)

@@ -57,6 +57,9 @@ pub struct Summary {
     pub dropped_frames: usize,
     pub anomalies: BTreeMap<String, u64>,
     pub origin: Option<[f64; 3]>,
+    /// Stopped by Ctrl-C before the end of the data (written only then).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub interrupted: bool,
 }
 
 impl Summary {
