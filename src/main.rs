@@ -223,11 +223,14 @@ fn run_cmd(a: RunArgs) -> Result<(), Box<dyn std::error::Error>> {
     let cfg = Config::load(&config)?;
     let mode = mode_of(mode, cfg.cam0.is_some() && bag.is_some());
     // Ctrl-C: the replay stops at the next sample and finishes every file; a second one exits at once.
-    ctrlc::set_handler(|| {
+    // Without a handler (one already installed) Ctrl-C still stops the run, only less cleanly.
+    if let Err(e) = ctrlc::set_handler(|| {
         if icgvins::pipeline::stop::request_stop() {
             std::process::exit(130);
         }
-    })?;
+    }) {
+        log::warn!("cannot catch Ctrl-C ({e}); an interrupted run leaves its files cut");
+    }
     let s = match (bag, imu, gnss) {
         (Some(bag), _, _) => replay::run_bag(&cfg, &bag, &out, mode, realtime)?,
         (None, Some(imu), Some(gnss)) => replay::run_files(&cfg, &imu, &gnss, &out, mode)?,
