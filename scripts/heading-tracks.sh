@@ -20,7 +20,7 @@ for track in V1_01_easy MH_03_medium V2_03_difficult; do
     [[ -f $d/sequence.bag ]] || $bin sim --spec "$spec" --seed "$seed" "${cam[@]}" --out "$d" >/dev/null
     for m in "${modes[@]}"; do
       $bin run --config "$d/config.yaml" --bag "$d/sequence.bag" --mode $m --out "$d/$m" >"$d/$m.log" 2>&1 || { echo "$track seed $seed $m: run failed"; continue; }
-      init=$(grep -o 'yaw std [0-9.]* deg' "$d/$m.log" | head -1 || true); t_init=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['init_time_s'])" "$d/$m/summary.json"); init="init ${t_init} s, ${init}"
+      init=$(grep 'initialized at' "$d/$m.log" | grep -o 'yaw std [0-9.]* deg' | head -1 || true); t_init=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['init_time_s'])" "$d/$m/summary.json"); init="init ${t_init} s, ${init}"
       printf '%-16s seed %s %-5s %s | ' "$track" "$seed" "$m" "${init:-?}"
       { python3 scripts/heading-error.py "$d/groundtruth.tum" "$d/$m/trajectory.tum" || true; } | tr "\n" " "
       printf '| '

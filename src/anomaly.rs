@@ -62,6 +62,9 @@ kinds! {
     /// A frame whose time a later node had already passed.
     FrameLate = "frame_late",
     FgoUnusable = "fgo_unusable",
+    /// A heading the alignment proposed and the initialization's batch found less certain than the
+    /// criterion: not used, the initialization goes on.
+    HeadingRejected = "heading_rejected",
     /// An IMU factor whose preintegration covariance is not positive definite: left out of the window.
     ImuFactorLeftOut = "imu_factor_left_out",
     OptimizerStopped = "optimizer_stopped",

@@ -82,7 +82,8 @@ fn gins_survives_gnss_outages() {
     let (Some(imu), Some(gnss), Some(truth)) = (data_file(IMU), data_file(GNSS), data_file(TRUTH)) else { return };
     let out = out_dir("euroc_outage");
     let t0 = 1_403_715_273.262_143;
-    let gaps = [(40.0, 70.0), (100.0, 130.0)];
+    // After the initialization (50.7 s: the batch's heading on this slow take-off).
+    let gaps = [(60.0, 90.0), (100.0, 130.0)];
     let text = std::fs::read_to_string(&gnss).unwrap();
     let kept: String = text
         .lines()

@@ -32,6 +32,10 @@ pub struct InitResult {
     pub method: &'static str,
     /// The heading's own std when it was accepted (the alignment's, or the velocity heading's), rad.
     pub heading_std: f64,
+    /// The yaw std (rad) the batch over these nodes must reach for the heading to be accepted: the
+    /// alignment's std treats the yaw-free INS track as exact, the batch holds the whole IMU model.
+    /// None for the velocity heading, which the batch cannot judge better.
+    pub batch_yaw_criterion: Option<f64>,
 }
 
 /// The yaw std of the first node's prior after an alignment: loose, so that the batch over the whole
@@ -139,6 +143,12 @@ pub struct Initializer {
     aligning: Option<Aligning>,
     first_fix_t: Option<f64>,
     last_status: String,
+    /// No heading is proposed before this time (s): the batch rejected the last one.
+    retry_after: f64,
+    /// When the batch rejected the first heading proposed (s).
+    first_rejected: Option<f64>,
+    /// The newest node of the last batch judged: its time, attitude and yaw std (rad).
+    last_batch: Option<(f64, Quat, f64)>,
 }
 
 impl Initializer {
@@ -156,6 +166,9 @@ impl Initializer {
             aligning: None,
             first_fix_t: None,
             last_status: String::new(),
+            retry_after: f64::NEG_INFINITY,
+            first_rejected: None,
+            last_batch: None,
         }
     }
 
@@ -195,9 +208,13 @@ impl Initializer {
         self.pending.retain(|p| p.t > t_window_start);
         if self.sums.time >= self.cfg.zupt_window_s {
             if let Some(e) = earth {
-                // Motion began inside the current window: start the yaw-free INS at the end of the
-                // stationary period and run it through the window's samples.
-                let replay: Vec<ImuSample> = self.detector.samples.iter().filter(|p| p.t > self.sums.t_end).copied().collect();
+                // Motion began inside the current window, or before it more slowly than the spread
+                // shows: end the stationary period where its means stop agreeing, and run the
+                // yaw-free INS from there through the rest.
+                let t_end = self.sums.t_end;
+                let t_still = motion_onset(&self.still, &self.noise);
+                let mut replay = self.rewind_still(t_still);
+                replay.extend(self.detector.samples.iter().filter(|p| p.t > t_end).copied());
                 self.start_aligning(e, true, replay, &[]);
             } else {
                 self.last_status = "moving, but no GNSS fix yet to place the world origin".into();
@@ -220,6 +237,22 @@ impl Initializer {
         }
     }
 
+    /// Takes the stationary samples after `t` back out of the sums; returns them in time order.
+    fn rewind_still(&mut self, t: f64) -> Vec<ImuSample> {
+        let mut replay = Vec::new();
+        while self.still.back().map(|b| b.t > t).unwrap_or(false) {
+            if let Some(b) = self.still.pop_back() {
+                self.sums.dtheta -= b.dtheta;
+                self.sums.dvel -= b.dvel;
+                self.sums.time -= b.dt;
+                replay.push(b);
+            }
+        }
+        replay.reverse();
+        self.sums.t_end = self.still.back().map(|b| b.t).unwrap_or(t);
+        replay
+    }
+
     /// When a fix taken "at rest" is far from the first: the time of the last fix still near it.
     fn moving_by_gnss(&self, fix: &GnssFix) -> Option<f64> {
         let first = self.static_fixes.first()?;
@@ -235,17 +268,7 @@ impl Initializer {
     /// The GNSS shows motion since `t_still` that the IMU took for rest: its samples and fixes since
     /// then leave the stationary period and start the yaw-free INS there.
     fn start_after_creep(&mut self, t_still: f64, earth: &EarthModel) {
-        let mut replay = Vec::new();
-        while self.still.back().map(|b| b.t > t_still).unwrap_or(false) {
-            if let Some(b) = self.still.pop_back() {
-                self.sums.dtheta -= b.dtheta;
-                self.sums.dvel -= b.dvel;
-                self.sums.time -= b.dt;
-                replay.push(b);
-            }
-        }
-        replay.reverse();
-        self.sums.t_end = self.still.back().map(|b| b.t).unwrap_or(t_still);
+        let replay = self.rewind_still(t_still);
         let moving: Vec<GnssFix> = self.static_fixes.iter().filter(|f| f.t > self.sums.t_end).copied().collect();
         self.static_fixes.retain(|f| f.t <= self.sums.t_end);
         log::info!(
@@ -337,7 +360,7 @@ impl Initializer {
                     self.cfg.yaw_std_rad.to_degrees(),
                     self.cfg.min_distance_m
                 );
-                if al.std_yaw > self.cfg.yaw_std_rad || dist < self.cfg.min_distance_m {
+                if al.std_yaw > self.cfg.yaw_std_rad || dist < self.cfg.min_distance_m || fix.t < self.retry_after {
                     return None;
                 }
                 // The first node's yaw and position priors are loose: the batch's GNSS/INS data settle
@@ -383,7 +406,8 @@ impl Initializer {
         Some(InitResult {
             state,
             nodes,
-            samples: std::mem::take(&mut a.samples),
+            // Kept: the batch may reject this heading, and the next proposal starts from the same place.
+            samples: a.samples.clone(),
             std_p: std_p.map(|x| x.max(fix.std.amax())),
             std_att_w: Vec3::new(tilt, tilt, std_yaw.max(tilt)),
             std_v: a.std_v0,
@@ -391,7 +415,127 @@ impl Initializer {
             std_ba,
             method,
             heading_std,
+            batch_yaw_criterion: matches!(self.cfg.heading, HeadingSource::Alignment).then_some(self.cfg.yaw_std_rad),
         })
+    }
+
+    /// The newest node of the last batch judged (time, attitude), to find in the next batch.
+    pub fn last_batch(&self) -> Option<(f64, Quat)> {
+        self.last_batch.map(|(t, q, _)| (t, q))
+    }
+
+    /// Whether the batch's heading is taken. `newest` is the batch's newest node (time, attitude, yaw
+    /// std in rad); `revisited` the yaw (rad) this batch gives the last batch's newest node minus
+    /// what that batch gave it. Taken when the std is below the criterion and the revisited yaw
+    /// moved by at most `HEADING_AGREE_SIGMAS` of the last batch's std (a second look with a second
+    /// more of track: a heading one batch claims and the next moves off is not taken); after
+    /// `HEADING_WAIT_S` of rejections, an agreeing one below `HEADING_FALLBACK` criteria, so that a
+    /// take-off too gentle for the criterion still starts, with the std it has (logged). Else the
+    /// initialization keeps collecting and asks again `HEADING_RETRY_S` later.
+    pub fn judge_heading(&mut self, newest: (f64, Quat, f64), revisited: Option<f64>) -> HeadingVerdict {
+        let (t, _, batch_std) = newest;
+        let criterion = self.cfg.yaw_std_rad;
+        let agrees = match (self.last_batch, revisited) {
+            (Some((_, _, std)), Some(d)) => d.abs() <= HEADING_AGREE_SIGMAS * std,
+            _ => false,
+        };
+        self.last_batch = Some(newest);
+        let first = *self.first_rejected.get_or_insert(t);
+        if agrees && batch_std <= criterion {
+            return HeadingVerdict::Accepted;
+        }
+        if agrees && t - first >= HEADING_WAIT_S && batch_std <= HEADING_FALLBACK * criterion {
+            return HeadingVerdict::AcceptedAfterWait(t - first);
+        }
+        self.retry_after = t + HEADING_RETRY_S;
+        self.last_status = format!(
+            "4-DoF alignment: the batch's yaw std is {:.2} deg (accept below {:.2} deg){}; collecting more track",
+            batch_std.to_degrees(),
+            criterion.to_degrees(),
+            match revisited {
+                Some(d) if !agrees => format!(", and it moved the last batch's heading by {:.2} deg", d.to_degrees()),
+                _ => String::new(),
+            }
+        );
+        HeadingVerdict::Rejected
+    }
+}
+
+/// What the batch's yaw std makes of a proposed heading.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum HeadingVerdict {
+    Accepted,
+    /// Accepted above the criterion after waiting this long (s) for it.
+    AcceptedAfterWait(f64),
+    Rejected,
+}
+
+/// How long (s) the batch may reject headings before one within `HEADING_FALLBACK` criteria is taken.
+/// The real EuRoC V1_01 take-off: the alignment meets 1 deg after 20 s, the batch 2 deg 30 s later.
+const HEADING_WAIT_S: f64 = 30.0;
+/// Sigmas by which a heading may move when the next batch looks at it again.
+const HEADING_AGREE_SIGMAS: f64 = 3.0;
+const HEADING_FALLBACK: f64 = 3.0;
+
+/// Seconds between batch checks of a heading the batch rejected: a batch over the whole take-off
+/// costs tens of ms, once a second bounds it while more track comes in.
+const HEADING_RETRY_S: f64 = 1.0;
+
+/// Length (s) of the blocks whose means `motion_onset` compares.
+const ONSET_BLOCK_S: f64 = 0.5;
+/// Blocks (2 s) a stationary period keeps, however its end looks.
+const ONSET_MIN_BLOCKS: usize = 4;
+/// A final block whose mean rate or specific force is this many spreads from the earlier blocks'
+/// mean is motion.
+const ONSET_SIGMAS: f64 = 5.0;
+
+/// Where the motion that ended a stationary period began: the end of the last of its 0.5 s blocks
+/// whose means agree with the blocks before. The detector tests the spread of the rates, and a
+/// slow, smooth start has little: a MAV tilting as its motors spin up turns at 0.5-1 deg/s for a
+/// second with a sample std below the threshold (the MH_03 track), and averaging that into the
+/// levelling takes the turn for 400 deg/h of gyro bias. The agreement is judged against the
+/// period's own block-to-block spread (jitter of a platform at rest, vibration), or the sensor's
+/// white noise where that is larger, so only a departure from the period's behaviour cuts it.
+fn motion_onset(still: &VecDeque<ImuSample>, noise: &ImuErrorModel) -> f64 {
+    let end = still.back().map(|b| b.t).unwrap_or(0.0);
+    // Block means (rate, specific force) and end times, from the newest block back.
+    let mut blocks: Vec<(Vec3, Vec3, f64)> = Vec::new();
+    let (mut w, mut f, mut time, mut t_block_end) = (Vec3::zeros(), Vec3::zeros(), 0.0, end);
+    for s in still.iter().rev() {
+        if time >= ONSET_BLOCK_S - 1e-9 {
+            blocks.push((w / time, f / time, t_block_end));
+            (w, f, time, t_block_end) = (Vec3::zeros(), Vec3::zeros(), 0.0, s.t);
+        }
+        w += s.dtheta;
+        f += s.dvel;
+        time += s.dt;
+    }
+    blocks.reverse();
+    let floor_w = noise.arw / ONSET_BLOCK_S.sqrt();
+    let floor_f = noise.vrw / ONSET_BLOCK_S.sqrt();
+    let mut kept = blocks.len();
+    while kept > ONSET_MIN_BLOCKS {
+        let earlier = &blocks[..kept - 1];
+        let n = earlier.len() as f64;
+        let mean_w = earlier.iter().map(|b| b.0).sum::<Vec3>() / n;
+        let mean_f = earlier.iter().map(|b| b.1).sum::<Vec3>() / n;
+        let spread = |mean: &Vec3, get: &dyn Fn(&(Vec3, Vec3, f64)) -> Vec3| {
+            (earlier.iter().map(|b| (get(b) - mean).map(|x| x * x)).sum::<Vec3>() / (n - 1.0)).map(f64::sqrt)
+        };
+        let sw = spread(&mean_w, &|b| b.0).map(|x| x.max(floor_w));
+        let sf = spread(&mean_f, &|b| b.1).map(|x| x.max(floor_f));
+        let last = &blocks[kept - 1];
+        let out_w = (last.0 - mean_w).component_div(&sw).amax();
+        let out_f = (last.1 - mean_f).component_div(&sf).amax();
+        if out_w <= ONSET_SIGMAS && out_f <= ONSET_SIGMAS {
+            break;
+        }
+        kept -= 1;
+    }
+    if kept == blocks.len() {
+        end
+    } else {
+        blocks[kept - 1].2
     }
 }
 
@@ -512,5 +656,50 @@ mod tests {
         let long = align_4dof(&make(10.0), &noise).unwrap();
         assert!((long.yaw - yaw).abs() < 1e-9);
         assert!(long.std_yaw < short.std_yaw / 5.0);
+    }
+
+    /// 200 Hz samples at rest for `still` s with white noise and a platform wobble (rad/s amplitude), then a spin-up
+    /// tilting at 0.8 deg/s about x for `tilt` s: the detector's std stays low, so only the means show it.
+    fn rest_then_tilt(still: f64, tilt: f64, wobble: f64) -> VecDeque<ImuSample> {
+        let dt = 0.005;
+        let mut seed: u64 = 12345;
+        let mut gauss = move || {
+            // Sum of uniforms: deterministic, near-Gaussian, unit variance.
+            (0..12)
+                .map(|_| {
+                    seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    (seed >> 11) as f64 / (1u64 << 53) as f64
+                })
+                .sum::<f64>()
+                - 6.0
+        };
+        let bias = Vec3::new(0.002, -0.003, 0.001);
+        let n = ((still + tilt) / dt).round() as usize;
+        let mut angle: f64 = 0.0;
+        (1..=n)
+            .map(|k| {
+                let t = k as f64 * dt;
+                let rate = if t > still { 0.8f64.to_radians() } else { wobble * (t * 1.3).sin() };
+                angle += rate * dt;
+                let w = bias + Vec3::new(rate, 0.0, 0.0) + Vec3::new(gauss(), gauss(), gauss()) * 1.7e-4 / dt.sqrt();
+                let f = Vec3::new(0.0, -9.81 * angle.sin(), -9.81 * angle.cos()) + Vec3::new(gauss(), gauss(), gauss()) * 2e-3 / dt.sqrt();
+                ImuSample { t, dt, dtheta: w * dt, dvel: f * dt, gap: 0.0 }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_slow_spin_up_ends_the_stationary_period_where_it_starts() {
+        let noise = ImuErrorModel { arw: 1.7e-4, vrw: 2e-3, gb_rw: 1e-5, ab_rw: 1e-4, gb_std: 1e-3, ab_std: 0.01 };
+        // The ADIS16448's noise at 200 Hz; the detector's 0.0072 rad/s threshold passes the tilt.
+        let still = rest_then_tilt(8.0, 1.2, 1e-3);
+        let onset = motion_onset(&still, &noise);
+        assert!((7.5..=8.0).contains(&onset), "onset {onset}, the tilt starts at 8.0 s");
+        // At rest to the end: the whole period is kept.
+        let rest = rest_then_tilt(8.0, 0.0, 1e-3);
+        assert_eq!(motion_onset(&rest, &noise), rest.back().unwrap().t);
+        // Without the wobble the spread is the white noise's, and the tilt is found as well.
+        let calm = rest_then_tilt(8.0, 1.2, 0.0);
+        assert!((7.5..=8.0).contains(&motion_onset(&calm, &noise)));
     }
 }

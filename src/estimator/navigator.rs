@@ -12,7 +12,7 @@
 use super::factors::FeatureObs;
 use super::gnss_gate::GnssGate;
 use super::init_batch::batch_window;
-use super::initialization::{InitResult, Initializer};
+use super::initialization::{HeadingVerdict, InitResult, Initializer};
 use super::joining::{place_frame, place_node, Anchor, FramePlace, NodePlace};
 use super::optimizer::{Job, Optimizer, OptimizerStopped, OptimizerThread, Outcome, VisualInput};
 use super::options::{EstimatorOptions, VisualOptions};
@@ -23,7 +23,7 @@ use super::window::WindowConfig;
 use crate::anomaly::{Anomalies, AnomalyKind};
 use crate::frontend::FrameOutput;
 use crate::geo::LocalFrame;
-use crate::geometry::{Extrinsic, Vec3};
+use crate::geometry::{Extrinsic, Quat, Vec3};
 use crate::imu::ins::{mechanize, EarthModel, Ins, NavState};
 use crate::imu::{ImuErrorModel, ImuSample, Preintegration};
 use crate::measurements::{FrameFeedback, FrameKind, GeodeticFix, Observation};
@@ -407,8 +407,51 @@ impl Navigator {
 
     fn start(&mut self, res: InitResult, earth: EarthModel) {
         let Some(mut window) = batch_window(&res, &earth, self.noise, &self.window_cfg) else { return };
-        if !window.optimize_with(BATCH_ITERATIONS).usable {
+        let rep = window.optimize_with(BATCH_ITERATIONS);
+        log::debug!(
+            "init batch at t={:.2}: {} nodes, {} iterations, cost {:.1}, {} reweighted fixes; priors bg {:.1} deg/h ba {:.2} mg v {:.2} m/s att {:.3?} deg; yaw std {:.2?}",
+            res.state.t,
+            window.len(),
+            rep.iterations,
+            rep.final_cost,
+            rep.reweighted,
+            res.std_bg.to_degrees() * 3600.0,
+            res.std_ba / 9.81e-3,
+            res.std_v,
+            res.std_att_w.map(f64::to_degrees),
+            window.newest_yaw_std().map(f64::to_degrees)
+        );
+        if !rep.usable {
             return;
+        }
+        let mut heading_std = res.heading_std;
+        if let (Some(criterion), Phase::Initializing(init)) = (res.batch_yaw_criterion, &mut self.phase) {
+            // The batch's marginal yaw holds the IMU's drift that the alignment took as exact.
+            let batch_std = window.newest_yaw_std().unwrap_or(f64::INFINITY);
+            let newest = window.newest().map(|n| (n.t, n.nav().q_wb)).unwrap_or((res.state.t, res.state.q_wb));
+            let revisited = init
+                .last_batch()
+                .and_then(|(t, q)| window.nodes().find(|n| crate::time::same_time(n.t, t)).map(|n| yaw_about_down(&q, &n.nav().q_wb)));
+            match init.judge_heading((newest.0, newest.1, batch_std), revisited) {
+                HeadingVerdict::Accepted => {}
+                HeadingVerdict::AcceptedAfterWait(waited) => log::warn!(
+                    "heading accepted at the batch's yaw std {:.2} deg after {waited:.0} s without reaching {:.2} deg",
+                    batch_std.to_degrees(),
+                    criterion.to_degrees()
+                ),
+                HeadingVerdict::Rejected => {
+                    self.anomalies.record(AnomalyKind::HeadingRejected, || {
+                        format!(
+                            "t={:.2}: alignment yaw std {:.2} deg, the batch's {:.2} deg; waiting for more track",
+                            res.state.t,
+                            res.heading_std.to_degrees(),
+                            batch_std.to_degrees()
+                        )
+                    });
+                    return;
+                }
+            }
+            heading_std = batch_std;
         }
         self.stats.gnss_used += window.nodes().filter(|n| n.gnss.is_some()).count();
         self.events.extend(window.trim().into_iter().map(NavEvent::Final));
@@ -443,11 +486,12 @@ impl Navigator {
         }));
         self.stats.init_done_t = Some(res.state.t);
         self.stats.init_method = Some(res.method);
+        self.stats.init_heading_std = Some(heading_std);
         log::info!(
             "initialized at t={:.3} by {}, yaw std {:.2} deg, over {} nodes",
             res.state.t,
             res.method,
-            res.heading_std.to_degrees(),
+            heading_std.to_degrees(),
             res.nodes.len()
         );
     }
@@ -610,4 +654,11 @@ impl Navigator {
             self.anomalies.record(AnomalyKind::OptimizerStopped, || e.to_string());
         }
     }
+}
+
+/// The rotation about the world's down axis that takes attitude `from` to `to` (rad).
+fn yaw_about_down(from: &Quat, to: &Quat) -> f64 {
+    let d = (to * from.inverse()).to_rotation_matrix();
+    let m = d.matrix();
+    (m[(1, 0)] - m[(0, 1)]).atan2(m[(0, 0)] + m[(1, 1)])
 }

@@ -28,6 +28,8 @@ pub struct NavStats {
     pub first_imu_t: Option<f64>,
     pub init_done_t: Option<f64>,
     pub init_method: Option<&'static str>,
+    /// The yaw std (rad) the initialization claimed for the heading it started with.
+    pub init_heading_std: Option<f64>,
     /// Landmarks with an observation in each keyframe, after its optimization.
     pub landmarks_per_keyframe: Vec<usize>,
 }

@@ -37,6 +37,7 @@ pub struct OptimizeReport {
     pub culled: BTreeSet<u64>,
 }
 
+#[derive(Clone)]
 pub struct SlidingWindow {
     pub cfg: WindowConfig,
     nodes: VecDeque<Node>,
@@ -472,6 +473,35 @@ impl SlidingWindow {
     }
 
     /// The node's GNSS observations currently reweighted as outliers.
+    /// The newest node's marginal yaw std (rad, about the world's down axis) given everything in the
+    /// window: every older node and landmark is marginalized out of a copy, and the information left on
+    /// the newest pose is inverted. None when the window has no prior to invert (a yaw that nothing
+    /// constrains has no std) or the information is singular.
+    pub fn newest_yaw_std(&self) -> Option<f64> {
+        let mut w = self.clone();
+        while w.nodes.len() > 1 {
+            w.marginalize_oldest()?;
+        }
+        let newest = w.nodes.front()?;
+        let (prior, keys) = w.prior.as_ref()?;
+        let mut offset = 0;
+        let mut pose_at = None;
+        for k in keys {
+            if *k == Key::Pose(newest.id) {
+                pose_at = Some(offset);
+            }
+            offset += k.kind().tangent();
+        }
+        let pose_at = pose_at?;
+        let h = prior.j.transpose() * &prior.j;
+        let cov = h.cholesky()?.inverse();
+        // The attitude tangent is body-frame (q Exp(d)): the world yaw is the body axis R^T e_z.
+        let axis = newest.nav().q_wb.inverse() * Vec3::z();
+        let c = cov.view((pose_at + 3, pose_at + 3), (3, 3));
+        let var = (axis.transpose() * c * axis)[(0, 0)];
+        (var.is_finite() && var >= 0.0).then(|| var.sqrt())
+    }
+
     pub fn reweighted_fixes(&self) -> usize {
         self.nodes.iter().filter(|n| n.gnss.map(|g| g.inflation > 1.0).unwrap_or(false)).count()
     }
@@ -503,5 +533,39 @@ mod tests {
         w.optimize();
         w.optimize();
         assert_eq!(w.new_bad_imu, vec![(b - 1, b)], "reported once over two solves");
+    }
+
+    /// The newest node's yaw std is the world-frame yaw of its information: with a body-frame prior
+    /// of 0.01 / 0.02 / 0.1 rad about x / y / z, the world yaw is body z when level, body y when the
+    /// body is rolled 90 deg (its y axis then points down); a fix and a second node do not change
+    /// an unobservable yaw's std by more than the preintegration's gyro noise.
+    #[test]
+    fn newest_yaw_std_is_the_world_yaw_of_the_information() {
+        let cfg = WindowConfig { size: 10, lever_arm: Vec3::zeros(), iterations: 5, gnss_test: GnssTest::default() };
+        let std = [1.0, 1.0, 1.0, 0.01, 0.02, 0.1];
+        for (q, expect) in [
+            (crate::geometry::Quat::identity(), 0.1),
+            (crate::geometry::Quat::from_axis_angle(&Vec3::x_axis(), std::f64::consts::FRAC_PI_2), 0.02),
+        ] {
+            let mut w = SlidingWindow::new(cfg.clone());
+            let st = NavState { t: 0.0, p_wb: Vec3::zeros(), q_wb: q, v_wb: Vec3::zeros(), bg: Vec3::zeros(), ba: Vec3::zeros() };
+            let id = w.push(&st, None, None);
+            let node = w.newest().unwrap().clone();
+            w.add_prior(LinearPrior::diagonal(BlockKind::Pose, &node.pose, &std), vec![Key::Pose(id)]);
+            let got = w.newest_yaw_std().unwrap();
+            assert!((got - expect).abs() < 1e-9, "{got} vs {expect}");
+        }
+        // No prior: nothing to invert.
+        let mut w = SlidingWindow::new(cfg);
+        let st = NavState {
+            t: 0.0,
+            p_wb: Vec3::zeros(),
+            q_wb: crate::geometry::Quat::identity(),
+            v_wb: Vec3::zeros(),
+            bg: Vec3::zeros(),
+            ba: Vec3::zeros(),
+        };
+        w.push(&st, None, None);
+        assert!(w.newest_yaw_std().is_none());
     }
 }

@@ -244,6 +244,7 @@ impl Session {
             realtime_poses: self.outputs.realtime_count,
             init_time_s: stats.init_done_t.zip(stats.first_imu_t).map(|(a, b)| a - b),
             init_method: stats.init_method.map(str::to_string),
+            init_heading_std_deg: stats.init_heading_std.map(f64::to_degrees),
             wall_s: self.wall.elapsed().as_secs_f64(),
             data_s: self.t_last.zip(self.t_first).map(|(l, f)| l - f).unwrap_or(0.0),
             frontend_ms,

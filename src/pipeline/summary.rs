@@ -49,6 +49,8 @@ pub struct Summary {
     /// Seconds of data before the initialization completed.
     pub init_time_s: Option<f64>,
     pub init_method: Option<String>,
+    /// The yaw std (deg) claimed for the heading the initialization started with.
+    pub init_heading_std_deg: Option<f64>,
     pub wall_s: f64,
     pub data_s: f64,
     pub frontend_ms: Stat,
