@@ -473,9 +473,9 @@ pub enum HeadingVerdict {
 /// How long (s) the batch may reject headings before one within `HEADING_FALLBACK` criteria is taken.
 /// The real EuRoC V1_01 take-off: the alignment meets 1 deg after 20 s, the batch 2 deg 30 s later.
 const HEADING_WAIT_S: f64 = 30.0;
+const HEADING_FALLBACK: f64 = 3.0;
 /// Sigmas by which a heading may move when the next batch looks at it again.
 const HEADING_AGREE_SIGMAS: f64 = 3.0;
-const HEADING_FALLBACK: f64 = 3.0;
 
 /// Seconds between batch checks of a heading the batch rejected: a batch over the whole take-off
 /// costs tens of ms, once a second bounds it while more track comes in.
