@@ -90,9 +90,31 @@ fn play_live(cfg: &Path, bag: &Path, mode: &str, live: &Path, port: u16, echo: b
             .spawn()
             .unwrap()
     });
-    // The node and the recorder register with the master before the data starts.
-    std::thread::sleep(Duration::from_secs(3));
-    let play = Command::new("rosbag").args(["play", "-q"]).arg(bag).envs(env.clone()).stdin(Stdio::null()).output().unwrap();
+    // The node and the recorder are registered with the master before the data starts: the node has
+    // advertised its odometry (it subscribes first), the recorder is listed as its subscriber.
+    let ros = |args: &[&str]| {
+        Command::new(args[0])
+            .args(&args[1..])
+            .envs(env.clone())
+            .stdin(Stdio::null())
+            .output()
+            .map(|o| String::from_utf8_lossy(&o.stdout).to_string())
+    };
+    let registered = (0..300).any(|_| {
+        let up = ros(&["rostopic", "list"]).map(|l| l.contains("/icgvins/odometry")).unwrap_or(false);
+        let heard = !echo
+            || ros(&["rostopic", "info", "/icgvins/odometry"])
+                .map(|i| i.split("Subscribers:").nth(1).is_some_and(|s| s.contains("* /")))
+                .unwrap_or(false);
+        up && heard || {
+            std::thread::sleep(Duration::from_millis(100));
+            false
+        }
+    });
+    assert!(registered, "the node (and recorder) did not register within 30 s");
+    // `--delay`: after advertising each topic rosbag waits for its subscribers to connect; without
+    // it the first IMU message can go out before the node's connection is up (8000 of 8001 seen).
+    let play = Command::new("rosbag").args(["play", "-q", "--delay=1"]).arg(bag).envs(env.clone()).stdin(Stdio::null()).output().unwrap();
     assert!(play.status.success(), "{}", String::from_utf8_lossy(&play.stderr));
     std::thread::sleep(Duration::from_secs(2));
     sigint(&node);
