@@ -12,5 +12,6 @@ pub mod optimizer;
 pub mod options;
 pub mod output;
 pub mod state;
+pub mod stationary;
 pub mod visual_map;
 pub mod window;
