@@ -2,6 +2,7 @@
 //! the OpenCV adapter that provides it.
 pub mod bayer;
 pub mod camera;
+pub mod compressed;
 pub mod image;
 pub mod opencv_ops;
 pub mod ops;

@@ -189,6 +189,13 @@ pub fn decode_compressed(data: &[u8]) -> Result<GrayImage, ImageError> {
     if data.is_empty() {
         return Err(ImageError::Empty);
     }
+    // OpenCV allocates what the header claims (up to 2^30 pixels) before it finds the data short, and
+    // tries every codec it has (JPEG 2000, TIFF, ...): only PNG and JPEG, as ROS's compressed image
+    // transport sends, within a camera's size, reach it.
+    let (w, h) = super::compressed::dimensions(data)?;
+    if w == 0 || h == 0 || w.saturating_mul(h) > super::compressed::MAX_PIXELS {
+        return Err(ImageError::Corrupt(format!("a {w}x{h} image (at most {} pixels)", super::compressed::MAX_PIXELS)));
+    }
     let buf = Vector::<u8>::from_slice(data);
     let m = imgcodecs::imdecode(&buf, imgcodecs::IMREAD_GRAYSCALE).map_err(|e| ImageError::Corrupt(e.to_string()))?;
     if m.empty() {
@@ -197,4 +204,25 @@ pub fn decode_compressed(data: &[u8]) -> Result<GrayImage, ImageError> {
     let (w, h) = (m.cols() as usize, m.rows() as usize);
     let bytes = m.data_bytes().map_err(|e| ImageError::Corrupt(e.to_string()))?;
     GrayImage::new(w, h, bytes.to_vec())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A PNG whose header claims 30000 x 30000 pixels is refused from its header: OpenCV would take
+    /// 900 MB for it before finding the data missing.
+    #[test]
+    fn a_compressed_image_claiming_a_huge_size_is_refused_before_decoding() {
+        let mut png = b"\x89PNG\r\n\x1a\n\0\0\0\x0dIHDR".to_vec();
+        png.extend_from_slice(&30_000u32.to_be_bytes());
+        png.extend_from_slice(&30_000u32.to_be_bytes());
+        png.extend_from_slice(&[8, 0, 0, 0, 0, 0, 0, 0, 0]);
+        match decode_compressed(&png) {
+            Err(ImageError::Corrupt(m)) => assert!(m.contains("30000x30000"), "{m}"),
+            other => panic!("{other:?}"),
+        }
+        // A JPEG 2000 stream OpenCV would try to decode is not a camera transport.
+        assert!(matches!(decode_compressed(b"\0\0\0\x0cjP  \r\n\x87\n\0\0\0\x14ftypjp2 "), Err(ImageError::Unsupported(_))));
+    }
 }
