@@ -62,6 +62,8 @@ kinds! {
     /// A frame whose time a later node had already passed.
     FrameLate = "frame_late",
     FgoUnusable = "fgo_unusable",
+    /// The front-end thread ended before the run (a panic): the rest runs without the camera.
+    FrontendStopped = "frontend_stopped",
     /// A heading the alignment proposed and the initialization's batch found less certain than the
     /// criterion: not used, the initialization goes on.
     HeadingRejected = "heading_rejected",

@@ -268,6 +268,9 @@ fn run_cmd(a: RunArgs) -> Result<(), Box<dyn std::error::Error>> {
     if s.interrupted {
         return Err(format!("interrupted; the outputs in {} hold what was processed", out.display()).into());
     }
+    if s.frontend_panicked {
+        return Err(format!("the front-end thread panicked; the outputs in {} hold what was processed", out.display()).into());
+    }
     Ok(())
 }
 

@@ -178,3 +178,44 @@ fn an_image_stamped_far_ahead_does_not_stop_the_camera() {
     // 321 images: all but the damaged one reach the front end (without the check only the 99 before it).
     assert!(s["frames"].as_u64().unwrap() >= 315, "{s}");
 }
+
+/// A front-end thread that panics mid-run (injected at its 150th frame, of 500 in 25 s): the run
+/// goes on as GNSS/INS to the end of the data, every output file is complete, summary.json counts the
+/// stop and the frames it dropped and says the front end panicked, and the exit is non-zero with one
+/// line saying why.
+#[test]
+fn a_panicked_front_end_leaves_complete_outputs_and_a_failed_exit() {
+    let dir = out_dir("robot_frontend_panic");
+    let o =
+        Command::new(bin()).args(["sim", "--scenario", "robot", "--duration", "25", "--seed", "3", "--out"]).arg(&*dir).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = Command::new(bin())
+        .args(["run", "--mode", "gvins", "--config"])
+        .arg(dir.join("config.yaml"))
+        .arg("--bag")
+        .arg(dir.join("sequence.bag"))
+        .arg("--out")
+        .arg(dir.join("run"))
+        .env("ICGVINS_INJECT_FRONTEND_PANIC_AT", "150")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "a panicked front end must fail the run");
+    let last = err.trim().lines().last().unwrap_or("");
+    assert!(last.contains("front-end thread panicked") && last.contains("outputs"), "{err}");
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("run/summary.json")).unwrap()).unwrap();
+    assert_eq!(s["frontend_panicked"], true, "{s}");
+    assert_eq!(s["anomalies"]["frontend_stopped"], 1, "{s}");
+    // 500 frames at 20 Hz: 149 tracked, every later one dropped, the 150th (lost with the thread)
+    // and those sent before the thread was seen gone included.
+    let (frames, dropped) = (s["frames"].as_u64().unwrap_or(0), s["dropped_frames"].as_u64().unwrap_or(0));
+    assert_eq!((frames, frames + dropped), (149, 500), "{s}");
+    // The INS and GNSS went on: real-time poses to the end of the data, whole lines.
+    let est = icgvins::io::read_trajectory(&dir.join("run/trajectory.tum")).unwrap();
+    let gt = icgvins::io::read_trajectory(&dir.join("groundtruth.tum")).unwrap();
+    let (end_est, end_gt) = (est.last().unwrap().0, gt.last().unwrap().0);
+    assert!(end_gt - end_est < 0.01, "the output stopped at {end_est}, the data at {end_gt}");
+    let m = icgvins::eval::evaluate(&gt, &est, icgvins::eval::Alignment::None).unwrap();
+    println!("front end panicked at frame 150: {} frames, {} dropped; ATE {:.3} m", s["frames"], s["dropped_frames"], m.ate_m);
+    assert!(m.ate_m < 0.5, "the run after the panic lost its way: ATE {} m", m.ate_m);
+}

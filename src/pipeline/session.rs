@@ -215,14 +215,14 @@ impl Session {
                 format!("GNSS fix at t={} comes after the IMU data ended (a damaged stamp or a shorter IMU log); unused", f.t)
             });
         }
-        let (mut frames, mut frontend_ms, mut dropped) = (0, Stat::default(), 0);
+        let (mut frames, mut frontend_ms, mut dropped, mut frontend_panicked) = (0, Stat::default(), 0, false);
         let visual = self.visual.is_some();
         if let Some(mut v) = self.visual.take() {
             if let Some(w) = v.finish(&mut self.nav)? {
                 self.nav.anomalies_mut().record(AnomalyKind::BagDamaged, || w.clone());
             }
             v.write_log(&self.opts.out.join("frontend.csv"))?;
-            (frames, frontend_ms, dropped) = (v.frames, Stat::of(&v.frontend_ms), v.dropped);
+            (frames, frontend_ms, dropped, frontend_panicked) = (v.frames, Stat::of(&v.frontend_ms), v.dropped, v.panicked);
         }
         self.nav.finish();
         self.drain()?;
@@ -254,6 +254,7 @@ impl Session {
             anomalies: self.nav.anomalies().by_name(),
             origin: self.nav.frame().map(|f| [f.origin.lat.to_degrees(), f.origin.lon.to_degrees(), f.origin.h]),
             interrupted: false,
+            frontend_panicked,
         };
         summary.write(&self.opts.out)?;
         Ok(summary)

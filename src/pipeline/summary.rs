@@ -62,6 +62,9 @@ pub struct Summary {
     /// Stopped by Ctrl-C before the end of the data (written only then).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub interrupted: bool,
+    /// The front-end thread panicked; the files hold what was processed (written only then).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub frontend_panicked: bool,
 }
 
 impl Summary {

@@ -50,9 +50,17 @@ struct JobResult {
     late: Option<LateDetection>,
 }
 
+/// Fault injection for the tests of a dying front end: the thread panics at this frame (1-based).
+/// Read once at start; unset in normal use.
+const PANIC_AT_FRAME_ENV: &str = "ICGVINS_INJECT_FRONTEND_PANIC_AT";
+
 fn front_end_thread(mut fe: Frontend<OpenCvOps>, jobs: Receiver<Job>, results: Sender<JobResult>) {
     let mut late = None;
-    for job in jobs {
+    let panic_at: Option<usize> = std::env::var(PANIC_AT_FRAME_ENV).ok().and_then(|v| v.parse().ok());
+    for (k, job) in jobs.into_iter().enumerate() {
+        if panic_at == Some(k + 1) {
+            panic!("{PANIC_AT_FRAME_ENV}: injected front-end panic at frame {}", k + 1);
+        }
         if let Some(fb) = job.feedback {
             fe.remove(&fb.removed.iter().copied().collect::<HashSet<u64>>());
             fe.retire(&fb.retired.iter().copied().collect::<HashSet<u64>>());
@@ -76,6 +84,10 @@ pub struct VisualRunner {
     results: Receiver<JobResult>,
     worker: Option<JoinHandle<()>>,
     in_flight: bool,
+    /// The front-end thread has ended before the run (counted once).
+    stopped: bool,
+    /// It ended by a panic: the run fails once its outputs are written.
+    pub panicked: bool,
     realtime: bool,
     td0: f64,
     last_t: Option<f64>,
@@ -115,6 +127,8 @@ impl VisualRunner {
             results,
             worker: Some(worker),
             in_flight: false,
+            stopped: false,
+            panicked: false,
             realtime,
             td0,
             last_t: None,
@@ -244,9 +258,23 @@ impl VisualRunner {
             self.dropped += 1;
             return;
         }
+        if self.worker.as_ref().is_some_and(|w| w.is_finished()) {
+            // The front end died (a panic): the frame cannot be tracked. Counted once as the
+            // stop, every frame as dropped; the INS and GNSS go on.
+            if !self.stopped {
+                self.stopped = true;
+                nav.anomalies_mut().record(AnomalyKind::FrontendStopped, || {
+                    format!("the front-end thread stopped at t={t:.3}; the run goes on without the camera")
+                });
+            }
+            self.dropped += 1;
+            return;
+        }
         let job = Job { t, img, prior, extrinsic, feedback: nav.take_feedback() };
         if let Some(tx) = &self.jobs {
             self.in_flight = tx.send(job).is_ok();
+            // The thread is gone but not yet seen finished: this frame is lost with it.
+            self.dropped += usize::from(!self.in_flight);
         }
         // The previous frame's optimization runs while the front end works on this one.
         if let Some(r) = previous {
@@ -341,7 +369,14 @@ impl VisualRunner {
         self.collect(nav, true);
         self.jobs = None;
         if let Some(w) = self.worker.take() {
-            w.join().map_err(|_| RunError::Thread("the front-end thread panicked".into()))?;
+            // A panic is not the run's end: the outputs are still written, then the caller fails.
+            if w.join().is_err() {
+                self.panicked = true;
+                if !self.stopped {
+                    self.stopped = true;
+                    nav.anomalies_mut().record(AnomalyKind::FrontendStopped, || "the front-end thread panicked".into());
+                }
+            }
         }
         // Images the pushed queue lost before the front end saw them are dropped frames too.
         self.dropped += self.feed.dropped();
