@@ -202,9 +202,11 @@ fn subscriber_counts(script: &std::path::Path, env: &[(String, String)], bag: &s
         .spawn()
         .unwrap();
     let mut lines = BufReader::new(sub.stdout.take().unwrap()).lines();
+    // `ready` comes once its subscriptions are registered with the master; rosbag's `--delay` then
+    // waits after advertising each topic for the subscriber to connect (no fixed sleep).
     assert_eq!(lines.next().and_then(|l| l.ok()).as_deref(), Some("ready"));
-    std::thread::sleep(std::time::Duration::from_secs(2));
-    let play = Command::new("rosbag").args(["play", "-q"]).arg(bag).envs(env.iter().cloned()).stdin(Stdio::null()).output().unwrap();
+    let play =
+        Command::new("rosbag").args(["play", "-q", "--delay=1"]).arg(bag).envs(env.iter().cloned()).stdin(Stdio::null()).output().unwrap();
     assert!(play.status.success(), "{}", String::from_utf8_lossy(&play.stderr));
     let last = lines.map_while(Result::ok).last();
     let _ = sub.wait();

@@ -53,9 +53,10 @@ fn gins_accuracy_on_real_imu() {
     assert_eq!(s["imu_samples"], 29120);
     assert_eq!(s["gnss_fixes"], 1448);
     assert!(s["init_time_s"].as_f64().is_some(), "initialization never completed");
-    assert!(rt.ate_m <= 0.12, "real-time ATE {} m", rt.ate_m);
-    assert!(kf.ate_m <= 0.08, "keyframe ATE {} m", kf.ate_m);
-    assert!(rt.are_deg <= 5.0, "real-time ARE {} deg", rt.are_deg);
+    // Measured (deterministic, one real recording): 0.101 m, 0.054 m, 1.92 deg; bounds 10 % above.
+    assert!(rt.ate_m <= 0.111, "real-time ATE {} m", rt.ate_m);
+    assert!(kf.ate_m <= 0.060, "keyframe ATE {} m", kf.ate_m);
+    assert!(rt.are_deg <= 2.1, "real-time ARE {} deg", rt.are_deg);
     // The real-time output covers everything after the initialization, at IMU rate.
     let init = s["init_time_s"].as_f64().unwrap();
     let expected = ((s["data_s"].as_f64().unwrap() - init) * 200.0) as i64;

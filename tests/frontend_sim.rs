@@ -29,11 +29,17 @@ fn robot_over_speed_bumps_keeps_landmarks_with_ins_aiding() {
     let bumps =
         |r: &VariantReport| r.landmarks_by_time.iter().filter(|(t, _)| (39.0..49.0).contains(t)).map(|(_, n)| *n).min().unwrap_or(0);
     println!("over the bumps: landmarks/keyframe min {} with aiding, {} without", bumps(&r[0]), bumps(&r[1]));
-    let aided = &r[0];
-    assert!(aided.keyframes > 50);
+    // Measured (seed 1, deterministic): aided 216 keyframes, 88.3 tracked per frame, depth error
+    // median 1.78 %, at least 34 landmarks per keyframe over the bumps; without aiding 22 there. The
+    // bounds are those figures less 10 %; the paper's claim is the difference.
+    let (aided, plain) = (&r[0], &r[1]);
+    assert!(aided.keyframes >= 195, "{} keyframes", aided.keyframes);
     assert!(aided.depth_rel_error_median < 0.02, "median depth error {:.2} %", 100.0 * aided.depth_rel_error_median);
-    assert!(aided.landmarks_per_keyframe_min >= 20, "landmarks dropped to {}", aided.landmarks_per_keyframe_min);
-    assert!(aided.tracked_per_frame_mean > 60.0);
+    assert!(aided.landmarks_per_keyframe_min >= 30, "landmarks dropped to {}", aided.landmarks_per_keyframe_min);
+    assert!(aided.tracked_per_frame_mean > 80.0, "{} tracked per frame", aided.tracked_per_frame_mean);
+    assert!(bumps(aided) >= 30, "aided: {} landmarks per keyframe over the bumps", bumps(aided));
+    assert!(bumps(aided) >= bumps(plain) + 8, "aiding keeps landmarks over the bumps: {} against {}", bumps(aided), bumps(plain));
+    assert!(plain.depth_rel_error_median < 0.02, "no aiding: median depth error {:.2} %", 100.0 * plain.depth_rel_error_median);
 }
 
 #[test]
@@ -44,6 +50,7 @@ fn urban_depths_match_the_truth() {
     let s = Scenario::builtin("urban").unwrap();
     let r = run(&s, 1, 0.0, 40.0, 5.0, &[Variant { name: "urban".into(), ins_aided: true, max_features: 200 }]).unwrap();
     print(&r[0]);
-    assert!(r[0].landmarks > 200);
-    assert!(r[0].depth_rel_error_median < 0.02, "median depth error {:.2} %", 100.0 * r[0].depth_rel_error_median);
+    // Measured: 2726 landmarks, depth error median 1.24 %; bounds 10 % and 0.25 points off.
+    assert!(r[0].landmarks > 2450, "{} landmarks", r[0].landmarks);
+    assert!(r[0].depth_rel_error_median < 0.015, "median depth error {:.2} %", 100.0 * r[0].depth_rel_error_median);
 }
