@@ -12,6 +12,9 @@ echo "free disk for target/: $(df -h --output=avail . | tail -1 | tr -d ' ') (ab
 # Habits, enforced: formatting (rustfmt.toml), every clippy warning an error, the import graph
 # (no cycle, no module importing one above it: scripts/import-graph.py).
 cargo fmt --check
+cargo fmt --check --manifest-path fuzz/Cargo.toml
 cargo clippy --release --locked --all-targets -- -D warnings
 python3 scripts/import-graph.py
 cargo test --release --locked 2>&1
+# Every input reader under libFuzzer for 20 s each (the long runs: README, "Fuzzing").
+bash scripts/fuzz.sh 20
