@@ -20,16 +20,22 @@ fn sim(spec: &Path, duration: &str, seed: &str, out: &Path) {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
-fn run(dir: &Path) -> (serde_json::Value, String) {
-    let o = Command::new(bin())
+/// `icgvins run` in gvins mode on `dir`'s sequence into `dir/run`, with extra environment variables.
+fn run_with(dir: &Path, env: &[(&str, &str)]) -> std::process::Output {
+    Command::new(bin())
         .args(["run", "--mode", "gvins", "--config"])
         .arg(dir.join("config.yaml"))
         .arg("--bag")
         .arg(dir.join("sequence.bag"))
         .arg("--out")
         .arg(dir.join("run"))
+        .envs(env.iter().copied())
         .output()
-        .unwrap();
+        .unwrap()
+}
+
+fn run(dir: &Path) -> (serde_json::Value, String) {
+    let o = run_with(dir, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = serde_json::from_str(&std::fs::read_to_string(dir.join("run/summary.json")).unwrap()).unwrap();
     (s, String::from_utf8_lossy(&o.stderr).into_owned())
@@ -189,16 +195,7 @@ fn a_panicked_front_end_leaves_complete_outputs_and_a_failed_exit() {
     let o =
         Command::new(bin()).args(["sim", "--scenario", "robot", "--duration", "25", "--seed", "3", "--out"]).arg(&*dir).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let o = Command::new(bin())
-        .args(["run", "--mode", "gvins", "--config"])
-        .arg(dir.join("config.yaml"))
-        .arg("--bag")
-        .arg(dir.join("sequence.bag"))
-        .arg("--out")
-        .arg(dir.join("run"))
-        .env("ICGVINS_INJECT_FRONTEND_PANIC_AT", "150")
-        .output()
-        .unwrap();
+    let o = run_with(&dir, &[("ICGVINS_INJECT_FRONTEND_PANIC_AT", "150")]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "a panicked front end must fail the run");
     let last = err.trim().lines().last().unwrap_or("");
