@@ -9,16 +9,9 @@ mod common;
 
 use common::{bin, data_file, out_dir};
 use icgvins::eval::{self, Alignment};
-use icgvins::geometry::Quat;
+use icgvins::geometry::yaw_between;
 use std::path::Path;
 use std::process::Command;
-
-/// Yaw (rad) of `est` relative to `gt`, about the world's down axis.
-fn yaw_error(gt: &Quat, est: &Quat) -> f64 {
-    let d = (est * gt.inverse()).to_rotation_matrix();
-    let m = d.matrix();
-    (m[(1, 0)] - m[(0, 1)]).atan2(m[(0, 0)] + m[(1, 1)])
-}
 
 #[test]
 fn mav_heading_is_within_its_claimed_std_on_every_euroc_track() {
@@ -60,7 +53,7 @@ fn mav_heading_is_within_its_claimed_std_on_every_euroc_track() {
         let first = est.first().unwrap();
         let truth = gt.iter().min_by(|a, b| (a.0 - first.0).abs().total_cmp(&(b.0 - first.0).abs())).unwrap();
         assert!((truth.0 - first.0).abs() < 0.01, "{name}: no truth at {}", first.0);
-        let err = yaw_error(&truth.2, &first.2).to_degrees();
+        let err = yaw_between(&truth.2, &first.2).to_degrees();
         let m = eval::evaluate(&gt, &est, Alignment::None).unwrap();
         println!(
             "{name}: init after {:.1} s, heading {err:+.2} deg claimed {claimed:.2} deg; ARE {:.2} deg, ATE {:.3} m",

@@ -23,7 +23,7 @@ use super::window::WindowConfig;
 use crate::anomaly::{Anomalies, AnomalyKind};
 use crate::frontend::FrameOutput;
 use crate::geo::LocalFrame;
-use crate::geometry::{Extrinsic, Quat, Vec3};
+use crate::geometry::{yaw_between, Extrinsic, Vec3};
 use crate::imu::ins::{mechanize, EarthModel, Ins, NavState};
 use crate::imu::{ImuErrorModel, ImuSample, Preintegration};
 use crate::measurements::{FrameFeedback, FrameKind, GeodeticFix, Observation};
@@ -431,7 +431,7 @@ impl Navigator {
             let newest = window.newest().map(|n| (n.t, n.nav().q_wb)).unwrap_or((res.state.t, res.state.q_wb));
             let revisited = init
                 .last_batch()
-                .and_then(|(t, q)| window.nodes().find(|n| crate::time::same_time(n.t, t)).map(|n| yaw_about_down(&q, &n.nav().q_wb)));
+                .and_then(|(t, q)| window.nodes().find(|n| crate::time::same_time(n.t, t)).map(|n| yaw_between(&q, &n.nav().q_wb)));
             match init.judge_heading((newest.0, newest.1, batch_std), revisited) {
                 HeadingVerdict::Accepted => {}
                 HeadingVerdict::AcceptedAfterWait(waited) => log::warn!(
@@ -654,11 +654,4 @@ impl Navigator {
             self.anomalies.record(AnomalyKind::OptimizerStopped, || e.to_string());
         }
     }
-}
-
-/// The rotation about the world's down axis that takes attitude `from` to `to` (rad).
-fn yaw_about_down(from: &Quat, to: &Quat) -> f64 {
-    let d = (to * from.inverse()).to_rotation_matrix();
-    let m = d.matrix();
-    (m[(1, 0)] - m[(0, 1)]).atan2(m[(0, 0)] + m[(1, 1)])
 }

@@ -81,6 +81,14 @@ pub fn rot_z(yaw: f64) -> Quat {
     Quat::from_axis_angle(&Vector3::z_axis(), yaw)
 }
 
+/// The rotation about the world's down (z) axis that takes attitude `from` to `to` (rad): the heading
+/// difference of two world-frame attitudes, whatever their tilt.
+pub fn yaw_between(from: &Quat, to: &Quat) -> f64 {
+    let d = (to * from.inverse()).to_rotation_matrix();
+    let m = d.matrix();
+    (m[(1, 0)] - m[(0, 1)]).atan2(m[(0, 0)] + m[(1, 1)])
+}
+
 /// Roll, pitch, yaw (rad) of `q_nb` for an FRD body in NED, the convention of IC-GVINS's nav output.
 pub fn euler_zyx(q: &Quat) -> Vec3 {
     let r = q.to_rotation_matrix();
@@ -102,6 +110,14 @@ pub fn rotation_between(a: &Vec3, b: &Vec3) -> Quat {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn yaw_between_is_the_heading_change_whatever_the_tilt() {
+        let tilted = Quat::from_axis_angle(&Vector3::x_axis(), 0.4) * Quat::from_axis_angle(&Vector3::y_axis(), -0.2);
+        let turned = rot_z(0.3) * tilted;
+        assert!((yaw_between(&tilted, &turned) - 0.3).abs() < 1e-12);
+        assert!((yaw_between(&turned, &tilted) + 0.3).abs() < 1e-12);
+    }
     use super::*;
 
     #[test]
