@@ -149,6 +149,10 @@ pub struct Config {
     /// Front-end thresholds IC-GVINS hard-codes (grid, separation, LK, triangulation, depth range).
     #[serde(default)]
     pub frontend: crate::frontend::FrontendConfig,
+    /// Keep every node that leaves the window and optimize the whole history once more at the end
+    /// (`history.tum`: seed 002's final trajectory estimates).
+    #[serde(default = "d_true")]
+    pub history: bool,
     /// A node is inserted after this long without one (s), so GNSS outages do not make one long
     /// preintegration.
     #[serde(default = "d_node_interval")]
@@ -245,11 +249,14 @@ pub struct GnssConfig {
     /// test could see it); later than that the prediction itself may have drifted (an outage), and
     /// the fix enters as it is.
     pub jump_window_s: f64,
+    /// Spans `[t0, t1]` (s from the first IMU sample) whose fixes are ignored: one bag serves every
+    /// dropout pattern (seed 002's Table II).
+    pub outages: Vec<[f64; 2]>,
 }
 
 impl Default for GnssConfig {
     fn default() -> Self {
-        Self { chi2: 7.815, jump_threshold: 10.0, jump_window_s: 5.0 }
+        Self { chi2: 7.815, jump_threshold: 10.0, jump_window_s: 5.0, outages: Vec::new() }
     }
 }
 
@@ -365,6 +372,11 @@ impl Config {
         positive("node_max_interval", self.node_max_interval)?;
         positive("init.zupt_window", self.init.zupt_window)?;
         positive("gnss.chi2", self.gnss.chi2)?;
+        for span in &self.gnss.outages {
+            if !(span[0].is_finite() && span[1].is_finite() && span[0] < span[1]) {
+                return Err(field("gnss.outages", format!("has {span:?}: not a span [t0, t1] with t0 < t1")));
+            }
+        }
         // 0 leaves the in-run `imumodel` figure; a negative or NaN prior would do so silently.
         for (name, v) in [("init.gyro_bias_prior", self.init.gyro_bias_prior), ("init.accel_bias_prior", self.init.accel_bias_prior)] {
             if !(v >= 0.0 && v.is_finite()) {
@@ -516,6 +528,7 @@ impl Config {
                 lever_arm: lever_b,
                 iterations: self.optimize_num_iterations,
                 gnss_test: GnssTest { chi2: self.gnss.chi2 },
+                keep_history: self.history,
             },
             node_max_interval_s: self.node_max_interval,
             gnss: GnssGateOptions {
@@ -524,6 +537,7 @@ impl Config {
                 jump_window_s: self.gnss.jump_window_s,
                 chi2: self.gnss.chi2,
                 use_until_s: self.isusegnssoutage.then_some(self.gnssoutagetime),
+                outages: self.gnss.outages.iter().map(|s| (s[0], s[1])).collect(),
             },
             origin: self.origin.map(|o| Geodetic::from_degrees(o[0], o[1], o[2])),
             init: self.init_options(),

@@ -177,6 +177,10 @@ struct EvalArgs {
     json: Option<PathBuf>,
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// Only the truth between T0 and T1 seconds after its first pose (an outage's stretch; with
+    /// `--align none` the errors there are the ones the run had, not ones an alignment spread).
+    #[arg(long, num_args = 2, value_names = ["T0", "T1"])]
+    span: Option<Vec<f64>>,
 }
 
 /// Where the time of a run went, one row a stage.
@@ -368,8 +372,15 @@ fn bench_cmd(a: BenchArgs) -> Result<(), Box<dyn std::error::Error>> {
 }
 
 fn eval_cmd(a: EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
-    let EvalArgs { gt, est, align, json, plot } = a;
-    let reference = icgvins::io::read_trajectory(&gt)?;
+    let EvalArgs { gt, est, align, json, plot, span } = a;
+    let mut reference = icgvins::io::read_trajectory(&gt)?;
+    if let (Some(s), Some(first)) = (span.as_deref(), reference.first().map(|p| p.0)) {
+        let (t0, t1) = (first + s[0], first + s[1]);
+        reference.retain(|p| (t0..=t1).contains(&p.0));
+        if reference.is_empty() {
+            return Err(format!("--span {} {}: no truth pose in it", s[0], s[1]).into());
+        }
+    }
     let estimate = icgvins::io::read_trajectory(&est)?;
     let alignment = match align {
         AlignArg::Se3 => Alignment::Se3,

@@ -27,6 +27,18 @@ fn ate(dir: &Path, out: &str) -> icgvins::eval::Metrics {
     icgvins::eval::evaluate(&gt, &est, icgvins::eval::Alignment::Se3).unwrap()
 }
 
+/// ATE (m) of `out/file` against the truth between `span` seconds after the truth's start (all of
+/// it without), unaligned: the estimate and the truth share the world frame.
+fn ate_unaligned(dir: &Path, out: &str, file: &str, span: Option<(f64, f64)>) -> f64 {
+    let mut gt = icgvins::io::read_trajectory(&dir.join("groundtruth.tum")).unwrap();
+    let t0 = gt[0].0;
+    if let Some((a, b)) = span {
+        gt.retain(|p| (t0 + a..=t0 + b).contains(&p.0));
+    }
+    let est = icgvins::io::read_trajectory(&dir.join(out).join(file)).unwrap();
+    icgvins::eval::evaluate(&gt, &est, icgvins::eval::Alignment::None).unwrap().ate_m
+}
+
 #[test]
 fn robot_gvins_and_vins_track_the_truth_deterministically() {
     if data_file("euroc_v101/mav0/cam0/data").is_none() {
@@ -49,9 +61,15 @@ fn robot_gvins_and_vins_track_the_truth_deterministically() {
     assert!(s["frontend_ms"]["median"].as_f64().is_some() && s["fgo_ms"]["p95"].as_f64().is_some());
     assert_eq!(s["dropped_frames"].as_u64(), Some(0));
     assert!(m.ate_m <= 0.10, "gvins ATE {} m", m.ate_m);
+    // The final full-graph solve over the kept history: every node, no worse than the window's.
+    let (live, kept) = (ate_unaligned(&dir, "gvins", "keyframes.tum", None), ate_unaligned(&dir, "gvins", "history.tum", None));
+    println!("robot 60 s gvins: keyframes.tum {live:.4} m, history.tum {kept:.4} m (unaligned)");
+    assert!(kept <= live, "history.tum ATE {kept} m above the live nodes' {live} m");
+    assert_eq!(s["history"]["nodes"].as_u64(), s["keyframes"].as_u64(), "{s}");
+    assert_eq!(s["history"]["usable"].as_bool(), Some(true), "{s}");
     // The same bag again: the same files.
     run(&dir, "gvins", "gvins_again");
-    for f in ["trajectory.tum", "keyframes.tum", "gvins.nav"] {
+    for f in ["trajectory.tum", "keyframes.tum", "gvins.nav", "history.tum"] {
         let same = std::fs::read(dir.join("gvins").join(f)).unwrap() == std::fs::read(dir.join("gvins_again").join(f)).unwrap();
         assert!(same, "{f} differs between two runs");
     }
@@ -59,6 +77,7 @@ fn robot_gvins_and_vins_track_the_truth_deterministically() {
     // without the camera is the INS alone: vision must hold the drift below it. (The issue asks for
     // 0.5 % of the distance; not reached: on long constant-speed straights monocular VIO has little to
     // observe the along-track velocity with, see the closing notes.)
+    gnss_dropout_is_corrected_in_the_history(&dir);
     run(&dir, "vins", "vins");
     let m = ate(&dir, "vins");
     let init_t = 1000.0 + s["init_time_s"].as_f64().unwrap();
@@ -85,4 +104,26 @@ fn robot_gvins_and_vins_track_the_truth_deterministically() {
         ins.ate_m
     );
     assert!(m.ate_m < 0.75 * ins.ate_m, "vins ATE {} m is not below the INS alone ({} m)", m.ate_m, ins.ate_m);
+}
+
+/// A 20 s dropout (`gnss.outages`) of the same bag: the live output drifts through it as VIO; the
+/// history, optimized at the end with the fixes after it, takes the drift out.
+fn gnss_dropout_is_corrected_in_the_history(dir: &Path) {
+    let mut cfg = icgvins::config::Config::load(&dir.join("config.yaml")).unwrap();
+    cfg.gnss.outages = vec![[20.0, 40.0]];
+    std::fs::write(dir.join("dropout.yaml"), cfg.to_yaml("").unwrap()).unwrap();
+    let o = Command::new(bin())
+        .args(["run", "--mode", "gvins", "--config"])
+        .arg(dir.join("dropout.yaml"))
+        .arg("--bag")
+        .arg(dir.join("sequence.bag"))
+        .arg("--out")
+        .arg(dir.join("dropout"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let span = Some((20.0, 40.0));
+    let (live, kept) = (ate_unaligned(dir, "dropout", "trajectory.tum", span), ate_unaligned(dir, "dropout", "history.tum", span));
+    println!("robot 60 s gvins, GNSS off 20-40 s: error in the dropout live {live:.4} m, history.tum {kept:.4} m");
+    assert!(kept <= 0.5 * live, "history.tum error in the dropout {kept} m is not below half the live {live} m");
 }

@@ -20,6 +20,8 @@ pub struct GnssGateOptions {
     pub chi2: f64,
     /// Fixes after this time (s, sensor clock) are not used (IC-GVINS `gnssoutagetime`).
     pub use_until_s: Option<f64>,
+    /// Spans (s from the first IMU sample) whose fixes are not used (`gnss.outages`: a test switch).
+    pub outages: Vec<(f64, f64)>,
 }
 
 pub struct GnssGate {
@@ -27,11 +29,25 @@ pub struct GnssGate {
     last_fix_t: Option<f64>,
     /// The last fix that agreed with the INS prediction.
     last_consistent_fix_t: Option<f64>,
+    /// The first IMU sample's time: the outages' zero.
+    origin_t: Option<f64>,
 }
 
 impl GnssGate {
     pub fn new(opts: GnssGateOptions) -> Self {
-        Self { opts, last_fix_t: None, last_consistent_fix_t: None }
+        Self { opts, last_fix_t: None, last_consistent_fix_t: None, origin_t: None }
+    }
+
+    /// The first IMU sample's time (the first call counts).
+    pub fn set_origin(&mut self, t: f64) {
+        self.origin_t.get_or_insert(t);
+    }
+
+    /// Whether `t` falls in a configured outage (before the first IMU sample nothing is known: the
+    /// replay holds fixes until the IMU reaches them, so this does not happen there).
+    fn in_outage(&self, t: f64) -> bool {
+        let Some(o) = self.origin_t else { return false };
+        self.opts.outages.iter().any(|&(a, b)| (a..=b).contains(&(t - o)))
     }
 
     /// vins mode: no fix after `t` (s).
@@ -70,7 +86,7 @@ impl GnssGate {
                 return false;
             }
         }
-        if self.opts.use_until_s.map(|u| f.t > u).unwrap_or(false) {
+        if self.opts.use_until_s.map(|u| f.t > u).unwrap_or(false) || self.in_outage(f.t) {
             return false;
         }
         self.last_fix_t = Some(f.t);
@@ -113,7 +129,14 @@ mod tests {
     use crate::geometry::Vec3;
 
     fn gate() -> GnssGate {
-        GnssGate::new(GnssGateOptions { max_std_m: 20.0, jump_m: 10.0, jump_window_s: 5.0, chi2: 7.815, use_until_s: None })
+        GnssGate::new(GnssGateOptions {
+            max_std_m: 20.0,
+            jump_m: 10.0,
+            jump_window_s: 5.0,
+            chi2: 7.815,
+            use_until_s: None,
+            outages: vec![(2.0, 2.4)],
+        })
     }
 
     fn fix(t: f64, std: f64) -> GeodeticFix {
@@ -139,8 +162,13 @@ mod tests {
         ] {
             assert_eq!(a.count(k), 1, "{k:?}");
         }
-        g.use_until(2.5);
-        assert!(!g.admit(&fix(3.0, 0.02), Some(3.0), &mut a), "after the use span: not used, not counted");
+        g.set_origin(0.5);
+        // The outage is 2.0-2.4 s after the first IMU sample: 2.5-2.9 s on the clock.
+        assert!(g.admit(&fix(2.2, 0.02), Some(2.2), &mut a), "before the outage");
+        assert!(!g.admit(&fix(2.7, 0.02), Some(2.7), &mut a), "inside the outage: not used, not counted");
+        assert!(g.admit(&fix(3.0, 0.02), Some(3.0), &mut a), "after the outage");
+        g.use_until(3.2);
+        assert!(!g.admit(&fix(3.3, 0.02), Some(3.3), &mut a), "after the use span: not used, not counted");
         assert_eq!(a.total(), 5);
     }
 

@@ -3,6 +3,7 @@
 pub mod factors;
 pub mod gnss_gate;
 pub mod gnss_outliers;
+pub mod history;
 pub mod init_batch;
 pub mod initialization;
 pub mod joining;

@@ -333,7 +333,8 @@ impl Navigator {
     }
 
     fn feed(&mut self, s: &ImuSample, output: bool) {
-        self.stats.first_imu_t.get_or_insert(s.t - s.dt);
+        let first = *self.stats.first_imu_t.get_or_insert(s.t - s.dt);
+        self.gate.set_origin(first);
         self.poll();
         let mut rest = *s;
         while let Some(fix) = self.pending.front().copied() {
@@ -649,6 +650,26 @@ impl Navigator {
         if let Ok(Some(o)) = opt.finish() {
             self.events.extend(o.finished.into_iter().map(NavEvent::Final));
             self.events.extend(o.map_points.into_iter().map(|(id, p_w)| NavEvent::MapPoint { id, p_w }));
+            if let Some(h) = o.history {
+                let r = &h.report;
+                log::info!(
+                    "history: {} nodes ({:.1} MB) optimized in {} iterations, {:.2} s{}",
+                    r.nodes,
+                    h.heap_bytes as f64 / 1e6,
+                    r.iterations,
+                    r.solver_s,
+                    if r.usable { "" } else { ", unusable: history.tum keeps the live estimates" }
+                );
+                self.stats.history = Some(super::output::HistoryStats {
+                    nodes: r.nodes,
+                    iterations: r.iterations,
+                    solve_s: r.solver_s,
+                    usable: r.usable,
+                    reweighted_fixes: r.reweighted,
+                    heap_mb: h.heap_bytes as f64 / 1e6,
+                });
+                self.events.push_back(NavEvent::History(h.states));
+            }
         }
         if let Err(e) = opt.join() {
             self.anomalies.record(AnomalyKind::OptimizerStopped, || e.to_string());

@@ -7,6 +7,7 @@
 //! every node enters the window after its predecessor was optimized. A deterministic replay waits
 //! for each outcome (see `Navigator`).
 
+use super::history::HistoryReport;
 use super::state::{GnssFix, Node, VisualFrame};
 use super::window::SlidingWindow;
 use crate::geometry::Extrinsic;
@@ -75,7 +76,22 @@ pub struct Outcome {
     pub map_points: Vec<(u64, Vec3)>,
     /// Node pairs whose IMU factor was left out (each the first time).
     pub imu_factors_left_out: Vec<(u64, u64)>,
+    /// At the end: the whole history optimized once more (its states, oldest first), what the
+    /// solve did and the bytes the history held.
+    pub history: Option<FinalHistory>,
 }
+
+/// The final full-graph solve over the kept history (seed 002's final trajectory estimates).
+#[derive(Clone, Debug)]
+pub struct FinalHistory {
+    pub states: Vec<NavState>,
+    pub report: HistoryReport,
+    pub heap_bytes: usize,
+}
+
+/// Solver iterations of the final full-graph solve (over both of its steps): it starts from the
+/// live estimates, which are close, but a dropout's drift is a long way down a flat valley.
+const HISTORY_ITERATIONS: usize = 40;
 
 pub struct Optimizer {
     window: SlidingWindow,
@@ -157,6 +173,7 @@ impl Optimizer {
                     out.map_points = v.points(self.window.nodes_deque());
                 }
                 out.finished = self.window.nodes().cloned().collect();
+                out.history = self.final_history();
                 self.window = SlidingWindow::new(self.window.cfg.clone());
                 return out;
             }
@@ -170,6 +187,17 @@ impl Optimizer {
         out.map_points.append(&mut self.window.retired_points);
         out.imu_factors_left_out.append(&mut self.window.new_bad_imu);
         out
+    }
+
+    /// Every node still in the window joins the history (marginalized in turn, so that each leaves
+    /// its constraints), and the whole history is optimized.
+    fn final_history(&mut self) -> Option<FinalHistory> {
+        self.window.history.as_ref()?;
+        while self.window.marginalize_oldest().is_some() {}
+        let (lever, test) = (self.window.cfg.lever_arm, self.window.cfg.gnss_test);
+        let h = self.window.history.as_mut()?;
+        let report = h.optimize(lever, &test, HISTORY_ITERATIONS);
+        Some(FinalHistory { states: h.states(), report, heap_bytes: h.heap_bytes() })
     }
 
     fn add_landmarks(&mut self, landmarks: &[NewLandmark]) {

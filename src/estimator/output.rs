@@ -15,6 +15,8 @@ pub enum NavEvent {
     Calibration { t: f64, extrinsic: Extrinsic, td: f64 },
     /// A landmark that left the window, at its final position in the world frame.
     MapPoint { id: u64, p_w: Vec3 },
+    /// At the end: every node of the run after the final full-graph solve, oldest first.
+    History(Vec<NavState>),
 }
 
 /// The run's figures (summary.json).
@@ -32,4 +34,16 @@ pub struct NavStats {
     pub init_heading_std: Option<f64>,
     /// Landmarks with an observation in each keyframe, after its optimization.
     pub landmarks_per_keyframe: Vec<usize>,
+    /// The final full-graph solve: nodes, solver seconds, whether usable, bytes the history held.
+    pub history: Option<HistoryStats>,
+}
+
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct HistoryStats {
+    pub nodes: usize,
+    pub iterations: usize,
+    pub solve_s: f64,
+    pub usable: bool,
+    pub reweighted_fixes: usize,
+    pub heap_mb: f64,
 }

@@ -3,6 +3,7 @@
 //! optimization with the chi-square reweighting of GNSS outliers between the steps (III.D.5).
 use super::factors::{GnssFactor, ImuFactor, LinearPrior};
 use super::gnss_outliers::{inflation_for, GnssTest};
+use super::history::{relative_constraint, Departed, History};
 use super::marginalization::{marginalize, LinearizedFactor};
 use super::state::{GnssFix, GnssObservation, Key, Node, NodeId, VisualFrame};
 use super::visual_map::VisualMap;
@@ -21,6 +22,8 @@ pub struct WindowConfig {
     /// Solver iterations over both steps (IC-GVINS `optimize_num_iterations`).
     pub iterations: usize,
     pub gnss_test: GnssTest,
+    /// Keep every node that leaves the window (`history`), for the full-graph solves.
+    pub keep_history: bool,
 }
 
 #[derive(Clone, Debug, Default)]
@@ -57,6 +60,8 @@ pub struct SlidingWindow {
     /// the caller takes the new ones and counts them.
     bad_imu: BTreeSet<(NodeId, NodeId)>,
     pub new_bad_imu: Vec<(NodeId, NodeId)>,
+    /// The nodes that left, with their constraints (when `keep_history`).
+    pub history: Option<History>,
 }
 
 struct Built {
@@ -71,6 +76,7 @@ struct Built {
 
 impl SlidingWindow {
     pub fn new(cfg: WindowConfig) -> Self {
+        let cfg_keep = cfg.keep_history;
         Self {
             cfg,
             nodes: VecDeque::new(),
@@ -83,6 +89,7 @@ impl SlidingWindow {
             retired_points: Vec::new(),
             bad_imu: BTreeSet::new(),
             new_bad_imu: Vec::new(),
+            history: cfg_keep.then(History::default),
         }
     }
 
@@ -193,6 +200,9 @@ impl SlidingWindow {
 
     /// A prior on blocks of the window (the initialization's first-state prior).
     pub fn add_prior(&mut self, prior: LinearPrior, keys: Vec<Key>) {
+        if let Some(h) = self.history.as_mut() {
+            h.set_prior(prior.clone(), keys.clone());
+        }
         self.prior = Some((prior, keys));
     }
 
@@ -397,7 +407,7 @@ impl SlidingWindow {
         let marg = [Key::Pose(oldest.id), Key::SpeedBias(oldest.id)];
         let mut factors = Vec::new();
         let vals = |w: &Self, keys: &[Key]| -> Vec<Vec<f64>> { keys.iter().map(|k| w.value(*k)).collect() };
-        let mut push = |f: &dyn Factor, keys: Vec<Key>, loss: Loss, w: &Self| {
+        let push = |f: &dyn Factor, keys: Vec<Key>, loss: Loss, w: &Self, out: &mut Vec<LinearizedFactor>| {
             let v = vals(w, &keys);
             let refs: Vec<&[f64]> = v.iter().map(|x| x.as_slice()).collect();
             if let Some(mut lin) = linearize(f, &refs) {
@@ -410,24 +420,25 @@ impl SlidingWindow {
                         lin.jacobians.iter_mut().for_each(|j| *j *= w);
                     }
                 }
-                factors.push(LinearizedFactor { keys, lin });
+                out.push(LinearizedFactor { keys, lin });
             }
         };
         if let Some((prior, keys)) = &self.prior {
             if keys.iter().any(|k| marg.contains(k)) {
-                push(prior, keys.clone(), Loss::None, self);
+                push(prior, keys.clone(), Loss::None, self, &mut factors);
             }
         }
         if let (Some(pre), true) = (self.preints.front(), self.nodes.len() > 1) {
             if let Some(f) = ImuFactor::new(pre.clone()) {
                 let b = self.nodes[1].id;
-                push(&f, vec![marg[0], marg[1], Key::Pose(b), Key::SpeedBias(b)], Loss::None, self);
+                push(&f, vec![marg[0], marg[1], Key::Pose(b), Key::SpeedBias(b)], Loss::None, self, &mut factors);
             }
         }
         if let Some(obs) = &oldest.gnss {
-            push(&self.gnss_factor(obs), vec![marg[0]], Loss::None, self);
+            push(&self.gnss_factor(obs), vec![marg[0]], Loss::None, self, &mut factors);
         }
         // The landmarks anchored here go with it, with all their reprojection factors.
+        let mut visual_factors = Vec::new();
         let mut marg: Vec<Key> = marg.to_vec();
         if let Some(v) = &self.visual {
             let anchored: BTreeSet<u64> = v.anchored_at(oldest.id).into_iter().collect();
@@ -436,14 +447,23 @@ impl SlidingWindow {
                 self.nodes.iter().filter(|n| n.visual.as_ref().map(|v| !v.keyframe).unwrap_or(false)).map(|n| n.id).collect();
             for f in v.factors(&self.nodes).into_iter().filter(|f| anchored.contains(&f.id) && !once.contains(&f.node)) {
                 let keys = vec![Key::Pose(f.anchor), Key::Pose(f.node), Key::Extrinsic, Key::Landmark(f.id), Key::TimeOffset];
-                push(&f.factor, keys, Loss::Huber(v.cfg.huber), self);
+                push(&f.factor, keys, Loss::Huber(v.cfg.huber), self, &mut visual_factors);
             }
             marg.extend(anchored.iter().map(|&id| Key::Landmark(id)));
             self.retired_points.extend(anchored.iter().filter_map(|&id| v.point_w(id, &self.nodes).map(|p| (id, p))));
             self.retired.extend(anchored);
         }
         let prior_touches_marg = self.prior.as_ref().map(|(_, k)| k.iter().any(|k| marg.contains(k))).unwrap_or(false);
+        let visual_history = self.history.as_ref().and_then(|_| relative_constraint(&visual_factors, oldest.id, |k| self.value(k)));
+        factors.append(&mut visual_factors);
         let marginal = marginalize(&factors, &marg, |k| self.value(k));
+        if self.history.is_some() {
+            let visual = visual_history;
+            let imu_to_next = self.preints.front().filter(|_| self.nodes.len() > 1).map(|p| (self.nodes[1].id, p.clone()));
+            if let Some(h) = self.history.as_mut() {
+                h.add(Departed { node: oldest.clone(), imu_to_next, visual });
+            }
+        }
         if let Some(v) = self.visual.as_mut() {
             for k in &marg {
                 if let Key::Landmark(id) = k {
@@ -479,6 +499,7 @@ impl SlidingWindow {
     /// constrains has no std) or the information is singular.
     pub fn newest_yaw_std(&self) -> Option<f64> {
         let mut w = self.clone();
+        w.history = None;
         while w.nodes.len() > 1 {
             w.marginalize_oldest()?;
         }
@@ -514,7 +535,7 @@ mod tests {
 
     #[test]
     fn an_imu_factor_without_a_usable_covariance_is_reported_once() {
-        let cfg = WindowConfig { size: 10, lever_arm: Vec3::zeros(), iterations: 5, gnss_test: GnssTest::default() };
+        let cfg = WindowConfig { size: 10, lever_arm: Vec3::zeros(), iterations: 5, gnss_test: GnssTest::default(), keep_history: false };
         let mut w = SlidingWindow::new(cfg);
         let noise = ImuErrorModel { arw: 1e-4, vrw: 1e-3, gb_rw: 1e-5, ab_rw: 1e-4, gb_std: 1e-3, ab_std: 0.01 };
         let state = |t: f64| NavState {
@@ -541,7 +562,7 @@ mod tests {
     /// an unobservable yaw's std by more than the preintegration's gyro noise.
     #[test]
     fn newest_yaw_std_is_the_world_yaw_of_the_information() {
-        let cfg = WindowConfig { size: 10, lever_arm: Vec3::zeros(), iterations: 5, gnss_test: GnssTest::default() };
+        let cfg = WindowConfig { size: 10, lever_arm: Vec3::zeros(), iterations: 5, gnss_test: GnssTest::default(), keep_history: false };
         let std = [1.0, 1.0, 1.0, 0.01, 0.02, 0.1];
         for (q, expect) in [
             (crate::geometry::Quat::identity(), 0.1),

@@ -161,6 +161,11 @@ impl Preintegration {
     }
 
     /// Re-integrates when the bias estimate moved past the first-order correction's range.
+    /// The IMU samples it spans (kept for re-integration).
+    pub fn samples_len(&self) -> usize {
+        self.samples.len()
+    }
+
     pub fn maybe_reintegrate(&mut self, bg: &Vec3, ba: &Vec3) -> bool {
         let far = (bg - self.bg_lin).amax() > REINTEGRATE_GYRO || (ba - self.ba_lin).amax() > REINTEGRATE_ACCEL;
         if far {

@@ -1,6 +1,7 @@
 //! The run's output files in `--out DIR`: `trajectory.tum` (real-time INS at IMU rate),
 //! `keyframes.tum` (each window node's final estimate), `gvins.nav` (IC-GVINS nav format),
-//! `imu_err.txt` (each node's final IMU biases, IC-GVINS's IMU_ERR in text).
+//! `imu_err.txt` (each node's final IMU biases, IC-GVINS's IMU_ERR in text), `history.tum` (every
+//! node after the final full-graph solve).
 use crate::estimator::state::Node;
 use crate::geo::LocalFrame;
 use crate::imu::NavState;
@@ -65,6 +66,19 @@ impl Outputs {
         self.imu_err.put(|w| crate::io::imu_err::write(w, s.t, &s.bg, &s.ba))?;
         self.keyframe_count += 1;
         Ok(())
+    }
+
+    /// `history.tum`: every node of the run after the final full-graph solve (seed 002's final
+    /// trajectory estimates), beside the live `trajectory.tum` and `keyframes.tum`.
+    pub fn history(dir: &Path, states: &[NavState]) -> Result<(), IoError> {
+        let mut h = OutFile::create(dir, "history.tum")?;
+        h.put(|w| {
+            writeln!(w, "# t x y z qx qy qz qw: IMU pose in the world frame after the final full-graph solve")?;
+            for s in states {
+                tum::write_pose(w, s.t, &s.p_wb, &s.q_wb)?;
+            }
+            w.flush()
+        })
     }
 
     /// `extrinsic.txt` as IC-GVINS writes it (`t tx ty tz roll pitch yaw[deg] td`) and

@@ -183,6 +183,7 @@ impl Session {
                 }
                 NavEvent::Calibration { t, extrinsic, td } => self.calibration.push((t, extrinsic, td)),
                 NavEvent::MapPoint { id, p_w } => self.map_points.push((id, p_w)),
+                NavEvent::History(states) => Outputs::history(&self.opts.out, &states)?,
             }
         }
         Ok(d)
@@ -253,6 +254,7 @@ impl Session {
             dropped_frames: dropped + self.dropped_outside,
             anomalies: self.nav.anomalies().by_name(),
             origin: self.nav.frame().map(|f| [f.origin.lat.to_degrees(), f.origin.lon.to_degrees(), f.origin.h]),
+            history: stats.history.clone(),
             interrupted: false,
             frontend_panicked,
         };

@@ -59,6 +59,9 @@ pub struct Summary {
     pub dropped_frames: usize,
     pub anomalies: BTreeMap<String, u64>,
     pub origin: Option<[f64; 3]>,
+    /// The final full-graph solve over the kept history (`history.tum`), when kept.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub history: Option<crate::estimator::output::HistoryStats>,
     /// Stopped by Ctrl-C before the end of the data (written only then).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub interrupted: bool,

@@ -1,14 +1,16 @@
 //! The factors of the sliding window (eq. 3): IMU preintegration (eq. 4), visual reprojection (eq. 5),
-//! GNSS-RTK (eq. 6) and the linear prior left by marginalization. Each is tested against central differences through the
+//! GNSS-RTK (eq. 6), the linear prior left by marginalization and the history's relative poses. Each is tested against central differences through the
 //! manifold plus (`solver::factor::max_relative_jacobian_error`).
 pub mod gnss;
 pub mod imu;
 pub mod prior;
+pub mod relative_poses;
 pub mod reprojection;
 
 pub use gnss::GnssFactor;
 pub use imu::ImuFactor;
 pub use prior::LinearPrior;
+pub use relative_poses::RelativePosesFactor;
 pub use reprojection::{FeatureObs, ReprojectionFactor};
 
 #[cfg(test)]
