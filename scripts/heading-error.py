@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Heading (yaw about the world's vertical) error of an estimate against the truth, both in the same
 world frame (no alignment): at the first pose, the largest, the RMS over the run, and the share of
-the run above a bound.   scripts/heading-error.py GT.tum EST.tum [--bound-deg 2]"""
+the run above a bound; `--after T` takes the poses from time T on (a start without GNSS: from the
+frame transform's fix).   scripts/heading-error.py GT.tum EST.tum [--bound-deg 2] [--after T]"""
 import bisect
 import math
 import sys
@@ -41,7 +42,12 @@ def main():
         i = args.index("--bound-deg")
         bound = float(args[i + 1])
         del args[i : i + 2]
-    gt, est = read(args[0]), read(args[1])
+    after = float("-inf")
+    if "--after" in args:
+        i = args.index("--after")
+        after = float(args[i + 1])
+        del args[i : i + 2]
+    gt, est = read(args[0]), [r for r in read(args[1]) if r[0] >= after]
     ts = [r[0] for r in gt]
     errs = []
     for r in est:

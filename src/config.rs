@@ -511,6 +511,9 @@ impl Config {
     /// Everything the estimator needs for a run in `mode`; `live` for input at the data's pace.
     pub fn estimator_options(&self, mode: Mode, live: bool) -> Result<EstimatorOptions, ConfigError> {
         let lever_b = Vec3::from(self.antlever);
+        if mode == Mode::Gins && self.init.heading == HeadingSource::Vio {
+            return Err(field("init.heading", "is vio: a start without GNSS needs the camera (mode gvins or vins)"));
+        }
         let visual = match mode {
             Mode::Gins => None,
             Mode::Gvins | Mode::Vins => {

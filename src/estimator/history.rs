@@ -39,6 +39,8 @@ struct HistoryNode {
     pose: [f64; 7],
     sb: [f64; 9],
     gnss: Option<GnssFix>,
+    /// The fix waits for the frame transform (a start without GNSS; `move_world` wakes it).
+    dormant: bool,
 }
 
 /// What a full-graph solve did.
@@ -78,7 +80,8 @@ impl History {
     pub fn add(&mut self, d: Departed) {
         let id = d.node.id;
         self.heap += std::mem::size_of::<HistoryNode>() + 32;
-        self.nodes.insert(id, HistoryNode { t: d.node.t, pose: d.node.pose, sb: d.node.sb, gnss: d.node.gnss.map(|g| g.fix) });
+        let dormant = d.node.gnss.map(|g| g.inflation.is_infinite()).unwrap_or(false);
+        self.nodes.insert(id, HistoryNode { t: d.node.t, pose: d.node.pose, sb: d.node.sb, gnss: d.node.gnss.map(|g| g.fix), dormant });
         if let Some((next, pre)) = d.imu_to_next {
             self.heap += std::mem::size_of::<Preintegration>() + pre.samples_len() * std::mem::size_of::<crate::imu::ImuSample>();
             self.imu.push((id, next, pre));
@@ -95,6 +98,25 @@ impl History {
         self.prior = Some((prior, keys));
     }
 
+    /// Moves the history into another world frame, as `SlidingWindow::move_world` does the window.
+    pub fn move_world(&mut self, r: &crate::geometry::Quat, t: &Vec3, w_ie: &Vec3) {
+        let mut shift = BTreeMap::new();
+        for (&id, n) in self.nodes.iter_mut() {
+            let old = Node { id, t: n.t, pose: n.pose, sb: n.sb, gnss: None, visual: None };
+            let moved = Node::from_nav(id, &super::window::move_nav(&old.nav(), r, t, w_ie));
+            shift.insert(id, old.bg() - moved.bg());
+            (n.pose, n.sb) = (moved.pose, moved.sb);
+            n.dormant = false;
+        }
+        for (_, _, pre) in self.imu.iter_mut() {
+            Arc::make_mut(pre).w_ie = *w_ie;
+        }
+        if let Some((prior, keys)) = self.prior.as_mut() {
+            let blocks: Vec<_> = keys.iter().map(|k| super::window::world_block(k, &shift)).collect();
+            prior.move_world(&blocks, r, t);
+        }
+    }
+
     /// The nodes' states, oldest first.
     pub fn states(&self) -> Vec<NavState> {
         self.nodes.iter().map(|(&id, n)| Node { id, t: n.t, pose: n.pose, sb: n.sb, gnss: None, visual: None }.nav()).collect()
@@ -108,7 +130,8 @@ impl History {
         if self.nodes.len() < 2 {
             return report;
         }
-        let mut inflation: BTreeMap<NodeId, f64> = self.nodes.iter().filter(|(_, n)| n.gnss.is_some()).map(|(&id, _)| (id, 1.0)).collect();
+        let mut inflation: BTreeMap<NodeId, f64> =
+            self.nodes.iter().filter(|(_, n)| n.gnss.is_some() && !n.dormant).map(|(&id, _)| (id, 1.0)).collect();
         let half = (iterations / 2).max(1);
         for step in 0..2 {
             let (mut problem, blocks, gnss) = self.build(lever_b, &inflation);
@@ -181,7 +204,7 @@ impl History {
         }
         let mut gnss = Vec::new();
         for (&id, n) in &self.nodes {
-            if let Some(fix) = &n.gnss {
+            if let Some(fix) = n.gnss.as_ref().filter(|_| !n.dormant) {
                 let k = inflation.get(&id).copied().unwrap_or(1.0);
                 let f = GnssFactor { p_w: fix.p_w, std: fix.std * k, lever_b };
                 gnss.push((id, problem.add_residual(Box::new(f), &[blocks[&id].0], Loss::None)));

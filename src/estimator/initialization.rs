@@ -45,6 +45,12 @@ const ALIGNED_YAW_PRIOR: f64 = 1.0;
 /// The position std (m) of the first node's prior after an alignment.
 const ALIGNED_POSITION_PRIOR: f64 = 10.0;
 
+/// The start without GNSS: the first node's yaw and position priors define the gauge of the frame W
+/// the camera and IMU navigate in (yaw zero and the origin at the end of the rest). The yaw's is the
+/// frame criterion: the 4-DoF transform into the world, fixed at that std, absorbs it.
+const VIO_YAW_PRIOR: f64 = 1.0f64 * std::f64::consts::PI / 180.0;
+const VIO_POSITION_PRIOR: f64 = 1.0;
+
 /// Stationary samples kept to be taken back (s).
 const STILL_KEPT_S: f64 = 30.0;
 /// A fix this far (m, and 6 of its std) from the first one taken at rest shows motion the IMU did not
@@ -102,6 +108,8 @@ pub struct Initializer {
     first_rejected: Option<f64>,
     /// The newest node of the last batch judged: its time, attitude and yaw std (rad).
     last_batch: Option<(f64, Quat, f64)>,
+    /// `heading: vio`: the start, once the rest has ended (taken by the navigator).
+    vio_start: Option<InitResult>,
 }
 
 impl Initializer {
@@ -122,6 +130,7 @@ impl Initializer {
             retry_after: f64::NEG_INFINITY,
             first_rejected: None,
             last_batch: None,
+            vio_start: None,
         }
     }
 
@@ -169,6 +178,9 @@ impl Initializer {
                 let mut replay = self.rewind_still(t_still);
                 replay.extend(self.detector.samples.iter().filter(|p| p.t > t_end).copied());
                 self.start_aligning(e, true, replay, &[]);
+                if self.cfg.heading == HeadingSource::Vio {
+                    self.vio_start = self.vio_result(e);
+                }
             } else {
                 self.last_status = "moving, but no GNSS fix yet to place the world origin".into();
             }
@@ -188,6 +200,45 @@ impl Initializer {
                 self.start_aligning(e, false, replay, &[]);
             }
         }
+    }
+
+    /// `heading: vio`: the start in the gravity-aligned frame W once the rest has ended.
+    pub fn take_vio_start(&mut self) -> Option<InitResult> {
+        self.vio_start.take()
+    }
+
+    /// The levelled, yaw-zero state at the end of the rest and the INS run since, as a batch: no
+    /// fix, the gauge held by the first node's prior. The whole Earth rate stays in the gyro bias
+    /// (the stationary gyro mean): its horizontal part points north, which W does not know yet. That
+    /// is exact while the body keeps its attitude and off by at most 2 w_ie cos(lat) sin(turn / 2)
+    /// (under 30 deg/h) after a turn, until the frame transform is known and it comes off.
+    fn vio_result(&mut self, earth: &EarthModel) -> Option<InitResult> {
+        let a = self.aligning.take()?;
+        let s = a.ins.state;
+        let bg = a.gyro_mean.unwrap_or(s.bg);
+        let with_bias = |n: &NavState| NavState { bg, ..*n };
+        let mut nodes: Vec<(NavState, Option<GnssFix>)> = a.nodes.iter().map(|(n, _)| (with_bias(n), None)).collect();
+        if nodes.last().map(|(n, _)| s.t - n.t > SAME_TIME_S).unwrap_or(false) {
+            nodes.push((with_bias(&s), None));
+        }
+        let g = normal_gravity(earth.frame.origin.lat, earth.frame.origin.h);
+        let std_ba = self.noise.ab_std.max(self.cfg.accel_bias_prior);
+        let tilt = (std_ba / g).max(1e-4);
+        let std_bg = (self.noise.arw / a.static_time.max(1e-3).sqrt()).max(crate::geo::wgs84::OMEGA_E * 0.1);
+        self.last_status = "started without GNSS (camera and IMU, yaw free)".into();
+        Some(InitResult {
+            state: with_bias(&s),
+            nodes,
+            samples: a.samples,
+            std_p: Vec3::repeat(VIO_POSITION_PRIOR),
+            std_att_w: Vec3::new(tilt, tilt, VIO_YAW_PRIOR),
+            std_v: a.std_v0,
+            std_bg,
+            std_ba,
+            method: "zero-velocity levelling, no GNSS (VIO)",
+            heading_std: f64::INFINITY,
+            batch_yaw_criterion: None,
+        })
     }
 
     /// Takes the stationary samples after `t` back out of the sums; returns them in time order.
@@ -283,6 +334,10 @@ impl Initializer {
     /// Feeds a fix taken at the time of the last IMU sample. Returns the result once the heading is known.
     pub fn feed_gnss(&mut self, fix: &GnssFix, earth: &EarthModel) -> Option<InitResult> {
         self.first_fix_t.get_or_insert(fix.t);
+        if self.cfg.heading == HeadingSource::Vio {
+            // The fix placed the origin (when none is configured); the heading waits for the camera.
+            return None;
+        }
         if self.aligning.is_none() {
             if !(self.sums.time > 0.0 && self.detector.full()) {
                 return None;
@@ -303,6 +358,7 @@ impl Initializer {
                 let (yaw, std_yaw) = velocity_heading(&a.pairs, self.cfg.min_speed, &mut self.last_status)?;
                 (yaw, std_yaw, Vec3::repeat(fix.std.amax()), "GNSS velocity heading", std_yaw)
             }
+            HeadingSource::Vio => return None,
             HeadingSource::Alignment => {
                 let al = align_4dof(&a.pairs, &self.noise)?;
                 let dist = a.pairs.iter().map(|p| (p.2 - a.pairs[0].2).xy().norm()).fold(0.0, f64::max);

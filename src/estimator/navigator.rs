@@ -30,6 +30,10 @@ use crate::measurements::{FrameFeedback, FrameKind, GeodeticFix, Observation};
 use crate::time::SAME_TIME_S;
 use std::collections::{BTreeSet, VecDeque};
 
+/// The std inflation of a fix that waits for the frame transform (a start without GNSS): no factor
+/// until the window moves into the fix's frame (`SlidingWindow::move_world`).
+pub const DORMANT: f64 = f64::INFINITY;
+
 /// Solver iterations for the initialization's batch (it starts further from the optimum).
 const BATCH_ITERATIONS: usize = 30;
 
@@ -49,6 +53,15 @@ struct Running {
     last_node_t: f64,
     /// The camera extrinsic and time offset as last estimated (None while vision waits).
     camera: Option<(Extrinsic, f64)>,
+    /// Started without GNSS: the fixes paired with the INS until the frame transform is known.
+    frame_fit: Option<FrameFit>,
+}
+
+/// The start without GNSS (seed 002 IV.C): INS antenna positions in W paired with fixes in the world
+/// frame G, until the 4-DoF transform's yaw std is below the criterion.
+#[derive(Default)]
+struct FrameFit {
+    pairs: Vec<(f64, Vec3, Vec3, f64)>,
 }
 
 enum Phase {
@@ -84,11 +97,15 @@ pub struct Navigator {
     /// The time offset the last frame's observations were taken with, when it entered the window as
     /// a keyframe: its late-detected features join it with the same.
     last_keyframe_td: Option<f64>,
+    /// `init.heading: vio`: start without GNSS; the frame transform's yaw std criterion (rad) and
+    /// its minimum track (m).
+    vio: Option<(f64, f64)>,
 }
 
 impl Navigator {
     pub fn new(opts: EstimatorOptions, anomalies: Anomalies) -> Self {
         let earth = opts.origin.map(|o| EarthModel { frame: LocalFrame::new(o), with_earth_rate: opts.with_earth_rate });
+        let vio = (opts.init.heading == super::options::HeadingSource::Vio).then_some((opts.init.yaw_std_rad, opts.init.min_distance_m));
         Self {
             noise: opts.noise,
             with_earth_rate: opts.with_earth_rate,
@@ -110,6 +127,7 @@ impl Navigator {
             frames_since_take: 0,
             live: opts.live,
             last_keyframe_td: None,
+            vio,
         }
     }
 
@@ -372,7 +390,14 @@ impl Navigator {
     fn step_imu(&mut self, s: &ImuSample) {
         let earth = self.earth.as_ref();
         match &mut self.phase {
-            Phase::Initializing(init) => init.feed_imu(s, earth),
+            Phase::Initializing(init) => {
+                init.feed_imu(s, earth);
+                if let (Some(res), Some(e)) = (init.take_vio_start(), self.earth.clone()) {
+                    // Until the frame is known the Earth rate stays in the gyro bias (see
+                    // `Initializer::vio_result`).
+                    self.start(res, EarthModel { with_earth_rate: false, ..e });
+                }
+            }
             Phase::Running(r) => {
                 r.ins.propagate(s);
                 r.pre.add(s);
@@ -398,6 +423,12 @@ impl Navigator {
             Some(Some(res)) => return self.start(res, earth),
             Some(None) => return,
             None => {}
+        }
+        if self.run().map(|r| r.frame_fit.is_some()).unwrap_or(false) && !self.fit_frame(fix, &earth) {
+            // Not in the frame the window navigates in yet: the fix waits at its node, dormant,
+            // and enters when the estimate moves into its frame.
+            self.add_node_with(Some((*fix, DORMANT)), None);
+            return;
         }
         let Some(s) = self.ins_state() else { return };
         let predicted = s.p_wb + s.q_wb * self.lever_b;
@@ -484,10 +515,12 @@ impl Navigator {
             prev_at_node: self.last_imu,
             last_node_t: newest.t,
             camera,
+            frame_fit: self.vio.map(|_| FrameFit::default()),
         }));
         self.stats.init_done_t = Some(res.state.t);
         self.stats.init_method = Some(res.method);
-        self.stats.init_heading_std = Some(heading_std);
+        // Started without GNSS: the heading's std is the frame transform's, once it is fixed.
+        self.stats.init_heading_std = heading_std.is_finite().then_some(heading_std);
         log::info!(
             "initialized at t={:.3} by {}, yaw std {:.2} deg, over {} nodes",
             res.state.t,
@@ -495,6 +528,50 @@ impl Navigator {
             heading_std.to_degrees(),
             res.nodes.len()
         );
+    }
+
+    /// Started without GNSS: pairs the fix with the INS antenna position in W and fits the 4-DoF
+    /// transform into the world (`align_4dof`, weighted by the fixes' std alone: the camera and IMU
+    /// track over the seconds of the fit drifts far less than the fixes' noise). Once its yaw std is
+    /// below the criterion over enough track, everything moves into the world frame and the Earth
+    /// rate comes off the gyro bias; true when the fix can then be used as any other.
+    fn fit_frame(&mut self, fix: &GnssFix, earth: &EarthModel) -> bool {
+        let Some((criterion, min_track)) = self.vio else { return true };
+        let lever_b = self.lever_b;
+        let noise = self.noise;
+        let Some(r) = self.run_mut() else { return false };
+        let s = r.ins.state;
+        let Some(fit) = r.frame_fit.as_mut() else { return true };
+        fit.pairs.push((0.0, s.p_wb + s.q_wb * lever_b, fix.p_w, fix.std.amax()));
+        let pairs = fit.pairs.clone();
+        let Some(al) = super::initialization::align_4dof(&pairs, &noise) else { return false };
+        let track = pairs.iter().map(|p| (p.2 - pairs[0].2).xy().norm()).fold(0.0, f64::max);
+        let rz = crate::geometry::rot_z(al.yaw);
+        let w: Vec<f64> = pairs.iter().map(|p| 1.0 / (p.3 * p.3)).collect();
+        let ws: f64 = w.iter().sum();
+        let t: Vec3 = pairs.iter().zip(&w).map(|(p, wi)| (p.2 - rz * p.1) * *wi).sum::<Vec3>() / ws;
+        let fixed = al.std_yaw <= criterion && track >= min_track;
+        self.events.push_back(NavEvent::FrameTransform { t: fix.t, yaw: al.yaw, t_gw: t, yaw_std: al.std_yaw, fixes: pairs.len(), fixed });
+        if !fixed {
+            return false;
+        }
+        log::info!(
+            "frame transform fixed at t={:.2}: yaw {:.2} deg (std {:.2} deg) over {} fixes and {track:.1} m; the estimate moves into the GNSS frame",
+            fix.t,
+            al.yaw.to_degrees(),
+            al.std_yaw.to_degrees(),
+            pairs.len()
+        );
+        let Some(r) = self.run_mut() else { return false };
+        let w_ie = earth.earth_rate();
+        r.frame_fit = None;
+        r.ins.earth = earth.clone();
+        r.pre.w_ie = w_ie;
+        // The anchor's move; the optimized node comes back with the outcome and the INS re-propagates.
+        r.anchor = super::window::move_nav(&r.anchor, &rz, &t, &w_ie);
+        r.ins.state = super::window::move_nav(&r.ins.state, &rz, &t, &w_ie);
+        self.stats.init_heading_std = Some(al.std_yaw);
+        self.submit(Job::MoveWorld { r: rz, t, w_ie })
     }
 
     /// A node now, with a fix (and the std inflation it enters with) and/or a keyframe, handed to the

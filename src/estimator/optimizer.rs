@@ -30,6 +30,9 @@ pub enum Job {
     Node { state: NavState, pre: Box<Preintegration>, gnss: Option<(GnssFix, f64)>, visual: Option<VisualInput> },
     /// A fix and/or a frame at the newest node's own epoch.
     Attach { gnss: Option<(GnssFix, f64)>, visual: Option<VisualInput> },
+    /// The world frame moves (`x' = R x + t`; the Earth rate `w_ie` in the new frame leaves the gyro
+    /// biases): the start without GNSS entering the GNSS frame. The outcome is the moved newest node.
+    MoveWorld { r: crate::geometry::Quat, t: Vec3, w_ie: Vec3 },
     /// The end of the data: every node still in the window is final.
     Finish,
     /// Features the front end found in the last keyframe after its result: they join its node. No
@@ -167,6 +170,12 @@ impl Optimizer {
             Job::LateObservations(obs) => {
                 self.window.add_late_observations(obs);
                 return out;
+            }
+            Job::MoveWorld { r, t, w_ie } => {
+                self.window.move_world(&r, &t, &w_ie);
+                out.state = self.window.newest().map(|n| n.nav());
+                // The front end's landmarks move too: it hears now, before its next frame's prior.
+                out.frame = true;
             }
             Job::Finish => {
                 if let Some(v) = self.window.visual.as_ref() {

@@ -18,6 +18,11 @@ pub enum HeadingSource {
     /// Platforms that move sideways (MAV, handheld): 4-DoF alignment of INS and GNSS positions, done
     /// when the yaw std falls below `yaw_std` (seed 002, IV.C).
     Alignment,
+    /// Without GNSS (indoors, a garage): camera and IMU start in a gravity-aligned frame at the end
+    /// of the stationary period, yaw free; the fixes, when they come, give the 4-DoF frame transform
+    /// into the world once its yaw std is below `yaw_std` (seed 002, IV.B-C). Needs the camera and
+    /// `origin` (or a fix during the levelling).
+    Vio,
 }
 
 /// The GNSS-aided initialization (seed III.B), SI units.

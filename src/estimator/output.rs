@@ -15,6 +15,9 @@ pub enum NavEvent {
     Calibration { t: f64, extrinsic: Extrinsic, td: f64 },
     /// A landmark that left the window, at its final position in the world frame.
     MapPoint { id: u64, p_w: Vec3 },
+    /// Started without GNSS: a fit of the 4-DoF transform from the camera/IMU frame W into the world
+    /// (`x_G = Rz(yaw) x_W + t_gw`) at a fix, and whether it was fixed there (`tgw.txt`).
+    FrameTransform { t: f64, yaw: f64, t_gw: Vec3, yaw_std: f64, fixes: usize, fixed: bool },
     /// At the end: every node of the run after the final full-graph solve, oldest first.
     History(Vec<NavState>),
 }

@@ -275,7 +275,8 @@ impl SlidingWindow {
         }
         let mut gnss = Vec::new();
         for (i, n) in self.nodes.iter().enumerate() {
-            if let Some(obs) = &n.gnss {
+            // A dormant fix (infinite inflation) waits for the frame transform.
+            if let Some(obs) = n.gnss.as_ref().filter(|g| g.inflation.is_finite()) {
                 let id = problem.add_residual(Box::new(self.gnss_factor(obs)), &[blocks[&Key::Pose(n.id)]], Loss::None);
                 gnss.push((i, id));
             }
@@ -434,7 +435,7 @@ impl SlidingWindow {
                 push(&f, vec![marg[0], marg[1], Key::Pose(b), Key::SpeedBias(b)], Loss::None, self, &mut factors);
             }
         }
-        if let Some(obs) = &oldest.gnss {
+        if let Some(obs) = oldest.gnss.as_ref().filter(|g| g.inflation.is_finite()) {
             push(&self.gnss_factor(obs), vec![marg[0]], Loss::None, self, &mut factors);
         }
         // The landmarks anchored here go with it, with all their reprojection factors.
@@ -523,8 +524,52 @@ impl SlidingWindow {
         (var.is_finite() && var >= 0.0).then(|| var.sqrt())
     }
 
+    /// Moves the whole window into another world frame (`x' = R x + t`: the start without GNSS
+    /// entering the GNSS frame): nodes, prior, the preintegrations' Earth rate (`w_ie`, world frame,
+    /// after the move), each node's gyro bias losing that Earth rate, and the history. Landmarks are
+    /// inverse depths in their anchors: they move with them.
+    pub fn move_world(&mut self, r: &crate::geometry::Quat, t: &Vec3, w_ie: &Vec3) {
+        let mut shift = BTreeMap::new();
+        for n in self.nodes.iter_mut() {
+            // The dormant fixes were in the new frame all along: they enter now.
+            if let Some(g) = n.gnss.as_mut().filter(|g| g.inflation.is_infinite()) {
+                g.inflation = 1.0;
+            }
+            let s = move_nav(&n.nav(), r, t, w_ie);
+            shift.insert(n.id, n.bg() - s.bg);
+            *n = Node { pose: Node::from_nav(n.id, &s).pose, sb: Node::from_nav(n.id, &s).sb, ..n.clone() };
+        }
+        for pre in self.preints.iter_mut() {
+            Arc::make_mut(pre).w_ie = *w_ie;
+        }
+        if let Some((prior, keys)) = self.prior.as_mut() {
+            let blocks: Vec<super::factors::WorldBlock> = keys.iter().map(|k| world_block(k, &shift)).collect();
+            prior.move_world(&blocks, r, t);
+        }
+        if let Some(h) = self.history.as_mut() {
+            h.move_world(r, t, w_ie);
+        }
+    }
+
     pub fn reweighted_fixes(&self) -> usize {
-        self.nodes.iter().filter(|n| n.gnss.map(|g| g.inflation > 1.0).unwrap_or(false)).count()
+        self.nodes.iter().filter(|n| n.gnss.map(|g| g.inflation > 1.0 && g.inflation.is_finite()).unwrap_or(false)).count()
+    }
+}
+
+/// A state after the world frame moved by `x' = R x + t`, its gyro bias without the Earth rate
+/// `w_ie` (world frame after the move) that it held while the frame was not known.
+pub fn move_nav(s: &NavState, r: &crate::geometry::Quat, t: &Vec3, w_ie: &Vec3) -> NavState {
+    let q_wb = r * s.q_wb;
+    NavState { p_wb: r * s.p_wb + t, q_wb, v_wb: r * s.v_wb, bg: s.bg - q_wb.inverse() * w_ie, ..*s }
+}
+
+/// What a window key is to a move of the world (`shift`: each node's gyro bias change).
+pub fn world_block(k: &Key, shift: &BTreeMap<NodeId, Vec3>) -> super::factors::WorldBlock {
+    use super::factors::WorldBlock;
+    match k {
+        Key::Pose(_) => WorldBlock::Pose,
+        Key::SpeedBias(n) => WorldBlock::SpeedBias(shift.get(n).copied().unwrap_or_else(Vec3::zeros)),
+        _ => WorldBlock::Other,
     }
 }
 

@@ -15,6 +15,9 @@ pub struct Outputs {
     keyframes: OutFile,
     nav: OutFile,
     imu_err: OutFile,
+    /// `tgw.txt`, from the first fit of a start without GNSS.
+    tgw: Option<OutFile>,
+    dir: PathBuf,
     pub realtime_count: usize,
     pub keyframe_count: usize,
 }
@@ -50,7 +53,7 @@ impl Outputs {
         let header = "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the origin)";
         trajectory.put(|w| writeln!(w, "{header}"))?;
         keyframes.put(|w| writeln!(w, "{header}"))?;
-        Ok(Self { trajectory, keyframes, nav, imu_err, realtime_count: 0, keyframe_count: 0 })
+        Ok(Self { trajectory, keyframes, nav, imu_err, tgw: None, dir: dir.to_path_buf(), realtime_count: 0, keyframe_count: 0 })
     }
 
     pub fn realtime(&mut self, frame: &LocalFrame, s: &NavState) -> Result<(), IoError> {
@@ -58,6 +61,35 @@ impl Outputs {
         self.nav.put(|w| nav::write_state(w, frame, s))?;
         self.realtime_count += 1;
         Ok(())
+    }
+
+    /// One fit of the frame transform of a start without GNSS (`tgw.txt`).
+    pub fn frame_transform(
+        &mut self,
+        t: f64,
+        yaw: f64,
+        t_gw: &crate::geometry::Vec3,
+        yaw_std: f64,
+        fixes: usize,
+        fixed: bool,
+    ) -> Result<(), IoError> {
+        if self.tgw.is_none() {
+            let mut f = OutFile::create(&self.dir, "tgw.txt")?;
+            f.put(|w| {
+                writeln!(
+                    w,
+                    "# t yaw[deg] tx ty tz[m] yaw_std[deg] fixes stage: x_G = Rz(yaw) x_W + t, the camera/IMU start frame W into the world"
+                )
+            })?;
+            self.tgw = Some(f);
+        }
+        let stage = if fixed { "fixed" } else { "fitting" };
+        let line =
+            format!("{t:.6} {:.4} {:.4} {:.4} {:.4} {:.4} {fixes} {stage}", yaw.to_degrees(), t_gw.x, t_gw.y, t_gw.z, yaw_std.to_degrees());
+        match self.tgw.as_mut() {
+            Some(f) => f.put(|w| writeln!(w, "{line}")),
+            None => Ok(()),
+        }
     }
 
     pub fn keyframe(&mut self, n: &Node) -> Result<(), IoError> {
@@ -120,6 +152,9 @@ impl Outputs {
         for f in [&mut self.trajectory, &mut self.keyframes, &mut self.nav, &mut self.imu_err] {
             f.put(|w| w.flush())?;
         }
-        Ok(())
+        match self.tgw.as_mut() {
+            Some(f) => f.put(|w| w.flush()),
+            None => Ok(()),
+        }
     }
 }

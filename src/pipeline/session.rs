@@ -184,6 +184,9 @@ impl Session {
                 NavEvent::Calibration { t, extrinsic, td } => self.calibration.push((t, extrinsic, td)),
                 NavEvent::MapPoint { id, p_w } => self.map_points.push((id, p_w)),
                 NavEvent::History(states) => Outputs::history(&self.opts.out, &states)?,
+                NavEvent::FrameTransform { t, yaw, t_gw, yaw_std, fixes, fixed } => {
+                    self.outputs.frame_transform(t, yaw, &t_gw, yaw_std, fixes, fixed)?
+                }
             }
         }
         Ok(d)

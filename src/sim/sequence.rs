@@ -122,7 +122,10 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
     bag.finish()?;
     gt.flush().map_err(|e| IoError::write(&gt_path, e))?;
     biases.flush().map_err(|e| IoError::write(&bias_path, e))?;
-    std::fs::write(out.join("config.yaml"), estimator_config(s, &profile, &Calibration::measured(s, seed))?)
+    // The truth's world origin goes into the config: a dropout over the first fixes (`gnss.outages`)
+    // or a start without GNSS then keeps the world frame the truth is written in.
+    let origin = [world.origin.lat.to_degrees(), world.origin.lon.to_degrees(), world.origin.h];
+    std::fs::write(out.join("config.yaml"), estimator_config(s, &profile, &Calibration::measured(s, seed), origin)?)
         .map_err(|e| IoError::write(out.join("config.yaml"), e))?;
     Ok(SimReport {
         images: frames,
@@ -203,10 +206,16 @@ fn check_range(
 }
 
 /// The estimator's `config.yaml` for this sequence: `Config` serialised, every field written.
-fn estimator_config(s: &Scenario, p: &super::imu_errors::ImuErrorProfile, calib: &Calibration) -> Result<String, SimError> {
+fn estimator_config(
+    s: &Scenario,
+    p: &super::imu_errors::ImuErrorProfile,
+    calib: &Calibration,
+    origin: [f64; 3],
+) -> Result<String, SimError> {
     let free_body = matches!(&s.track, Some(t) if t.format == super::track::TrackFormat::Poses);
     let imumodel = IcGvinsImuModel { arw: p.arw, vrw: p.vrw, gbstd: p.gb_std, abstd: p.ab_std, corrtime: p.corr_time_h };
     let mut cfg = Config::for_sequence(s.imu_rate_hz, calib.lever_arm, imumodel);
+    cfg.origin = Some(origin);
     // The datasheet's turn-on spread, not IC-GVINS's 7200 deg/h / 20 mg: with 20 mg the roll (or
     // pitch) and the accelerometer bias that a straight start cannot tell apart wandered by 1.3
     // deg before the first turn (`robot` seed 2; ARE 0.36 against 0.17 deg). A unit beyond its

@@ -9,7 +9,7 @@ pub mod reprojection;
 
 pub use gnss::GnssFactor;
 pub use imu::ImuFactor;
-pub use prior::LinearPrior;
+pub use prior::{LinearPrior, WorldBlock};
 pub use relative_poses::RelativePosesFactor;
 pub use reprojection::{FeatureObs, ReprojectionFactor};
 

@@ -32,6 +32,52 @@ impl LinearPrior {
     pub fn kinds(&self) -> &[BlockKind] {
         &self.kinds
     }
+
+    /// The same information after the world frame moved by `x' = R x + t` (a pose's position and
+    /// attitude, a speed-bias block's velocity; `bg_shift(i)` is subtracted from block i's gyro bias,
+    /// which the move changes too: the Earth rate leaving it): `blocks[i]` says what block i is.
+    /// The residual at the moved states equals the old one at the old states, since the position and
+    /// velocity tangents are world-frame (their columns turn with R) and the attitude's is body-frame.
+    pub fn move_world(&mut self, blocks: &[WorldBlock], r: &crate::geometry::Quat, t: &crate::geometry::Vec3) {
+        let rm = r.to_rotation_matrix().into_inner();
+        let mut off = 0;
+        for (i, k) in self.kinds.iter().enumerate() {
+            let n = k.tangent();
+            match blocks.get(i) {
+                Some(WorldBlock::Pose) => {
+                    let x = &mut self.x0[i];
+                    let p = rm * vec3(x) + t;
+                    let q = r * crate::geometry::quat_from_xyzw(&x[3..7]);
+                    x[..3].copy_from_slice(p.as_slice());
+                    crate::geometry::quat_to_xyzw(&q, &mut x[3..7]);
+                    let cols = self.j.columns(off, 3) * rm.transpose();
+                    self.j.columns_mut(off, 3).copy_from(&cols);
+                }
+                Some(WorldBlock::SpeedBias(bg_shift)) => {
+                    let x = &mut self.x0[i];
+                    let v = rm * vec3(x);
+                    x[..3].copy_from_slice(v.as_slice());
+                    for a in 0..3 {
+                        x[3 + a] -= bg_shift[a];
+                    }
+                    let cols = self.j.columns(off, 3) * rm.transpose();
+                    self.j.columns_mut(off, 3).copy_from(&cols);
+                }
+                _ => {}
+            }
+            off += n;
+        }
+    }
+}
+
+/// What a prior's block is to a move of the world frame.
+#[derive(Clone, Copy, Debug)]
+pub enum WorldBlock {
+    Pose,
+    /// With the gyro bias change (body frame) the move brings.
+    SpeedBias(crate::geometry::Vec3),
+    /// Not in the world frame (extrinsic, time offset, inverse depth).
+    Other,
 }
 
 impl Factor for LinearPrior {
@@ -112,5 +158,39 @@ mod tests {
             let e = max_relative_jacobian_error(&f, &[&xp, &xs], 1e-6);
             assert!(e < 1e-4, "relative error {e}");
         }
+    }
+
+    /// Moving the world frame moves the prior with it: the moved prior at the moved states gives
+    /// the residual the old one gave at the old states.
+    #[test]
+    fn a_moved_world_keeps_the_residual() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(4);
+        let kinds = vec![BlockKind::Pose, BlockKind::Vector(9)];
+        let x0p = pose(&rvec(&mut rng, 5.0), &quat(&mut rng));
+        let x0s: Vec<f64> = (0..9).map(|_| rng.gen_range(-1.0..1.0)).collect();
+        let j = DMatrix::from_fn(15, 15, |_, _| rng.gen_range(-2.0..2.0));
+        let r0 = DVector::from_fn(15, |_, _| rng.gen_range(-1.0..1.0));
+        let mut f = LinearPrior::new(kinds, vec![x0p.to_vec(), x0s.clone()], r0, j);
+        let q = crate::geometry::quat_from_xyzw(&x0p[3..]) * crate::geometry::exp_so3(&rvec(&mut rng, 0.3));
+        let xp = pose(&(crate::geometry::vec3(&x0p) + rvec(&mut rng, 1.0)), &q);
+        let xs: Vec<f64> = x0s.iter().map(|v| v + rng.gen_range(-0.5..0.5)).collect();
+        let eval = |f: &LinearPrior, p: &[f64], s: &[f64]| {
+            let mut r = vec![0.0; 15];
+            assert!(f.evaluate(&[p, s], &mut r, &mut [None, None]));
+            DVector::from_vec(r)
+        };
+        let before = eval(&f, &xp, &xs);
+        let (rz, t, shift) =
+            (crate::geometry::rot_z(2.0), crate::geometry::Vec3::new(3.0, -4.0, 1.0), crate::geometry::Vec3::new(1e-4, -2e-5, 3e-5));
+        f.move_world(&[WorldBlock::Pose, WorldBlock::SpeedBias(shift)], &rz, &t);
+        let xp2 = pose(&(rz * crate::geometry::vec3(&xp) + t), &(rz * q));
+        let mut xs2 = xs.clone();
+        let v = rz * crate::geometry::vec3(&xs);
+        xs2[..3].copy_from_slice(v.as_slice());
+        for a in 0..3 {
+            xs2[3 + a] -= shift[a];
+        }
+        let after = eval(&f, &xp2, &xs2);
+        assert!((after - before).amax() < 1e-9);
     }
 }

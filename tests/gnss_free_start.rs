@@ -1,0 +1,88 @@
+//! A start without GNSS (issue 17, seed 002 IV.B-C): a MAV on the EuRoC V1_01 track takes off with no
+//! fix for its first 30 s (`gnss.outages`). Camera and IMU start at the end of the rest, in a frame
+//! with the yaw free; the fixes then give the 4-DoF transform into the world, fixed once its yaw std
+//! is below 1 deg, and the whole estimate moves into the world frame. Against the same bag with
+//! every fix: the heading after the transform, the history over the stretch with fixes.
+//!
+//! Figures here (seed 1, 70 s, 30 s off): output 3.4 s after the start (the take-off), the transform
+//! fixed 19.3 s after the first fix (the issue's bound: 20 s), yaw error there -0.71 deg (claimed
+//! 1.0), history.tum from 30 s 0.0160 m against 0.0173 m with every fix. The full-length runs are in
+//! docs/experiments.md ("A start without GNSS").
+mod common;
+
+use common::{bin, data_file, out_dir};
+use icgvins::eval::{self, Alignment};
+use icgvins::geometry::yaw_between;
+use std::path::Path;
+use std::process::Command;
+
+fn run(seq: &Path, config: &Path, out: &Path) -> serde_json::Value {
+    let o = Command::new(bin())
+        .args(["run", "--mode", "gvins", "--config"])
+        .arg(config)
+        .arg("--bag")
+        .arg(seq.join("sequence.bag"))
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+}
+
+fn history_ate(seq: &Path, out: &Path, from_s: f64) -> f64 {
+    let mut gt = icgvins::io::read_trajectory(&seq.join("groundtruth.tum")).unwrap();
+    let t0 = gt[0].0;
+    gt.retain(|p| p.0 >= t0 + from_s);
+    let est = icgvins::io::read_trajectory(&out.join("history.tum")).unwrap();
+    eval::evaluate(&gt, &est, Alignment::None).unwrap().ate_m
+}
+
+#[test]
+fn a_mav_starts_without_gnss_and_moves_into_the_gnss_frame() {
+    if data_file("euroc_v101/groundtruth.tum").is_none() || data_file("euroc_v101/mav0/cam0/data").is_none() {
+        return;
+    }
+    let dir = out_dir("gnss_free_start");
+    let seq = dir.join("seq");
+    let o = Command::new(bin())
+        .args(["sim", "--scenario", "euroc", "--duration", "70", "--seed", "1", "--out"])
+        .arg(&seq)
+        .env("ICGVINS_DATA", common::data_dir())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut cfg = icgvins::config::Config::load(&seq.join("config.yaml")).unwrap();
+    let full = run(&seq, &seq.join("config.yaml"), &dir.join("full"));
+    cfg.init.heading = icgvins::config::HeadingSource::Vio;
+    cfg.gnss.outages = vec![[0.0, 30.0]];
+    std::fs::write(dir.join("vio.yaml"), cfg.to_yaml("").unwrap()).unwrap();
+    let s = run(&seq, &dir.join("vio.yaml"), &dir.join("vio"));
+
+    // Output from the take-off (the rest ends 3.4 s in), not from the first fix at 30 s.
+    let init = s["init_time_s"].as_f64().unwrap();
+    assert!(init < 5.0, "output starts {init} s into the data");
+    // The transform: the first fit and the one that fixed it.
+    let tgw = std::fs::read_to_string(dir.join("vio/tgw.txt")).unwrap();
+    let rows: Vec<Vec<&str>> = tgw.lines().filter(|l| !l.starts_with('#')).map(|l| l.split_whitespace().collect()).collect();
+    let first_t: f64 = rows.first().expect("no fit in tgw.txt")[0].parse().unwrap();
+    let fixed = rows.iter().find(|r| r[7] == "fixed").expect("the transform was never fixed");
+    let (fixed_t, fixed_std): (f64, f64) = (fixed[0].parse().unwrap(), fixed[5].parse().unwrap());
+    println!("vio start: output after {init:.2} s, first fit at {first_t:.2}, fixed at {fixed_t:.2} with yaw std {fixed_std:.2} deg");
+    assert!(fixed_t - first_t <= 20.0, "fixed {} s after the first fix", fixed_t - first_t);
+    assert!(fixed_std <= 1.0 + 1e-3);
+    // The heading right after the move into the world frame.
+    let gt = icgvins::io::read_trajectory(&seq.join("groundtruth.tum")).unwrap();
+    let est = icgvins::io::read_trajectory(&dir.join("vio/trajectory.tum")).unwrap();
+    let after = est.iter().find(|p| p.0 >= fixed_t).expect("no output after the transform");
+    let truth = gt.iter().min_by(|a, b| (a.0 - after.0).abs().total_cmp(&(b.0 - after.0).abs())).unwrap();
+    let yaw_err = yaw_between(&truth.2, &after.2).to_degrees();
+    println!("yaw error after the transform {yaw_err:+.2} deg");
+    assert!(yaw_err.abs() <= 2.0, "yaw error {yaw_err} deg after the transform");
+    assert_eq!(s["init_heading_std_deg"].as_f64().map(|x| (x - fixed_std).abs() < 0.01), Some(true), "{s}");
+    // Where both had fixes, the history is as good as with every fix (the first 30 s are VIO's).
+    let (kept, with_all) = (history_ate(&seq, &dir.join("vio"), 30.0), history_ate(&seq, &dir.join("full"), 30.0));
+    println!("history.tum from 30 s: {kept:.4} m, with every fix {with_all:.4} m");
+    assert!(kept <= 1.2 * with_all, "history {kept} m against {with_all} m with every fix");
+    assert!(full["history"]["usable"].as_bool() == Some(true) && s["history"]["usable"].as_bool() == Some(true));
+}
