@@ -2,7 +2,8 @@
 # The heading on the EuRoC truth tracks: simulated ADIS16448 + 20 cm / 10 Hz GNSS on V1_01, MH_03 and
 # V2_03, seeds 1-3, gins (no camera) and, with --gvins, gvins (rendered camera; slower). Prints the
 # initialization time, the yaw error at the first output against the claimed std, the unaligned
-# yaw error over the run (scripts/heading-error.py), ATE/ARE without alignment and anomalies.
+# yaw error over the run (scripts/heading-error.py), ATE/ARE without alignment, the same for
+# history.tum (the final full-graph solve) and anomalies.
 #   scripts/heading-tracks.sh [out-dir] [--gvins] [seeds...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,6 +26,7 @@ for track in V1_01_easy MH_03_medium V2_03_difficult; do
       { python3 scripts/heading-error.py "$d/groundtruth.tum" "$d/$m/trajectory.tum" || true; } | tr "\n" " "
       printf '| '
       { $bin eval --gt "$d/groundtruth.tum" --est "$d/$m/trajectory.tum" --align none 2>&1 || true; } | cut -d'(' -f1
+      [[ -f $d/$m/history.tum ]] && echo "   history.tum: $($bin eval --gt "$d/groundtruth.tum" --est "$d/$m/history.tum" --align none | cut -d'(' -f1)"
       python3 -c "import json,sys; a=json.load(open(sys.argv[1]))['anomalies']; print('   anomalies', a) if a else None" "$d/$m/summary.json"
     done
   done

@@ -439,6 +439,7 @@ impl Navigator {
 
     fn start(&mut self, res: InitResult, earth: EarthModel) {
         let Some(mut window) = batch_window(&res, &earth, self.noise, &self.window_cfg) else { return };
+        window.hold_oldest_pose = self.vio.is_some();
         let rep = window.optimize_with(BATCH_ITERATIONS);
         log::debug!(
             "init batch at t={:.2}: {} nodes, {} iterations, cost {:.1}, {} reweighted fixes; priors bg {:.1} deg/h ba {:.2} mg v {:.2} m/s att {:.3?} deg; yaw std {:.2?}",

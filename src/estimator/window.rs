@@ -62,6 +62,11 @@ pub struct SlidingWindow {
     pub new_bad_imu: Vec<(NodeId, NodeId)>,
     /// The nodes that left, with their constraints (when `keep_history`).
     pub history: Option<History>,
+    /// Hold the oldest node's position and yaw where they are (the gauge): without GNSS (a start in
+    /// a yaw-free frame) they are unobservable, and the solver's wide first trust region turns the
+    /// rounding noise along them into steps of hundreds of metres (measured: 533 m in one solve,
+    /// euroc seed 2). Its tilt stays free: gravity observes it.
+    pub hold_oldest_pose: bool,
 }
 
 struct Built {
@@ -90,6 +95,7 @@ impl SlidingWindow {
             bad_imu: BTreeSet::new(),
             new_bad_imu: Vec::new(),
             history: cfg_keep.then(History::default),
+            hold_oldest_pose: false,
         }
     }
 
@@ -234,6 +240,9 @@ impl SlidingWindow {
         for n in &self.nodes {
             blocks.insert(Key::Pose(n.id), problem.add_block(Key::Pose(n.id).kind(), &n.pose));
             blocks.insert(Key::SpeedBias(n.id), problem.add_block(Key::SpeedBias(n.id).kind(), &n.sb));
+        }
+        if let Some(n) = self.nodes.front().filter(|_| self.hold_oldest_pose) {
+            problem.add_residual(Box::new(gauge_prior(n)), &[blocks[&Key::Pose(n.id)]], Loss::None);
         }
         let factors = self.visual.as_ref().map(|v| v.factors(&self.nodes)).unwrap_or_default();
         let prior_has = |k: Key| self.prior.as_ref().map(|(_, keys)| keys.contains(&k)).unwrap_or(false);
@@ -549,11 +558,29 @@ impl SlidingWindow {
         if let Some(h) = self.history.as_mut() {
             h.move_world(r, t, w_ie);
         }
+        // The fixes hold position and yaw from now on.
+        self.hold_oldest_pose = false;
     }
 
     pub fn reweighted_fixes(&self) -> usize {
         self.nodes.iter().filter(|n| n.gnss.map(|g| g.inflation > 1.0 && g.inflation.is_finite()).unwrap_or(false)).count()
     }
+}
+
+/// Position (1 mm) and world yaw (0.001 deg) of a node held at their current values: the gauge of a
+/// window that nothing absolute observes. Not marginalized: each solve holds the oldest node anew.
+fn gauge_prior(n: &Node) -> LinearPrior {
+    let (p_std, yaw_std) = (1e-3, 1e-3f64.to_radians());
+    let mut j = nalgebra::DMatrix::zeros(4, 6);
+    for i in 0..3 {
+        j[(i, i)] = 1.0 / p_std;
+    }
+    // The world yaw of a body-frame attitude perturbation: e_z^T R_wb dtheta.
+    let row = Vec3::z().transpose() * n.nav().q_wb.to_rotation_matrix().into_inner() / yaw_std;
+    for c in 0..3 {
+        j[(3, 3 + c)] = row[c];
+    }
+    LinearPrior::new(vec![BlockKind::Pose], vec![n.pose.to_vec()], nalgebra::DVector::zeros(4), j)
 }
 
 /// A state after the world frame moved by `x' = R x + t`, its gyro bias without the Earth rate
