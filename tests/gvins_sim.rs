@@ -8,9 +8,14 @@ use std::path::Path;
 use std::process::Command;
 
 fn run(dir: &Path, mode: &str, out: &str) -> serde_json::Value {
+    run_with(dir, mode, "config.yaml", out)
+}
+
+/// `icgvins run` of the bag in `dir` with `dir/config`, into `dir/out`; its summary.
+fn run_with(dir: &Path, mode: &str, config: &str, out: &str) -> serde_json::Value {
     let o = Command::new(bin())
         .args(["run", "--mode", mode, "--config"])
-        .arg(dir.join("config.yaml"))
+        .arg(dir.join(config))
         .arg("--bag")
         .arg(dir.join("sequence.bag"))
         .arg("--out")
@@ -84,16 +89,7 @@ fn robot_gvins_and_vins_track_the_truth_deterministically() {
     let mut cfg = icgvins::config::Config::load(&dir.join("config.yaml")).unwrap();
     (cfg.isusegnssoutage, cfg.gnssoutagetime) = (true, init_t + 5.0);
     std::fs::write(dir.join("ins_only.yaml"), cfg.to_yaml("").unwrap()).unwrap();
-    let o = Command::new(bin())
-        .args(["run", "--mode", "gins", "--config"])
-        .arg(dir.join("ins_only.yaml"))
-        .arg("--bag")
-        .arg(dir.join("sequence.bag"))
-        .arg("--out")
-        .arg(dir.join("ins_only"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    run_with(&dir, "gins", "ins_only.yaml", "ins_only");
     let ins = ate(&dir, "ins_only");
     let gt = icgvins::io::read_trajectory(&dir.join("groundtruth.tum")).unwrap();
     let dist: f64 = gt.windows(2).map(|w| (w[1].1 - w[0].1).norm()).sum();
@@ -112,16 +108,7 @@ fn gnss_dropout_is_corrected_in_the_history(dir: &Path) {
     let mut cfg = icgvins::config::Config::load(&dir.join("config.yaml")).unwrap();
     cfg.gnss.outages = vec![[20.0, 40.0]];
     std::fs::write(dir.join("dropout.yaml"), cfg.to_yaml("").unwrap()).unwrap();
-    let o = Command::new(bin())
-        .args(["run", "--mode", "gvins", "--config"])
-        .arg(dir.join("dropout.yaml"))
-        .arg("--bag")
-        .arg(dir.join("sequence.bag"))
-        .arg("--out")
-        .arg(dir.join("dropout"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    run_with(dir, "gvins", "dropout.yaml", "dropout");
     let span = Some((20.0, 40.0));
     let (live, kept) = (ate_unaligned(dir, "dropout", "trajectory.tum", span), ate_unaligned(dir, "dropout", "history.tum", span));
     println!("robot 60 s gvins, GNSS off 20-40 s: error in the dropout live {live:.4} m, history.tum {kept:.4} m");

@@ -103,7 +103,7 @@ impl History {
         let mut shift = BTreeMap::new();
         for (&id, n) in self.nodes.iter_mut() {
             let old = Node { id, t: n.t, pose: n.pose, sb: n.sb, gnss: None, visual: None };
-            let moved = Node::from_nav(id, &super::window::move_nav(&old.nav(), r, t, w_ie));
+            let moved = Node::from_nav(id, &super::world_move::move_nav(&old.nav(), r, t, w_ie));
             shift.insert(id, old.bg() - moved.bg());
             (n.pose, n.sb) = (moved.pose, moved.sb);
             n.dormant = false;
@@ -112,7 +112,7 @@ impl History {
             Arc::make_mut(pre).w_ie = *w_ie;
         }
         if let Some((prior, keys)) = self.prior.as_mut() {
-            let blocks: Vec<_> = keys.iter().map(|k| super::window::world_block(k, &shift)).collect();
+            let blocks: Vec<_> = keys.iter().map(|k| super::world_move::world_block(k, &shift)).collect();
             prior.move_world(&blocks, r, t);
         }
     }

@@ -16,3 +16,4 @@ pub mod state;
 pub mod stationary;
 pub mod visual_map;
 pub mod window;
+pub mod world_move;

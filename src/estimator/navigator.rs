@@ -569,8 +569,8 @@ impl Navigator {
         r.ins.earth = earth.clone();
         r.pre.w_ie = w_ie;
         // The anchor's move; the optimized node comes back with the outcome and the INS re-propagates.
-        r.anchor = super::window::move_nav(&r.anchor, &rz, &t, &w_ie);
-        r.ins.state = super::window::move_nav(&r.ins.state, &rz, &t, &w_ie);
+        r.anchor = super::world_move::move_nav(&r.anchor, &rz, &t, &w_ie);
+        r.ins.state = super::world_move::move_nav(&r.ins.state, &rz, &t, &w_ie);
         self.stats.init_heading_std = Some(al.std_yaw);
         self.submit(Job::MoveWorld { r: rz, t, w_ie })
     }

@@ -7,6 +7,7 @@ use super::history::{relative_constraint, Departed, History};
 use super::marginalization::{marginalize, LinearizedFactor};
 use super::state::{GnssFix, GnssObservation, Key, Node, NodeId, VisualFrame};
 use super::visual_map::VisualMap;
+use super::world_move::{move_nav, world_block};
 use crate::geometry::Vec3;
 use crate::imu::{NavState, Preintegration};
 use crate::solver::{linearize, BlockId, BlockKind, Factor, LinearSolver, Loss, Problem, ResidualId, SolverOptions};
@@ -581,23 +582,6 @@ fn gauge_prior(n: &Node) -> LinearPrior {
         j[(3, 3 + c)] = row[c];
     }
     LinearPrior::new(vec![BlockKind::Pose], vec![n.pose.to_vec()], nalgebra::DVector::zeros(4), j)
-}
-
-/// A state after the world frame moved by `x' = R x + t`, its gyro bias without the Earth rate
-/// `w_ie` (world frame after the move) that it held while the frame was not known.
-pub fn move_nav(s: &NavState, r: &crate::geometry::Quat, t: &Vec3, w_ie: &Vec3) -> NavState {
-    let q_wb = r * s.q_wb;
-    NavState { p_wb: r * s.p_wb + t, q_wb, v_wb: r * s.v_wb, bg: s.bg - q_wb.inverse() * w_ie, ..*s }
-}
-
-/// What a window key is to a move of the world (`shift`: each node's gyro bias change).
-pub fn world_block(k: &Key, shift: &BTreeMap<NodeId, Vec3>) -> super::factors::WorldBlock {
-    use super::factors::WorldBlock;
-    match k {
-        Key::Pose(_) => WorldBlock::Pose,
-        Key::SpeedBias(n) => WorldBlock::SpeedBias(shift.get(n).copied().unwrap_or_else(Vec3::zeros)),
-        _ => WorldBlock::Other,
-    }
 }
 
 #[cfg(test)]
