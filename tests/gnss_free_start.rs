@@ -5,8 +5,8 @@
 //! every fix: the heading after the transform, the history over the stretch with fixes.
 //!
 //! Figures here (seed 1, 70 s, 30 s off): output 3.4 s after the start (the take-off), the transform
-//! fixed 18.4 s after the first fix (the bound: 20 s), yaw error there +0.22 deg (claimed
-//! 1.0), history.tum from 30 s 0.0142 m against 0.0173 m with every fix. The full-length runs are in
+//! fixed 18.8 s after the first fix (the bound: 20 s), yaw error there -0.68 deg (claimed
+//! 1.0). The full-length runs are in
 //! docs/experiments.md ("A start without GNSS").
 mod common;
 

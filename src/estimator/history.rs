@@ -39,8 +39,6 @@ struct HistoryNode {
     pose: [f64; 7],
     sb: [f64; 9],
     gnss: Option<GnssFix>,
-    /// The fix waits for the frame transform (a start without GNSS; `move_world` wakes it).
-    dormant: bool,
 }
 
 /// What a full-graph solve did.
@@ -80,8 +78,7 @@ impl History {
     pub fn add(&mut self, d: Departed) {
         let id = d.node.id;
         self.heap += std::mem::size_of::<HistoryNode>() + 32;
-        let dormant = d.node.gnss.map(|g| g.inflation.is_infinite()).unwrap_or(false);
-        self.nodes.insert(id, HistoryNode { t: d.node.t, pose: d.node.pose, sb: d.node.sb, gnss: d.node.gnss.map(|g| g.fix), dormant });
+        self.nodes.insert(id, HistoryNode { t: d.node.t, pose: d.node.pose, sb: d.node.sb, gnss: d.node.gnss.map(|g| g.fix) });
         if let Some((next, pre)) = d.imu_to_next {
             self.heap += std::mem::size_of::<Preintegration>() + pre.samples_len() * std::mem::size_of::<crate::imu::ImuSample>();
             self.imu.push((id, next, pre));
@@ -106,7 +103,6 @@ impl History {
             let moved = Node::from_nav(id, &super::world_move::move_nav(&old.nav(), r, t, w_ie));
             shift.insert(id, old.bg() - moved.bg());
             (n.pose, n.sb) = (moved.pose, moved.sb);
-            n.dormant = false;
         }
         for (_, _, pre) in self.imu.iter_mut() {
             Arc::make_mut(pre).w_ie = *w_ie;
@@ -130,8 +126,7 @@ impl History {
         if self.nodes.len() < 2 {
             return report;
         }
-        let mut inflation: BTreeMap<NodeId, f64> =
-            self.nodes.iter().filter(|(_, n)| n.gnss.is_some() && !n.dormant).map(|(&id, _)| (id, 1.0)).collect();
+        let mut inflation: BTreeMap<NodeId, f64> = self.nodes.iter().filter(|(_, n)| n.gnss.is_some()).map(|(&id, _)| (id, 1.0)).collect();
         let half = (iterations / 2).max(1);
         for step in 0..2 {
             let (mut problem, blocks, gnss) = self.build(lever_b, &inflation);
@@ -204,7 +199,7 @@ impl History {
         }
         let mut gnss = Vec::new();
         for (&id, n) in &self.nodes {
-            if let Some(fix) = n.gnss.as_ref().filter(|_| !n.dormant) {
+            if let Some(fix) = &n.gnss {
                 let k = inflation.get(&id).copied().unwrap_or(1.0);
                 let f = GnssFactor { p_w: fix.p_w, std: fix.std * k, lever_b };
                 gnss.push((id, problem.add_residual(Box::new(f), &[blocks[&id].0], Loss::None)));

@@ -30,9 +30,9 @@ use crate::measurements::{FrameFeedback, FrameKind, GeodeticFix, Observation};
 use crate::time::SAME_TIME_S;
 use std::collections::{BTreeSet, VecDeque};
 
-/// The std inflation of a fix that waits for the frame transform (a start without GNSS): no factor
-/// until the window moves into the fix's frame (`SlidingWindow::move_world`).
-pub const DORMANT: f64 = f64::INFINITY;
+/// The frame fit's residuals, per degree of freedom against the fixes' std, that a rigid track
+/// leaves (about 1 with white fixes; 3 admits a fix std claimed somewhat too small).
+const FRAME_FIT_CHI2_PER_DOF: f64 = 3.0;
 
 /// Solver iterations for the initialization's batch (it starts further from the optimum).
 const BATCH_ITERATIONS: usize = 30;
@@ -425,9 +425,9 @@ impl Navigator {
             None => {}
         }
         if self.run().map(|r| r.frame_fit.is_some()).unwrap_or(false) && !self.fit_frame(fix, &earth) {
-            // Not in the frame the window navigates in yet: the fix waits at its node, dormant,
-            // and enters when the estimate moves into its frame.
-            self.add_node_with(Some((*fix, DORMANT)), None);
+            // Not in the frame the window navigates in yet: the fix is a pair of the fit only. (As
+            // dormant nodes, the fixes at 10 Hz shrank the camera/IMU window to 1 s of track, and
+            // the VIO diverged on V1_01 with fixes from the take-off.)
             return;
         }
         let Some(s) = self.ins_state() else { return };
@@ -439,7 +439,7 @@ impl Navigator {
 
     fn start(&mut self, res: InitResult, earth: EarthModel) {
         let Some(mut window) = batch_window(&res, &earth, self.noise, &self.window_cfg) else { return };
-        window.hold_oldest_pose = self.vio.is_some();
+        window.gauge_when_unobserved = self.vio.is_some();
         let rep = window.optimize_with(BATCH_ITERATIONS);
         log::debug!(
             "init batch at t={:.2}: {} nodes, {} iterations, cost {:.1}, {} reweighted fixes; priors bg {:.1} deg/h ba {:.2} mg v {:.2} m/s att {:.3?} deg; yaw std {:.2?}",
@@ -551,8 +551,26 @@ impl Navigator {
         let w: Vec<f64> = pairs.iter().map(|p| 1.0 / (p.3 * p.3)).collect();
         let ws: f64 = w.iter().sum();
         let t: Vec3 = pairs.iter().zip(&w).map(|(p, wi)| (p.2 - rz * p.1) * *wi).sum::<Vec3>() / ws;
-        let fixed = al.std_yaw <= criterion && track >= min_track;
+        // The yaw std holds only if the track is as rigid as the fit assumes: the residuals must be
+        // the fixes' noise. They are not while the camera has not yet settled the scale and the
+        // track (a take-off with fixes from its first second: fixed 68 deg off at a claimed 0.98
+        // deg, V1_01 seed 1); then the older half of the pairs goes.
+        let chi2: f64 = pairs.iter().map(|p| (p.2 - (rz * p.1 + t)).norm_squared() / (p.3 * p.3)).sum();
+        let dof = (3 * pairs.len()).saturating_sub(4).max(1) as f64;
+        let consistent = chi2 / dof <= FRAME_FIT_CHI2_PER_DOF;
+        let fixed = consistent && al.std_yaw <= criterion && track >= min_track;
         self.events.push_back(NavEvent::FrameTransform { t: fix.t, yaw: al.yaw, t_gw: t, yaw_std: al.std_yaw, fixes: pairs.len(), fixed });
+        if !consistent && pairs.len() >= 10 {
+            log::debug!(
+                "frame fit at t={:.2}: residuals {:.1}x the fixes' noise over {} pairs; the older half goes",
+                fix.t,
+                (chi2 / dof).sqrt(),
+                pairs.len()
+            );
+            if let Some(fit) = self.run_mut().and_then(|r| r.frame_fit.as_mut()) {
+                fit.pairs.drain(..pairs.len() / 2);
+            }
+        }
         if !fixed {
             return false;
         }

@@ -63,11 +63,12 @@ pub struct SlidingWindow {
     pub new_bad_imu: Vec<(NodeId, NodeId)>,
     /// The nodes that left, with their constraints (when `keep_history`).
     pub history: Option<History>,
-    /// Hold the oldest node's position and yaw where they are (the gauge): without GNSS (a start in
-    /// a yaw-free frame) they are unobservable, and the solver's wide first trust region turns the
-    /// rounding noise along them into steps of hundreds of metres (measured: 533 m in one solve,
-    /// euroc seed 2). Its tilt stays free: gravity observes it.
-    pub hold_oldest_pose: bool,
+    /// Hold the oldest node's position and yaw where they are (the gauge) whenever no fix in the
+    /// window observes them (a start in a yaw-free frame, a dropout after it): the solver's wide
+    /// first trust region turns the rounding noise along unobservable directions into steps of
+    /// hundreds of metres (measured: 533 m in one solve, euroc seed 2). Its tilt stays free:
+    /// gravity observes it. (Only for runs started without GNSS so far; issue 19 has the others.)
+    pub gauge_when_unobserved: bool,
 }
 
 struct Built {
@@ -96,7 +97,7 @@ impl SlidingWindow {
             bad_imu: BTreeSet::new(),
             new_bad_imu: Vec::new(),
             history: cfg_keep.then(History::default),
-            hold_oldest_pose: false,
+            gauge_when_unobserved: false,
         }
     }
 
@@ -242,7 +243,8 @@ impl SlidingWindow {
             blocks.insert(Key::Pose(n.id), problem.add_block(Key::Pose(n.id).kind(), &n.pose));
             blocks.insert(Key::SpeedBias(n.id), problem.add_block(Key::SpeedBias(n.id).kind(), &n.sb));
         }
-        if let Some(n) = self.nodes.front().filter(|_| self.hold_oldest_pose) {
+        let observed = self.nodes.iter().any(|n| n.gnss.is_some());
+        if let Some(n) = self.nodes.front().filter(|_| self.gauge_when_unobserved && !observed) {
             problem.add_residual(Box::new(gauge_prior(n)), &[blocks[&Key::Pose(n.id)]], Loss::None);
         }
         let factors = self.visual.as_ref().map(|v| v.factors(&self.nodes)).unwrap_or_default();
@@ -285,8 +287,7 @@ impl SlidingWindow {
         }
         let mut gnss = Vec::new();
         for (i, n) in self.nodes.iter().enumerate() {
-            // A dormant fix (infinite inflation) waits for the frame transform.
-            if let Some(obs) = n.gnss.as_ref().filter(|g| g.inflation.is_finite()) {
+            if let Some(obs) = &n.gnss {
                 let id = problem.add_residual(Box::new(self.gnss_factor(obs)), &[blocks[&Key::Pose(n.id)]], Loss::None);
                 gnss.push((i, id));
             }
@@ -445,7 +446,7 @@ impl SlidingWindow {
                 push(&f, vec![marg[0], marg[1], Key::Pose(b), Key::SpeedBias(b)], Loss::None, self, &mut factors);
             }
         }
-        if let Some(obs) = oldest.gnss.as_ref().filter(|g| g.inflation.is_finite()) {
+        if let Some(obs) = &oldest.gnss {
             push(&self.gnss_factor(obs), vec![marg[0]], Loss::None, self, &mut factors);
         }
         // The landmarks anchored here go with it, with all their reprojection factors.
@@ -535,16 +536,12 @@ impl SlidingWindow {
     }
 
     /// Moves the whole window into another world frame (`x' = R x + t`: the start without GNSS
-    /// entering the GNSS frame): nodes, prior, the preintegrations' Earth rate (`w_ie`, world frame,
+    /// entering the GNSS frame; it holds no fix yet): nodes, prior, the preintegrations' Earth rate (`w_ie`, world frame,
     /// after the move), each node's gyro bias losing that Earth rate, and the history. Landmarks are
     /// inverse depths in their anchors: they move with them.
     pub fn move_world(&mut self, r: &crate::geometry::Quat, t: &Vec3, w_ie: &Vec3) {
         let mut shift = BTreeMap::new();
         for n in self.nodes.iter_mut() {
-            // The dormant fixes were in the new frame all along: they enter now.
-            if let Some(g) = n.gnss.as_mut().filter(|g| g.inflation.is_infinite()) {
-                g.inflation = 1.0;
-            }
             let s = move_nav(&n.nav(), r, t, w_ie);
             shift.insert(n.id, n.bg() - s.bg);
             *n = Node { pose: Node::from_nav(n.id, &s).pose, sb: Node::from_nav(n.id, &s).sb, ..n.clone() };
@@ -559,12 +556,10 @@ impl SlidingWindow {
         if let Some(h) = self.history.as_mut() {
             h.move_world(r, t, w_ie);
         }
-        // The fixes hold position and yaw from now on.
-        self.hold_oldest_pose = false;
     }
 
     pub fn reweighted_fixes(&self) -> usize {
-        self.nodes.iter().filter(|n| n.gnss.map(|g| g.inflation > 1.0 && g.inflation.is_finite()).unwrap_or(false)).count()
+        self.nodes.iter().filter(|n| n.gnss.map(|g| g.inflation > 1.0).unwrap_or(false)).count()
     }
 }
 
