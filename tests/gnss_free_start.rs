@@ -2,11 +2,11 @@
 //! fix for its first 30 s (`gnss.outages`). Camera and IMU start at the end of the rest, in a frame
 //! with the yaw free; the fixes then give the 4-DoF transform into the world, fixed once its yaw std
 //! is below 1 deg, and the whole estimate moves into the world frame. Against the same bag with
-//! every fix: the heading after the transform, the history over the stretch with fixes.
+//! every fix: the heading after the transform, the history from the transform on.
 //!
 //! Figures here (seed 1, 70 s, 30 s off): output 3.4 s after the start (the take-off), the transform
 //! fixed 18.8 s after the first fix (the bound: 20 s), yaw error there -0.68 deg (claimed
-//! 1.0). The full-length runs are in
+//! 1.0), history.tum from the transform on 0.0185 m against 0.0214 m with every fix. The full-length runs are in
 //! docs/experiments.md ("A start without GNSS").
 mod common;
 
@@ -30,10 +30,10 @@ fn run(seq: &Path, config: &Path, out: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
 
-fn history_ate(seq: &Path, out: &Path, from_s: f64) -> f64 {
+/// ATE of `out/history.tum` over the truth from time `from_t` (sensor clock) on.
+fn history_ate(seq: &Path, out: &Path, from_t: f64) -> f64 {
     let mut gt = icgvins::io::read_trajectory(&seq.join("groundtruth.tum")).unwrap();
-    let t0 = gt[0].0;
-    gt.retain(|p| p.0 >= t0 + from_s);
+    gt.retain(|p| p.0 >= from_t);
     let est = icgvins::io::read_trajectory(&out.join("history.tum")).unwrap();
     eval::evaluate(&gt, &est, Alignment::None).unwrap().ate_m
 }
@@ -80,9 +80,10 @@ fn a_mav_starts_without_gnss_and_moves_into_the_gnss_frame() {
     println!("yaw error after the transform {yaw_err:+.2} deg");
     assert!(yaw_err.abs() <= 2.0, "yaw error {yaw_err} deg after the transform");
     assert_eq!(s["init_heading_std_deg"].as_f64().map(|x| (x - fixed_std).abs() < 0.01), Some(true), "{s}");
-    // Where both had fixes, the history is as good as with every fix (the first 30 s are VIO's).
-    let (kept, with_all) = (history_ate(&seq, &dir.join("vio"), 30.0), history_ate(&seq, &dir.join("full"), 30.0));
-    println!("history.tum from 30 s: {kept:.4} m, with every fix {with_all:.4} m");
+    // Where both used fixes (from the transform on: the fixes before it only fit the transform),
+    // the history is as good as with every fix.
+    let (kept, with_all) = (history_ate(&seq, &dir.join("vio"), fixed_t), history_ate(&seq, &dir.join("full"), fixed_t));
+    println!("history.tum from the transform on: {kept:.4} m, with every fix {with_all:.4} m");
     assert!(kept <= 1.2 * with_all, "history {kept} m against {with_all} m with every fix");
     assert!(full["history"]["usable"].as_bool() == Some(true) && s["history"]["usable"].as_bool() == Some(true));
 }
