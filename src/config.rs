@@ -602,6 +602,22 @@ mod tests {
         assert!(c.cam0.is_some());
     }
 
+    /// The dropout switch and the start without GNSS: a bad span, or vio without the camera, is one
+    /// line naming the field.
+    #[test]
+    fn outages_and_a_vio_start_are_checked() {
+        for bad in ["[[5, 1]]", "[[.nan, 3]]"] {
+            let e = Config::from_yaml(&format!("{IC_GVINS}gnss:\n    outages: {bad}\n")).unwrap_err().to_string();
+            assert!(e.contains("gnss.outages") && !e.contains('\n'), "{bad}: {e}");
+        }
+        let ok = Config::from_yaml(&format!("{IC_GVINS}gnss:\n    outages: [[1, 5], [8, 9]]\n")).unwrap();
+        assert_eq!(ok.gnss.outages, vec![[1.0, 5.0], [8.0, 9.0]]);
+        let vio = Config::from_yaml(&format!("{IC_GVINS}init:\n    heading: vio\n")).unwrap();
+        let e = vio.estimator_options(Mode::Gins, false).unwrap_err().to_string();
+        assert!(e.contains("init.heading") && !e.contains('\n'), "{e}");
+        assert!(vio.estimator_options(Mode::Gvins, false).is_ok());
+    }
+
     #[test]
     fn a_wrong_field_is_named_on_one_line() {
         let e = Config::from_yaml(&IC_GVINS.replace("gnssthreshold", "gnss_threshold")).unwrap_err().to_string();
