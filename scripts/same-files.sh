@@ -30,6 +30,7 @@ if p.endswith("summary.json"):
     s = json.load(open(p))
     for k in ("wall_s", "frontend_ms", "fgo_ms"):
         s.pop(k, None)
+    s.get("history", {}).pop("solve_s", None)
     print(json.dumps(s, sort_keys=True, indent=1))
 else:  # frontend.csv: the three timing columns out
     for l in open(p):

@@ -67,6 +67,9 @@ kinds! {
     /// A heading the alignment proposed and the initialization's batch found less certain than the
     /// criterion: not used, the initialization goes on.
     HeadingRejected = "heading_rejected",
+    /// A start without GNSS whose frame transform never reached its criterion: at the end, the
+    /// history moved into the world frame by the best fit there was.
+    FrameNotFixed = "frame_not_fixed",
     /// An IMU factor whose preintegration covariance is not positive definite: left out of the window.
     ImuFactorLeftOut = "imu_factor_left_out",
     OptimizerStopped = "optimizer_stopped",

@@ -4,7 +4,7 @@
 use crate::estimator::gnss_gate::GnssGateOptions;
 use crate::estimator::gnss_outliers::GnssTest;
 pub use crate::estimator::options::HeadingSource;
-use crate::estimator::options::{EstimatorOptions, InitOptions, VisualOptions};
+use crate::estimator::options::{DropoutOptions, EstimatorOptions, FrameInit, InitOptions, VisualOptions};
 use crate::estimator::visual_map::VisualConfig;
 use crate::estimator::window::WindowConfig;
 use crate::frontend::FrontendOptions;
@@ -252,11 +252,26 @@ pub struct GnssConfig {
     /// Spans `[t0, t1]` (s from the first IMU sample) whose fixes are ignored: one bag serves every
     /// dropout pattern (seed 002's Table II).
     pub outages: Vec<[f64; 2]>,
+    /// No fix for this long (s) and none left in the window: a dropout. The first fixes after it
+    /// move the estimate onto them and start a full-graph solve of the history (seed 002 IV.D);
+    /// 0 turns it off. Needs `history`.
+    pub dropout_s: f64,
+    /// A start without GNSS (`init.heading: vio`): `criterion` (default) fixes the frame transform
+    /// by its yaw std and re-aligns after dropouts; `svd_once` / `svd_always` are seed 002's
+    /// Table II baselines.
+    pub frame_init: FrameInit,
 }
 
 impl Default for GnssConfig {
     fn default() -> Self {
-        Self { chi2: 7.815, jump_threshold: 10.0, jump_window_s: 5.0, outages: Vec::new() }
+        Self {
+            chi2: 7.815,
+            jump_threshold: 10.0,
+            jump_window_s: 5.0,
+            outages: Vec::new(),
+            dropout_s: 10.0,
+            frame_init: FrameInit::Criterion,
+        }
     }
 }
 
@@ -372,6 +387,9 @@ impl Config {
         positive("node_max_interval", self.node_max_interval)?;
         positive("init.zupt_window", self.init.zupt_window)?;
         positive("gnss.chi2", self.gnss.chi2)?;
+        if !(self.gnss.dropout_s >= 0.0 && self.gnss.dropout_s.is_finite()) {
+            return Err(field("gnss.dropout_s", format!("must be finite and not negative (0: off), got {}", self.gnss.dropout_s)));
+        }
         for span in &self.gnss.outages {
             if !(span[0].is_finite() && span[1].is_finite() && span[0] < span[1]) {
                 return Err(field("gnss.outages", format!("has {span:?}: not a span [t0, t1] with t0 < t1")));
@@ -546,6 +564,16 @@ impl Config {
             init: self.init_options(),
             visual,
             gnss_after_init_s: (mode == Mode::Vins).then_some(self.initlength),
+            frame_init: self.gnss.frame_init,
+            // Seed 002's baselines have no loop closure after a dropout.
+            dropout: (self.history
+                && self.gnss.dropout_s > 0.0
+                && (self.init.heading != HeadingSource::Vio || self.gnss.frame_init == FrameInit::Criterion))
+                .then(|| DropoutOptions {
+                    after_s: self.gnss.dropout_s,
+                    yaw_std_rad: self.init.yaw_std_deg.to_radians(),
+                    min_track_m: self.init.min_distance,
+                }),
             live,
         })
     }
@@ -616,6 +644,29 @@ mod tests {
         let e = vio.estimator_options(Mode::Gins, false).unwrap_err().to_string();
         assert!(e.contains("init.heading") && !e.contains('\n'), "{e}");
         assert!(vio.estimator_options(Mode::Gvins, false).is_ok());
+    }
+
+    /// Dropout handling: on by default (with the history), off with `dropout_s: 0`, with
+    /// `history: false`, and for the Table II baselines of a start without GNSS; bad values are one
+    /// line naming the field.
+    #[test]
+    fn dropout_handling_follows_its_switches() {
+        let on = |extra: &str| {
+            let c = Config::from_yaml(&format!("{IC_GVINS}{extra}")).unwrap();
+            c.estimator_options(Mode::Gvins, false).unwrap().dropout.map(|d| d.after_s)
+        };
+        assert_eq!(on(""), Some(10.0));
+        assert_eq!(on("gnss:\n    dropout_s: 4\n"), Some(4.0));
+        assert_eq!(on("gnss:\n    dropout_s: 0\n"), None);
+        assert_eq!(on("history: false\n"), None);
+        assert_eq!(on("init:\n    heading: vio\ngnss:\n    frame_init: svd_once\n"), None);
+        assert_eq!(on("init:\n    heading: vio\ngnss:\n    frame_init: criterion\n"), Some(10.0));
+        for (bad, name) in [("dropout_s: -1", "gnss.dropout_s"), ("dropout_s: .inf", "gnss.dropout_s")] {
+            let e = Config::from_yaml(&format!("{IC_GVINS}gnss:\n    {bad}\n")).unwrap_err().to_string();
+            assert!(e.contains(name) && !e.contains('\n'), "{bad}: {e}");
+        }
+        let e = Config::from_yaml(&format!("{IC_GVINS}gnss:\n    frame_init: svd\n")).unwrap_err().to_string();
+        assert!(e.contains("frame_init") && !e.contains('\n'), "{e}");
     }
 
     #[test]

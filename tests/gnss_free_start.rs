@@ -86,4 +86,15 @@ fn a_mav_starts_without_gnss_and_moves_into_the_gnss_frame() {
     println!("history.tum from the transform on: {kept:.4} m, with every fix {with_all:.4} m");
     assert!(kept <= 1.2 * with_all, "history {kept} m against {with_all} m with every fix");
     assert!(full["history"]["usable"].as_bool() == Some(true) && s["history"]["usable"].as_bool() == Some(true));
+
+    // GNSS for 8 s of flight only (30-38 s): the transform does not reach its criterion; at the
+    // end the history moves into the world frame by the last fit (counted), so history.tum is in
+    // the world frame as with every fix (measured 0.0245 m against 0.0208 m).
+    cfg.gnss.outages = vec![[0.0, 30.0], [38.0, 71.0]];
+    std::fs::write(dir.join("short.yaml"), cfg.to_yaml("").unwrap()).unwrap();
+    let short = run(&seq, &dir.join("short.yaml"), &dir.join("short"));
+    let (kept, with_all) = (history_ate(&seq, &dir.join("short"), 0.0), history_ate(&seq, &dir.join("full"), 0.0));
+    println!("8 s of GNSS: {}; history.tum {kept:.4} m, with every fix {with_all:.4} m", short["anomalies"]);
+    assert_eq!(short["anomalies"]["frame_not_fixed"].as_u64(), Some(1), "{short}");
+    assert!(kept <= 1.5 * with_all, "history.tum {kept} m after the fallback, {with_all} m with every fix");
 }

@@ -113,4 +113,16 @@ fn gnss_dropout_is_corrected_in_the_history(dir: &Path) {
     let (live, kept) = (ate_unaligned(dir, "dropout", "trajectory.tum", span), ate_unaligned(dir, "dropout", "history.tum", span));
     println!("robot 60 s gvins, GNSS off 20-40 s: error in the dropout live {live:.4} m, history.tum {kept:.4} m");
     assert!(kept <= 0.5 * live, "history.tum error in the dropout {kept} m is not below half the live {live} m");
+    // The return (`gnss.dropout_s` 10 s): one position alignment at the first fix after it and the
+    // two full-graph solves; the live output is on the fixes at once, as good as with GNSS
+    // throughout (measured 0.029 against 0.031 m, 0.357 m just before the return).
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("dropout/summary.json")).unwrap()).unwrap();
+    let d = &s["dropouts"];
+    let after = Some((40.5, 45.0));
+    let end = ate_unaligned(dir, "dropout", "trajectory.tum", Some((38.0, 40.0)));
+    let (back, full) = (ate_unaligned(dir, "dropout", "trajectory.tum", after), ate_unaligned(dir, "gvins", "trajectory.tum", after));
+    println!("robot 60 s gvins, the return: {d}; live error before it {end:.4} m, 0.5-5 s after {back:.4} m (GNSS throughout {full:.4} m)");
+    assert_eq!(d["aligned"].as_u64(), Some(1), "{s}");
+    assert_eq!(d["full_solves"].as_u64(), Some(2), "{s}");
+    assert!(back <= 1.25 * full, "live error after the return {back} m against {full} m with GNSS throughout");
 }

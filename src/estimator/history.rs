@@ -11,7 +11,7 @@ use super::factors::{GnssFactor, ImuFactor, LinearPrior, RelativePosesFactor};
 use super::gnss_outliers::{inflation_for, GnssTest};
 use super::marginalization::{marginalize, LinearizedFactor};
 use super::state::{GnssFix, Key, Node, NodeId};
-use crate::geometry::Vec3;
+use crate::geometry::{vec3, Vec3};
 use crate::imu::{NavState, Preintegration};
 use crate::solver::Linearization;
 use crate::solver::{BlockId, LinearSolver, Loss, Problem, SolverOptions};
@@ -111,6 +111,68 @@ impl History {
             let blocks: Vec<_> = keys.iter().map(|k| super::world_move::world_block(k, &shift)).collect();
             prior.move_world(&blocks, r, t);
         }
+    }
+
+    /// A dropout's position drift taken out (seed 002 IV.D, position alignment): the nodes after
+    /// `after_t` (the last fix before it) move by `shift` in proportion to the distance travelled
+    /// since then, the newest by all of it (the window, beyond, moves by all of it too).
+    pub fn spread_shift(&mut self, after_t: f64, shift: &Vec3) {
+        let dropout: Vec<NodeId> = self.nodes.iter().filter(|(_, n)| n.t > after_t).map(|(&id, _)| id).collect();
+        let before = self.nodes.values().rev().find(|n| n.t <= after_t).map(|n| vec3(&n.pose));
+        let mut last = before.or_else(|| dropout.first().map(|id| vec3(&self.nodes[id].pose)));
+        let mut travelled = Vec::with_capacity(dropout.len());
+        let mut d = 0.0;
+        for id in &dropout {
+            let p = vec3(&self.nodes[id].pose);
+            d += last.map(|l| (p - l).norm()).unwrap_or(0.0);
+            last = Some(p);
+            travelled.push(d);
+        }
+        if d <= 0.0 {
+            return;
+        }
+        for (id, di) in dropout.iter().zip(travelled) {
+            if let Some(n) = self.nodes.get_mut(id) {
+                for a in 0..3 {
+                    n.pose[a] += shift[a] * di / d;
+                }
+            }
+        }
+    }
+
+    /// Moves every node rigidly by `x' = R x + t` in the same world frame (the biases and the Earth
+    /// rate stay).
+    pub fn transform(&mut self, r: &crate::geometry::Quat, t: &Vec3) {
+        for (&id, n) in self.nodes.iter_mut() {
+            let old = Node { id, t: n.t, pose: n.pose, sb: n.sb, gnss: None, visual: None };
+            let moved = Node::from_nav(id, &super::world_move::move_nav(&old.nav(), r, t, &Vec3::zeros()));
+            (n.pose, n.sb) = (moved.pose, moved.sb);
+        }
+    }
+
+    /// Every node's pose and speed-bias block, by id (what a full-graph solve gives back).
+    pub fn blocks(&self) -> BTreeMap<NodeId, ([f64; 7], [f64; 9])> {
+        self.nodes.iter().map(|(&id, n)| (id, (n.pose, n.sb))).collect()
+    }
+
+    /// Takes a full-graph solve's states for the nodes it had; the nodes that left the window after
+    /// it started (`newer`: ids above its newest) move by the window's own correction `x' = R x + t`.
+    pub fn take_solution(&mut self, solved: &BTreeMap<NodeId, ([f64; 7], [f64; 9])>, r: &crate::geometry::Quat, t: &Vec3) {
+        let newest_solved = solved.keys().next_back().copied();
+        for (&id, n) in self.nodes.iter_mut() {
+            if let Some((pose, sb)) = solved.get(&id) {
+                (n.pose, n.sb) = (*pose, *sb);
+            } else if newest_solved.map(|s| id > s).unwrap_or(false) {
+                let old = Node { id, t: n.t, pose: n.pose, sb: n.sb, gnss: None, visual: None };
+                let moved = Node::from_nav(id, &super::world_move::move_nav(&old.nav(), r, t, &Vec3::zeros()));
+                (n.pose, n.sb) = (moved.pose, moved.sb);
+            }
+        }
+    }
+
+    /// A node's state.
+    pub fn state(&self, id: NodeId) -> Option<NavState> {
+        self.nodes.get(&id).map(|n| Node { id, t: n.t, pose: n.pose, sb: n.sb, gnss: None, visual: None }.nav())
     }
 
     /// The nodes' states, oldest first.
@@ -331,5 +393,31 @@ mod tests {
         // The bytes counted: 20 nodes, 19 intervals of 50 samples.
         let sample = std::mem::size_of::<ImuSample>();
         assert!(h.heap_bytes() >= 19 * (std::mem::size_of::<Preintegration>() + 50 * sample), "{}", h.heap_bytes());
+    }
+
+    /// A dropout's position drift: the nodes after the last fix move by their share of the
+    /// distance travelled since it, the newest by all of it; the nodes before it stay.
+    #[test]
+    fn a_dropout_shift_is_spread_by_distance_travelled() {
+        let mut h = History::default();
+        for i in 0..6u64 {
+            let s = NavState {
+                t: i as f64,
+                // 1 m per node, but the fourth step 3 m: the shares follow the distance, not the count.
+                p_wb: Vec3::new(if i >= 4 { i as f64 + 2.0 } else { i as f64 }, 0.0, 0.0),
+                q_wb: crate::geometry::Quat::identity(),
+                v_wb: Vec3::zeros(),
+                bg: Vec3::zeros(),
+                ba: Vec3::zeros(),
+            };
+            h.add(Departed { node: Node::from_nav(i, &s), imu_to_next: None, visual: None });
+        }
+        h.spread_shift(1.0, &Vec3::new(0.0, 6.0, 0.0));
+        let y: Vec<f64> = h.states().iter().map(|s| s.p_wb.y).collect();
+        // Travelled since t=1: 1, 2, 5, 6 m of 6.
+        let want = [0.0, 0.0, 1.0, 2.0, 5.0, 6.0];
+        for (a, b) in y.iter().zip(want) {
+            assert!((a - b).abs() < 1e-12, "{y:?}");
+        }
     }
 }

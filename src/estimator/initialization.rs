@@ -537,6 +537,13 @@ pub struct Alignment {
     pub yaw: f64,
     pub std_yaw: f64,
     pub std_t: Vec3,
+    /// `g = Rz(yaw) a + t`.
+    pub t: Vec3,
+    /// The fit's residuals against the fixes' own std, per degree of freedom (about 1 when the
+    /// track is as rigid as the fit assumes).
+    pub chi2_per_dof: f64,
+    /// The fixes' largest horizontal distance from the first (m).
+    pub track_m: f64,
 }
 
 /// INS position uncertainty (m) `tau` s after the start of the yaw-free INS: velocity random walk and
@@ -582,7 +589,11 @@ pub fn align_4dof(pairs: &[(f64, Vec3, Vec3, f64)], noise: &ImuErrorModel) -> Op
     if d.iter().any(|x| !x.is_finite() || *x < 0.0) {
         return None;
     }
-    Some(Alignment { yaw, std_yaw: d[3].sqrt(), std_t: Vec3::new(d[0].sqrt(), d[1].sqrt(), d[2].sqrt()) })
+    let t = cg - rz * ca;
+    let chi2: f64 = pairs.iter().map(|p| (p.2 - (rz * p.1 + t)).norm_squared() / (p.3 * p.3)).sum();
+    let chi2_per_dof = chi2 / (3 * pairs.len()).saturating_sub(4).max(1) as f64;
+    let track_m = pairs.iter().map(|p| (p.2 - pairs[0].2).xy().norm()).fold(0.0, f64::max);
+    Some(Alignment { yaw, std_yaw: d[3].sqrt(), std_t: Vec3::new(d[0].sqrt(), d[1].sqrt(), d[2].sqrt()), t, chi2_per_dof, track_m })
 }
 
 #[cfg(test)]

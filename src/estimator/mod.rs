@@ -1,5 +1,6 @@
 //! The estimator core: factors, the sliding window with marginalization, GNSS outlier handling and the
 //! GNSS-aided initialization, driven by the INS-centric `Navigator`. No ROS, OpenCV or file types here.
+pub mod dropout;
 pub mod factors;
 pub mod gnss_gate;
 pub mod gnss_outliers;

@@ -15,7 +15,7 @@ use super::init_batch::batch_window;
 use super::initialization::{HeadingVerdict, InitResult, Initializer};
 use super::joining::{place_frame, place_node, Anchor, FramePlace, NodePlace};
 use super::optimizer::{Job, Optimizer, OptimizerStopped, OptimizerThread, Outcome, VisualInput};
-use super::options::{EstimatorOptions, VisualOptions};
+use super::options::{EstimatorOptions, FrameInit, VisualOptions};
 use super::output::{NavEvent, NavStats};
 use super::state::{GnssFix, VisualFrame};
 use super::visual_map::VisualMap;
@@ -55,6 +55,9 @@ struct Running {
     camera: Option<(Extrinsic, f64)>,
     /// Started without GNSS: the fixes paired with the INS until the frame transform is known.
     frame_fit: Option<FrameFit>,
+    /// `FrameInit::SvdAlways` once the transform is known: every fix paired with the INS, for the
+    /// fit again at each.
+    refit: Option<FrameFit>,
 }
 
 /// The start without GNSS (seed 002 IV.C): INS antenna positions in W paired with fixes in the world
@@ -100,6 +103,8 @@ pub struct Navigator {
     /// `init.heading: vio`: start without GNSS; the frame transform's yaw std criterion (rad) and
     /// its minimum track (m).
     vio: Option<(f64, f64)>,
+    dropout: Option<super::options::DropoutOptions>,
+    frame_init: FrameInit,
 }
 
 impl Navigator {
@@ -128,6 +133,8 @@ impl Navigator {
             live: opts.live,
             last_keyframe_td: None,
             vio,
+            dropout: opts.dropout,
+            frame_init: opts.frame_init,
         }
     }
 
@@ -430,6 +437,7 @@ impl Navigator {
             // the VIO diverged on V1_01 with fixes from the take-off.)
             return;
         }
+        self.refit_frame(fix);
         let Some(s) = self.ins_state() else { return };
         let predicted = s.p_wb + s.q_wb * self.lever_b;
         let d = (fix.p_w - predicted).norm();
@@ -499,7 +507,7 @@ impl Navigator {
         ins.prev = self.last_imu;
         let camera = window.visual.as_ref().map(|v| (v.extrinsic(), v.td));
         let holds = Anchor { visual: false, gnss: window.newest().map(|n| n.gnss.is_some()).unwrap_or(false) };
-        let optimizer = match OptimizerThread::spawn(Optimizer::new(window)) {
+        let optimizer = match OptimizerThread::spawn(Optimizer::new(window).with_dropouts(self.dropout.clone(), self.noise, self.live)) {
             Ok(o) => Some(o),
             Err(e) => {
                 self.anomalies.record(AnomalyKind::OptimizerStopped, || format!("{e}; the INS goes on without the window"));
@@ -517,6 +525,7 @@ impl Navigator {
             last_node_t: newest.t,
             camera,
             frame_fit: self.vio.map(|_| FrameFit::default()),
+            refit: None,
         }));
         self.stats.init_done_t = Some(res.state.t);
         self.stats.init_method = Some(res.method);
@@ -546,25 +555,24 @@ impl Navigator {
         fit.pairs.push((0.0, s.p_wb + s.q_wb * lever_b, fix.p_w, fix.std.amax()));
         let pairs = fit.pairs.clone();
         let Some(al) = super::initialization::align_4dof(&pairs, &noise) else { return false };
-        let track = pairs.iter().map(|p| (p.2 - pairs[0].2).xy().norm()).fold(0.0, f64::max);
-        let rz = crate::geometry::rot_z(al.yaw);
-        let w: Vec<f64> = pairs.iter().map(|p| 1.0 / (p.3 * p.3)).collect();
-        let ws: f64 = w.iter().sum();
-        let t: Vec3 = pairs.iter().zip(&w).map(|(p, wi)| (p.2 - rz * p.1) * *wi).sum::<Vec3>() / ws;
+        let (track, t) = (al.track_m, al.t);
         // The yaw std holds only if the track is as rigid as the fit assumes: the residuals must be
         // the fixes' noise. They are not while the camera has not yet settled the scale and the
         // track (a take-off with fixes from its first second: fixed 68 deg off at a claimed 0.98
         // deg, V1_01 seed 1); then the older half of the pairs goes.
-        let chi2: f64 = pairs.iter().map(|p| (p.2 - (rz * p.1 + t)).norm_squared() / (p.3 * p.3)).sum();
-        let dof = (3 * pairs.len()).saturating_sub(4).max(1) as f64;
-        let consistent = chi2 / dof <= FRAME_FIT_CHI2_PER_DOF;
-        let fixed = consistent && al.std_yaw <= criterion && track >= min_track;
+        let consistent = al.chi2_per_dof <= FRAME_FIT_CHI2_PER_DOF;
+        let fixed = consistent
+            && match self.frame_init {
+                FrameInit::Criterion => al.std_yaw <= criterion && track >= min_track,
+                // Seed 002's baselines: fixes further apart than their noise.
+                FrameInit::SvdOnce | FrameInit::SvdAlways => track >= 3.0 * pairs.iter().map(|p| p.3).fold(0.0, f64::max),
+            };
         self.events.push_back(NavEvent::FrameTransform { t: fix.t, yaw: al.yaw, t_gw: t, yaw_std: al.std_yaw, fixes: pairs.len(), fixed });
         if !consistent && pairs.len() >= 10 {
             log::debug!(
                 "frame fit at t={:.2}: residuals {:.1}x the fixes' noise over {} pairs; the older half goes",
                 fix.t,
-                (chi2 / dof).sqrt(),
+                al.chi2_per_dof.sqrt(),
                 pairs.len()
             );
             if let Some(fit) = self.run_mut().and_then(|r| r.frame_fit.as_mut()) {
@@ -581,9 +589,18 @@ impl Navigator {
             al.std_yaw.to_degrees(),
             pairs.len()
         );
+        self.enter_world(&pairs, &al, earth)
+    }
+
+    /// Everything moves into the world frame by the fitted transform, the Earth rate leaves the gyro
+    /// biases; whether the move went to the optimizer.
+    fn enter_world(&mut self, pairs: &[(f64, Vec3, Vec3, f64)], al: &super::initialization::Alignment, earth: &EarthModel) -> bool {
+        let (rz, t) = (crate::geometry::rot_z(al.yaw), al.t);
+        let always = self.frame_init == FrameInit::SvdAlways;
         let Some(r) = self.run_mut() else { return false };
         let w_ie = earth.earth_rate();
         r.frame_fit = None;
+        r.refit = always.then(|| FrameFit { pairs: pairs.iter().map(|p| (p.0, rz * p.1 + t, p.2, p.3)).collect() });
         r.ins.earth = earth.clone();
         r.pre.w_ie = w_ie;
         // The anchor's move; the optimized node comes back with the outcome and the INS re-propagates.
@@ -591,6 +608,56 @@ impl Navigator {
         r.ins.state = super::world_move::move_nav(&r.ins.state, &rz, &t, &w_ie);
         self.stats.init_heading_std = Some(al.std_yaw);
         self.submit(Job::MoveWorld { r: rz, t, w_ie })
+    }
+
+    /// A start without GNSS whose transform never reached the criterion (GNSS for too short a track,
+    /// then gone): the history, solved at the end, is moved into the world frame by the best fit
+    /// there is, if its residuals are the fixes' noise (`trajectory.tum` stays as published, in the
+    /// start frame). Counted.
+    fn enter_world_at_end(&mut self) {
+        let Some(pairs) = self.run().and_then(|r| r.frame_fit.as_ref()).map(|f| f.pairs.clone()) else { return };
+        let Some(earth) = self.earth.clone() else { return };
+        let Some(al) = super::initialization::align_4dof(&pairs, &self.noise).filter(|al| al.chi2_per_dof <= FRAME_FIT_CHI2_PER_DOF) else {
+            return;
+        };
+        self.anomalies.record(AnomalyKind::FrameNotFixed, || {
+            format!(
+                "the frame transform never reached its criterion: history.tum moved into the world by the last fit, yaw std {:.2} deg over {} fixes and {:.1} m",
+                al.std_yaw.to_degrees(),
+                pairs.len(),
+                al.track_m
+            )
+        });
+        let t = self.ins_state().map(|s| s.t).unwrap_or(f64::NAN);
+        self.events.push_back(NavEvent::FrameTransform {
+            t,
+            yaw: al.yaw,
+            t_gw: al.t,
+            yaw_std: al.std_yaw,
+            fixes: pairs.len(),
+            fixed: true,
+        });
+        self.enter_world(&pairs, &al, &earth);
+        self.sync();
+    }
+
+    /// `FrameInit::SvdAlways`: the transform fitted again over every fix so far, and the whole
+    /// estimate moved by the change before the fix enters.
+    fn refit_frame(&mut self, fix: &GnssFix) {
+        let (lever_b, noise) = (self.lever_b, self.noise);
+        let Some(r) = self.run_mut() else { return };
+        let s = r.ins.state;
+        let Some(fit) = r.refit.as_mut() else { return };
+        fit.pairs.push((0.0, s.p_wb + s.q_wb * lever_b, fix.p_w, fix.std.amax()));
+        let Some(al) = super::initialization::align_4dof(&fit.pairs, &noise) else { return };
+        let (rz, t) = (crate::geometry::rot_z(al.yaw), al.t);
+        for p in fit.pairs.iter_mut() {
+            p.1 = rz * p.1 + t;
+        }
+        let zero = Vec3::zeros();
+        r.anchor = super::world_move::move_nav(&r.anchor, &rz, &t, &zero);
+        r.ins.state = super::world_move::move_nav(&r.ins.state, &rz, &t, &zero);
+        self.submit(Job::CorrectDrift { r: rz, t });
     }
 
     /// A node now, with a fix (and the std inflation it enters with) and/or a keyframe, handed to the
@@ -687,6 +754,16 @@ impl Navigator {
                 .record(AnomalyKind::FgoUnusable, || "the window optimization returned an unusable solution; INS continues".into());
         }
         self.stats.gnss_used += o.gnss_used;
+        let d = &mut self.stats.dropouts;
+        if let Some(m) = o.aligned_m {
+            d.aligned += 1;
+            d.largest_alignment_m = d.largest_alignment_m.max(m);
+        }
+        if let Some((nodes, m)) = o.full_solve {
+            log::info!("full-graph solve after a dropout taken: {nodes} nodes, the window moved {m:.3} m");
+            d.full_solves += 1;
+            d.largest_solve_move_m = d.largest_solve_move_m.max(m);
+        }
         for (a, b) in &o.imu_factors_left_out {
             self.anomalies.record(AnomalyKind::ImuFactorLeftOut, || {
                 format!("the IMU factor between window nodes {a} and {b} has a covariance that is not positive definite; left out")
@@ -742,6 +819,7 @@ impl Navigator {
     /// Ends the run: the nodes still in the window are final now.
     pub fn finish(&mut self) {
         self.sync();
+        self.enter_world_at_end();
         let Some(mut opt) = self.run_mut().and_then(|r| r.optimizer.take()) else { return };
         if let Ok(Some(o)) = opt.finish() {
             self.events.extend(o.finished.into_iter().map(NavEvent::Final));

@@ -7,14 +7,17 @@
 //! every node enters the window after its predecessor was optimized. A deterministic replay waits
 //! for each outcome (see `Navigator`).
 
+use super::dropout::{Action, Dropouts};
 use super::history::HistoryReport;
-use super::state::{GnssFix, Node, VisualFrame};
+use super::options::DropoutOptions;
+use super::state::{GnssFix, Node, NodeId, VisualFrame};
 use super::window::SlidingWindow;
 use crate::geometry::Extrinsic;
 use crate::geometry::Vec3;
 use crate::imu::{NavState, Preintegration};
 use crate::measurements::{FrameFeedback, NewLandmark};
 use crossbeam_channel::{bounded, Receiver, Sender, TryRecvError};
+use std::collections::BTreeMap;
 use std::thread::JoinHandle;
 use std::time::Instant;
 
@@ -33,6 +36,10 @@ pub enum Job {
     /// The world frame moves (`x' = R x + t`; the Earth rate `w_ie` in the new frame leaves the gyro
     /// biases): the start without GNSS entering the GNSS frame. The outcome is the moved newest node.
     MoveWorld { r: crate::geometry::Quat, t: Vec3, w_ie: Vec3 },
+    /// The estimate, window and history, moves rigidly (`x' = R x + t`) in the same world frame:
+    /// the frame transform fitted again (`FrameInit::SvdAlways`). The outcome is the moved newest
+    /// node.
+    CorrectDrift { r: crate::geometry::Quat, t: Vec3 },
     /// The end of the data: every node still in the window is final.
     Finish,
     /// Features the front end found in the last keyframe after its result: they join its node. No
@@ -82,6 +89,10 @@ pub struct Outcome {
     /// At the end: the whole history optimized once more (its states, oldest first), what the
     /// solve did and the bytes the history held.
     pub history: Option<FinalHistory>,
+    /// A position alignment after a dropout: how far the estimate moved (m).
+    pub aligned_m: Option<f64>,
+    /// A full-graph solve's result taken: nodes it solved, how far it moved the window (m).
+    pub full_solve: Option<(usize, f64)>,
 }
 
 /// The final full-graph solve over the kept history (seed 002's final trajectory estimates).
@@ -96,20 +107,46 @@ pub struct FinalHistory {
 /// live estimates, which are close, but a dropout's drift is a long way down a flat valley.
 const HISTORY_ITERATIONS: usize = 40;
 
+/// A replay takes a full-graph solve's result this many jobs after the one that started it (the
+/// window goes on meanwhile, as it does live, where the solve takes a few such jobs).
+const REPLAY_SOLVE_JOBS: u64 = 10;
+
+/// A full-graph solve's states by node (None when it was unusable).
+type Solved = Option<BTreeMap<NodeId, ([f64; 7], [f64; 9])>>;
+
 pub struct Optimizer {
     window: SlidingWindow,
+    dropouts: Option<Dropouts>,
+    /// A full-graph solve running on its own thread, and whether one is due after this job.
+    full_solve: Option<(JoinHandle<Solved>, u64)>,
+    solve_after: bool,
+    /// Live: a full-graph solve's result is taken at the first job after it ended; a replay waits
+    /// for it `REPLAY_SOLVE_JOBS` jobs after the one that started it, so its files are the same on
+    /// every run.
+    live: bool,
+    /// Node and attach jobs handled.
+    jobs: u64,
 }
 
 impl Optimizer {
     pub fn new(window: SlidingWindow) -> Self {
-        Self { window }
+        Self { window, dropouts: None, full_solve: None, solve_after: false, live: false, jobs: 0 }
+    }
+
+    /// Handles long GNSS dropouts (`dropout`; needs the kept history for its full-graph solves).
+    pub fn with_dropouts(mut self, opts: Option<DropoutOptions>, noise: crate::imu::ImuErrorModel, live: bool) -> Self {
+        self.dropouts = opts.filter(|_| self.window.history.is_some()).map(|o| Dropouts::new(o, noise, &self.window));
+        self.live = live;
+        self
     }
 
     pub fn handle(&mut self, job: Job) -> Outcome {
         let mut out = Outcome::default();
         match job {
             Job::Node { state, pre, gnss, visual } => {
-                self.window.push(&state, Some(*pre), gnss.map(|g| g.0));
+                self.take_full_solve(&mut out);
+                let watch = gnss.map(|(fix, _)| self.before_fix(&fix, &state));
+                let id = self.window.push(&state, Some(*pre), gnss.map(|g| g.0));
                 if let Some((_, inflation)) = gnss {
                     self.window.inflate_newest_gnss(inflation);
                     out.gnss_used = 1;
@@ -124,6 +161,9 @@ impl Optimizer {
                     self.add_landmarks(&v.landmarks);
                 }
                 self.optimize(&mut out);
+                if let Some(w) = watch {
+                    self.after_fix(id, w, &mut out);
+                }
                 if keyframe == Some(false) {
                     // An observation frame's node: its one use is over (its preintegration goes
                     // back to the INS, which joins it to the next node's).
@@ -135,12 +175,17 @@ impl Optimizer {
                 }
             }
             Job::Attach { gnss, visual } => {
+                self.take_full_solve(&mut out);
                 let mut attached = false;
+                let mut watch = None;
                 if let Some((fix, inflation)) = gnss {
+                    let newest = self.window.newest().filter(|n| n.gnss.is_none()).map(|n| (n.id, n.nav()));
+                    let w = newest.map(|(id, s)| (id, self.before_fix(&fix, &s)));
                     if self.window.attach_gnss(fix) {
                         self.window.inflate_newest_gnss(inflation);
                         out.gnss_used = 1;
                         attached = true;
+                        watch = w;
                     }
                 }
                 let mut ids = None;
@@ -157,6 +202,9 @@ impl Optimizer {
                 }
                 if attached {
                     self.optimize(&mut out);
+                }
+                if let Some((id, w)) = watch {
+                    self.after_fix(id, w, &mut out);
                 }
                 // An observation frame that joined a fix's node: the node stays, without it (only a
                 // fix's node: the call would take any other node out of the window).
@@ -177,7 +225,18 @@ impl Optimizer {
                 // The front end's landmarks move too: it hears now, before its next frame's prior.
                 out.frame = true;
             }
+            Job::CorrectDrift { r, t } => {
+                self.window.correct_drift(&r, &t);
+                if let Some(h) = self.window.history.as_mut() {
+                    h.transform(&r, &t);
+                }
+                out.state = self.window.newest().map(|n| n.nav());
+                out.frame = true;
+            }
             Job::Finish => {
+                if let Some((h, _)) = self.full_solve.take() {
+                    self.apply_full_solve(h, &mut out);
+                }
                 if let Some(v) = self.window.visual.as_ref() {
                     out.map_points = v.points(self.window.nodes_deque());
                 }
@@ -195,7 +254,115 @@ impl Optimizer {
         }
         out.map_points.append(&mut self.window.retired_points);
         out.imu_factors_left_out.append(&mut self.window.new_bad_imu);
+        if std::mem::take(&mut self.solve_after) {
+            self.spawn_full_solve();
+        }
         out
+    }
+
+    /// A fix is about to enter the window at a node whose INS state is `s` (`dropout`): the antenna
+    /// position predicted, to compare with the solved one after.
+    fn before_fix(&mut self, fix: &GnssFix, s: &NavState) -> (GnssFix, Vec3) {
+        if let Some(d) = self.dropouts.as_mut() {
+            d.before_fix(&self.window, fix.t);
+        }
+        (*fix, s.p_wb + s.q_wb * self.window.cfg.lever_arm)
+    }
+
+    /// After the solve with a fix at node `id`: a return from a dropout is aligned, the full-graph
+    /// solves start (`dropout`).
+    fn after_fix(&mut self, id: NodeId, (fix, predicted): (GnssFix, Vec3), out: &mut Outcome) {
+        let Some(d) = self.dropouts.as_mut() else { return };
+        let node = self.window.nodes().find(|n| n.id == id);
+        let (Some(solved), Some(obs)) = (self.window.antenna_w(id), node.and_then(|n| n.gnss)) else { return };
+        let kept = obs.inflation <= 1.0;
+        let f = super::dropout::Solved { t: fix.t, predicted, solved, fix: fix.p_w, std: fix.std.amax(), kept };
+        match d.after_fix(f) {
+            Action::None => {}
+            Action::Align { shift, since_t } => {
+                if let Some(h) = self.window.history.as_mut() {
+                    h.spread_shift(since_t, &shift);
+                }
+                out.aligned_m = Some(shift.norm());
+                self.solve_after = true;
+            }
+            Action::Solve => self.solve_after = true,
+        }
+    }
+
+    /// Starts a full-graph solve on its own thread (seed 002 IV.D): a copy of the window is
+    /// marginalized into a copy of the history, which is optimized whole. The window goes on meanwhile.
+    fn spawn_full_solve(&mut self) {
+        if self.full_solve.is_some() {
+            // One at a time (live, the one running is taken first): this one starts after it.
+            self.solve_after = true;
+            return;
+        }
+        let mut w = self.window.clone();
+        let (lever, test) = (w.cfg.lever_arm, w.cfg.gnss_test);
+        let spawned = std::thread::Builder::new().name("full-graph".into()).spawn(move || {
+            while w.marginalize_oldest().is_some() {}
+            let h = w.history.as_mut()?;
+            let report = h.optimize(lever, &test, HISTORY_ITERATIONS);
+            log::debug!(
+                "full-graph solve: {} nodes, {} iterations, {:.2} s, usable {}",
+                report.nodes,
+                report.iterations,
+                report.solver_s,
+                report.usable
+            );
+            report.usable.then(|| h.blocks())
+        });
+        match spawned {
+            Ok(h) => self.full_solve = Some((h, self.jobs)),
+            Err(e) => log::warn!("cannot start the full-graph solve: {e}; the history waits for the final one"),
+        }
+    }
+
+    /// Takes a full-graph solve's result once it is there (a replay waits for it).
+    fn take_full_solve(&mut self, out: &mut Outcome) {
+        self.jobs += 1;
+        let ready = match &self.full_solve {
+            Some((h, _)) if self.live => h.is_finished(),
+            Some((_, started)) => self.jobs >= started + REPLAY_SOLVE_JOBS,
+            None => false,
+        };
+        if !ready {
+            return;
+        }
+        if let Some((h, _)) = self.full_solve.take() {
+            self.apply_full_solve(h, out);
+        }
+    }
+
+    /// The history takes the solution; the window moves rigidly (yaw and position) by what the
+    /// solve did to its oldest node, the one the history joins it at. Newer nodes that left the window
+    /// since the solve started move with it.
+    fn apply_full_solve(&mut self, h: JoinHandle<Solved>, out: &mut Outcome) {
+        let Ok(Some(solved)) = h.join() else {
+            log::warn!("the full-graph solve after the dropout was unusable; the estimate stays");
+            return;
+        };
+        // The node the window joins the solved graph at: its oldest that was solved, or (when all
+        // of those have left since) the newest solved one in the history. Its move is the window's.
+        let solved_state =
+            |id: NodeId| solved.get(&id).map(|(pose, sb)| Node { id, t: 0.0, pose: *pose, sb: *sb, gnss: None, visual: None }.nav());
+        let in_window = self.window.nodes().find(|n| solved.contains_key(&n.id)).map(|n| (n.id, n.nav()));
+        let in_history = || {
+            let id = *solved.keys().next_back()?;
+            Some((id, self.window.history.as_ref()?.state(id)?))
+        };
+        let (mut r, mut t) = (crate::geometry::Quat::identity(), Vec3::zeros());
+        if let Some((old, new)) = in_window.or_else(in_history).and_then(|(id, old)| Some((old, solved_state(id)?))) {
+            r = crate::geometry::rot_z(crate::geometry::yaw_between(&old.q_wb, &new.q_wb));
+            t = new.p_wb - r * old.p_wb;
+        }
+        self.window.correct_drift(&r, &t);
+        if let Some(hist) = self.window.history.as_mut() {
+            hist.take_solution(&solved, &r, &t);
+        }
+        let moved = self.window.newest().map(|n| n.nav().p_wb).map(|p| (p - (r.inverse() * (p - t))).norm()).unwrap_or(0.0);
+        out.full_solve = Some((solved.len(), moved));
     }
 
     /// Every node still in the window joins the history (marginalized in turn, so that each leaves

@@ -25,6 +25,23 @@ pub enum HeadingSource {
     Vio,
 }
 
+/// How a start without GNSS finds the frame transform into the world (`gnss.frame_init`; seed
+/// 002's Table II rows).
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum FrameInit {
+    /// Fixed once its yaw std is below `init.yaw_std` (eq. 10-11); long dropouts re-aligned and the
+    /// history solved again after them (`gnss.dropout_s`). Seed 002's "SVD crit. & LC".
+    #[default]
+    Criterion,
+    /// The first fit over fixes further apart than three times their std, then estimated on by the
+    /// window alone; no dropout handling. A baseline (GOMSF's).
+    SvdOnce,
+    /// As `svd_once`, and fitted again over all the fixes at every fix, the whole estimate moved by
+    /// the change. A baseline.
+    SvdAlways,
+}
+
 /// The GNSS-aided initialization (seed III.B), SI units.
 #[derive(Clone, Debug, PartialEq)]
 pub struct InitOptions {
@@ -57,6 +74,18 @@ pub struct VisualOptions {
     pub td_s: f64,
 }
 
+/// Long GNSS dropouts (`dropout`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DropoutOptions {
+    /// No fix for this long (s), and none left in the window: a dropout (`gnss.dropout_s`).
+    pub after_s: f64,
+    /// The yaw std (rad) of the frame re-initialized on the fixes after it at which the second
+    /// full-graph solve starts (`init.yaw_std`).
+    pub yaw_std_rad: f64,
+    /// ... over at least this much track (m; `init.min_distance`).
+    pub min_track_m: f64,
+}
+
 /// Everything the `Navigator` needs.
 #[derive(Clone, Debug)]
 pub struct EstimatorOptions {
@@ -75,6 +104,10 @@ pub struct EstimatorOptions {
     pub visual: Option<VisualOptions>,
     /// vins mode: GNSS is used this long after the initialization (s), then no more.
     pub gnss_after_init_s: Option<f64>,
+    /// A start without GNSS: how the frame transform is found.
+    pub frame_init: FrameInit,
+    /// Long GNSS dropouts: detected, aligned after, the history solved again (`dropout`).
+    pub dropout: Option<DropoutOptions>,
     /// Live input: the INS goes on while the window solves and applies each outcome as soon as it
     /// is ready; a deterministic replay waits for it at the node that caused it.
     pub live: bool,

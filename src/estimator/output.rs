@@ -39,6 +39,19 @@ pub struct NavStats {
     pub landmarks_per_keyframe: Vec<usize>,
     /// The final full-graph solve: nodes, solver seconds, whether usable, bytes the history held.
     pub history: Option<HistoryStats>,
+    /// Long GNSS dropouts (`dropout`): what the returns after them did.
+    pub dropouts: DropoutStats,
+}
+
+#[derive(Clone, Debug, Default, serde::Serialize, PartialEq)]
+pub struct DropoutStats {
+    /// Position alignments at the first fix kept after a dropout, and the largest (the window's move
+    /// onto it, m).
+    pub aligned: usize,
+    pub largest_alignment_m: f64,
+    /// Full-graph solves whose result was taken, and the largest move of the window they made (m).
+    pub full_solves: usize,
+    pub largest_solve_move_m: f64,
 }
 
 #[derive(Clone, Debug, Default, serde::Serialize)]

@@ -540,22 +540,39 @@ impl SlidingWindow {
     /// after the move), each node's gyro bias losing that Earth rate, and the history. Landmarks are
     /// inverse depths in their anchors: they move with them.
     pub fn move_world(&mut self, r: &crate::geometry::Quat, t: &Vec3, w_ie: &Vec3) {
+        self.transform(r, t, w_ie);
+        for pre in self.preints.iter_mut() {
+            Arc::make_mut(pre).w_ie = *w_ie;
+        }
+        if let Some(h) = self.history.as_mut() {
+            h.move_world(r, t, w_ie);
+        }
+    }
+
+    /// Moves the window alone rigidly by `x' = R x + t` (a dropout's drift taken out, `dropout`):
+    /// nodes, prior and landmarks; the Earth rate and the biases stay (the frame is the same, the
+    /// estimate in it was off). The history is corrected by the caller.
+    pub fn correct_drift(&mut self, r: &crate::geometry::Quat, t: &Vec3) {
+        self.transform(r, t, &Vec3::zeros());
+    }
+
+    fn transform(&mut self, r: &crate::geometry::Quat, t: &Vec3, w_ie: &Vec3) {
         let mut shift = BTreeMap::new();
         for n in self.nodes.iter_mut() {
             let s = move_nav(&n.nav(), r, t, w_ie);
             shift.insert(n.id, n.bg() - s.bg);
             *n = Node { pose: Node::from_nav(n.id, &s).pose, sb: Node::from_nav(n.id, &s).sb, ..n.clone() };
         }
-        for pre in self.preints.iter_mut() {
-            Arc::make_mut(pre).w_ie = *w_ie;
-        }
         if let Some((prior, keys)) = self.prior.as_mut() {
             let blocks: Vec<super::factors::WorldBlock> = keys.iter().map(|k| world_block(k, &shift)).collect();
             prior.move_world(&blocks, r, t);
         }
-        if let Some(h) = self.history.as_mut() {
-            h.move_world(r, t, w_ie);
-        }
+    }
+
+    /// The GNSS antenna's position of a node still in the window.
+    pub fn antenna_w(&self, id: NodeId) -> Option<Vec3> {
+        let s = self.nodes[self.index(id)?].nav();
+        Some(s.p_wb + s.q_wb * self.cfg.lever_arm)
     }
 
     pub fn reweighted_fixes(&self) -> usize {

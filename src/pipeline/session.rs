@@ -258,6 +258,7 @@ impl Session {
             anomalies: self.nav.anomalies().by_name(),
             origin: self.nav.frame().map(|f| [f.origin.lat.to_degrees(), f.origin.lon.to_degrees(), f.origin.h]),
             history: stats.history.clone(),
+            dropouts: (stats.dropouts != Default::default()).then(|| stats.dropouts.clone()),
             interrupted: false,
             frontend_panicked,
         };

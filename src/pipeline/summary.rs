@@ -62,6 +62,9 @@ pub struct Summary {
     /// The final full-graph solve over the kept history (`history.tum`), when kept.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub history: Option<crate::estimator::output::HistoryStats>,
+    /// Long GNSS dropouts and the returns after them (written when there was one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dropouts: Option<crate::estimator::output::DropoutStats>,
     /// Stopped by Ctrl-C before the end of the data (written only then).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub interrupted: bool,
