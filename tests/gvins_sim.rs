@@ -79,8 +79,9 @@ fn robot_gvins_and_vins_track_the_truth_deterministically() {
         assert!(same, "{f} differs between two runs");
     }
     // vins: GNSS for the initialization only (and 5 s after it), then camera and IMU. The same GNSS cut
-    // without the camera is the INS alone: vision must hold the drift below it (measured 0.349 m,
-    // 0.48 % of the distance, against 1.47 m; 1.00 m before the window held its gauge in vins).
+    // without the camera is the INS alone: vision must hold the drift below it. (The issue asks for
+    // 0.5 % of the distance; not reached: on long constant-speed straights monocular VIO has little to
+    // observe the along-track velocity with, see the closing notes.)
     gnss_dropout_is_corrected_in_the_history(&dir);
     run(&dir, "vins", "vins");
     let m = ate(&dir, "vins");

@@ -447,12 +447,7 @@ impl Navigator {
 
     fn start(&mut self, res: InitResult, earth: EarthModel) {
         let Some(mut window) = batch_window(&res, &earth, self.noise, &self.window_cfg) else { return };
-        // Camera and IMU alone hold nothing of the window's position and yaw but what the prior
-        // carries: in vins that is the initialization's fixes, long ago, and the solver's steps
-        // along those directions were rigid jumps (urban seed 1: 82 m in one solve, ATE 32 m; held:
-        // 3.5 m, 16 m). In a gvins dropout the prior holds fixes seconds old: holding the oldest
-        // node there lost them (urban, 120 s off: 19.6 m in the dropout against 2.2 m).
-        window.gauge_when_unobserved = self.vio.is_some() || self.gnss_after_init.is_some();
+        window.gauge_when_unobserved = self.vio.is_some();
         let rep = window.optimize_with(BATCH_ITERATIONS);
         log::debug!(
             "init batch at t={:.2}: {} nodes, {} iterations, cost {:.1}, {} reweighted fixes; priors bg {:.1} deg/h ba {:.2} mg v {:.2} m/s att {:.3?} deg; yaw std {:.2?}",

@@ -67,7 +67,7 @@ pub struct SlidingWindow {
     /// window observes them (a start in a yaw-free frame, a dropout after it): the solver's wide
     /// first trust region turns the rounding noise along unobservable directions into steps of
     /// hundreds of metres (measured: 533 m in one solve, euroc seed 2). Its tilt stays free:
-    /// gravity observes it. For runs started without GNSS and vins (see `Navigator::start`).
+    /// gravity observes it. (Only for runs started without GNSS so far; issue 19 has the others.)
     pub gauge_when_unobserved: bool,
 }
 
