@@ -41,6 +41,20 @@ struct HistoryNode {
     gnss: Option<GnssFix>,
 }
 
+impl HistoryNode {
+    fn nav(&self, id: NodeId) -> NavState {
+        Node { id, t: self.t, pose: self.pose, sb: self.sb, gnss: None, visual: None }.nav()
+    }
+
+    /// Moves the node with the world (`super::world_move::move_nav`); the gyro bias change.
+    fn move_by(&mut self, id: NodeId, r: &crate::geometry::Quat, t: &Vec3, w_ie: &Vec3) -> Vec3 {
+        let old = self.nav(id);
+        let moved = Node::from_nav(id, &super::world_move::move_nav(&old, r, t, w_ie));
+        (self.pose, self.sb) = (moved.pose, moved.sb);
+        old.bg - moved.bg()
+    }
+}
+
 /// What a full-graph solve did.
 #[derive(Clone, Debug, Default)]
 pub struct HistoryReport {
@@ -99,10 +113,7 @@ impl History {
     pub fn move_world(&mut self, r: &crate::geometry::Quat, t: &Vec3, w_ie: &Vec3) {
         let mut shift = BTreeMap::new();
         for (&id, n) in self.nodes.iter_mut() {
-            let old = Node { id, t: n.t, pose: n.pose, sb: n.sb, gnss: None, visual: None };
-            let moved = Node::from_nav(id, &super::world_move::move_nav(&old.nav(), r, t, w_ie));
-            shift.insert(id, old.bg() - moved.bg());
-            (n.pose, n.sb) = (moved.pose, moved.sb);
+            shift.insert(id, n.move_by(id, r, t, w_ie));
         }
         for (_, _, pre) in self.imu.iter_mut() {
             Arc::make_mut(pre).w_ie = *w_ie;
@@ -144,9 +155,7 @@ impl History {
     /// rate stay).
     pub fn transform(&mut self, r: &crate::geometry::Quat, t: &Vec3) {
         for (&id, n) in self.nodes.iter_mut() {
-            let old = Node { id, t: n.t, pose: n.pose, sb: n.sb, gnss: None, visual: None };
-            let moved = Node::from_nav(id, &super::world_move::move_nav(&old.nav(), r, t, &Vec3::zeros()));
-            (n.pose, n.sb) = (moved.pose, moved.sb);
+            n.move_by(id, r, t, &Vec3::zeros());
         }
     }
 
@@ -163,21 +172,19 @@ impl History {
             if let Some((pose, sb)) = solved.get(&id) {
                 (n.pose, n.sb) = (*pose, *sb);
             } else if newest_solved.map(|s| id > s).unwrap_or(false) {
-                let old = Node { id, t: n.t, pose: n.pose, sb: n.sb, gnss: None, visual: None };
-                let moved = Node::from_nav(id, &super::world_move::move_nav(&old.nav(), r, t, &Vec3::zeros()));
-                (n.pose, n.sb) = (moved.pose, moved.sb);
+                n.move_by(id, r, t, &Vec3::zeros());
             }
         }
     }
 
     /// A node's state.
     pub fn state(&self, id: NodeId) -> Option<NavState> {
-        self.nodes.get(&id).map(|n| Node { id, t: n.t, pose: n.pose, sb: n.sb, gnss: None, visual: None }.nav())
+        self.nodes.get(&id).map(|n| n.nav(id))
     }
 
     /// The nodes' states, oldest first.
     pub fn states(&self) -> Vec<NavState> {
-        self.nodes.iter().map(|(&id, n)| Node { id, t: n.t, pose: n.pose, sb: n.sb, gnss: None, visual: None }.nav()).collect()
+        self.nodes.iter().map(|(&id, n)| n.nav(id)).collect()
     }
 
     /// Optimizes the whole history: IMU factors between consecutive nodes, every fix (the chi-square
@@ -418,6 +425,48 @@ mod tests {
         let want = [0.0, 0.0, 1.0, 2.0, 5.0, 6.0];
         for (a, b) in y.iter().zip(want) {
             assert!((a - b).abs() < 1e-12, "{y:?}");
+        }
+    }
+
+    /// A full-graph solve's result: the nodes it solved take its states, those that joined the
+    /// history after it started move with the window's correction, the older ones it had not are
+    /// not touched.
+    #[test]
+    fn a_solution_is_taken_and_newer_nodes_move_with_the_window() {
+        let mut h = History::default();
+        let at = |i: u64| NavState {
+            t: i as f64,
+            p_wb: Vec3::new(i as f64, 0.0, 0.0),
+            q_wb: crate::geometry::Quat::identity(),
+            v_wb: Vec3::new(1.0, 0.0, 0.0),
+            bg: Vec3::zeros(),
+            ba: Vec3::zeros(),
+        };
+        for i in 0..5u64 {
+            h.add(Departed { node: Node::from_nav(i, &at(i)), imu_to_next: None, visual: None });
+        }
+        // Solved: nodes 1 and 2, 0.5 m north of where they were.
+        let solved: BTreeMap<NodeId, ([f64; 7], [f64; 9])> = (1..3u64)
+            .map(|i| {
+                let mut s = at(i);
+                s.p_wb.y += 0.5;
+                let n = Node::from_nav(i, &s);
+                (i, (n.pose, n.sb))
+            })
+            .collect();
+        let r = crate::geometry::rot_z(0.1);
+        let t = Vec3::new(0.0, 0.5, 0.0);
+        h.take_solution(&solved, &r, &t);
+        let s = h.states();
+        assert_eq!(s[0].p_wb, at(0).p_wb, "a node the solve did not have, older than it, stays");
+        for (i, n) in s.iter().enumerate().skip(1).take(2) {
+            assert!((n.p_wb - (at(i as u64).p_wb + Vec3::new(0.0, 0.5, 0.0))).norm() < 1e-12);
+        }
+        for (i, n) in s.iter().enumerate().skip(3) {
+            let want = r * at(i as u64).p_wb + t;
+            assert!((n.p_wb - want).norm() < 1e-12, "node {i}: {:?} against {want:?}", n.p_wb);
+            assert!((n.v_wb - r * at(i as u64).v_wb).norm() < 1e-12);
+            assert!((crate::geometry::yaw_between(&at(i as u64).q_wb, &n.q_wb) - 0.1).abs() < 1e-12);
         }
     }
 }
