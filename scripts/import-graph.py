@@ -14,7 +14,7 @@ import sys
 # builds the core's options, `io` converts file and message formats, `sim` writes sequences, `pipeline`
 # runs sessions, `ros` is the live node.
 LAYERS = [
-    ["geometry", "time", "logging"],
+    ["geometry", "time", "logging", "thread_priority"],
     ["geo", "anomaly", "solver", "vision"],
     ["measurements"],
     ["imu", "frontend"],

@@ -73,6 +73,9 @@ kinds! {
     /// An IMU factor whose preintegration covariance is not positive definite: left out of the window.
     ImuFactorLeftOut = "imu_factor_left_out",
     OptimizerStopped = "optimizer_stopped",
+    /// Live: so many jobs queued behind the window optimizer that the INS thread waited for it (the
+    /// real-time output paused).
+    OptimizerBehind = "optimizer_behind",
     TumMalformedLine = "tum_malformed_line",
     GtMalformedLine = "gt_malformed_line",
     KaistImuMalformed = "kaist_imu_malformed",

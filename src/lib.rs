@@ -20,5 +20,6 @@ pub mod pipeline;
 pub mod ros;
 pub mod sim;
 pub mod solver;
+pub mod thread_priority;
 pub mod time;
 pub mod vision;

@@ -216,3 +216,41 @@ fn a_panicked_front_end_leaves_complete_outputs_and_a_failed_exit() {
     println!("front end panicked at frame 150: {} frames, {} dropped; ATE {:.3} m", s["frames"], s["dropped_frames"], m.ate_m);
     assert!(m.ate_m < 0.5, "the run after the panic lost its way: ATE {} m", m.ate_m);
 }
+
+/// Live (`--realtime`), the INS thread never waits for the window optimizer: with the optimizer
+/// stalled for 3 s (injected), the IMU-rate output goes on (no pose written more than a fraction of
+/// the stall late), the frames that came meanwhile are dropped and counted instead of queued
+/// without bound, and the estimate comes back after it.
+#[test]
+fn a_stalled_optimizer_does_not_stop_the_real_time_output() {
+    let dir = out_dir("robot_optimizer_stall");
+    let o =
+        Command::new(bin()).args(["sim", "--scenario", "robot", "--duration", "25", "--seed", "3", "--out"]).arg(&*dir).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = Command::new(bin())
+        .args(["run", "--mode", "gvins", "--realtime", "--config"])
+        .arg(dir.join("config.yaml"))
+        .arg("--bag")
+        .arg(dir.join("sequence.bag"))
+        .arg("--out")
+        .arg(dir.join("run"))
+        .env("ICGVINS_INJECT_OPTIMIZER_STALL", "100:3")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("stalls for 3.0 s"), "the stall was not injected: {err}");
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("run/summary.json")).unwrap()).unwrap();
+    let lat = &s["output_latency_ms"];
+    let (max, over) = (lat["max"].as_f64().unwrap_or(f64::INFINITY), lat["over_one_period"].as_u64().unwrap_or(u64::MAX));
+    let dropped = s["dropped_frames"].as_u64().unwrap_or(0);
+    let errs = errors(&dir);
+    let after = errs.iter().filter(|e| e.0 > 22.0).map(|e| e.1).fold(0.0, f64::max);
+    println!("optimizer stalled 3 s: output latency max {max:.1} ms, {over} poses over one IMU period, {dropped} frames dropped; error in the last 3 s {after:.3} m");
+    // Waiting on the optimizer, the output would have paused for the whole stall.
+    assert!(max < 300.0, "a pose was written {max} ms late: the output waited for the optimizer");
+    // 60 frames came during the stall; a few go on to the front end before the queue is full.
+    assert!(dropped >= 50, "{dropped} frames dropped: {s}");
+    assert!(s["anomalies"].get("optimizer_behind").is_none(), "{s}");
+    assert!(after < 0.1, "the estimate did not come back after the stall: {after} m");
+}

@@ -38,6 +38,16 @@ fn wait_for(child: &mut std::process::Child, secs: u64) -> Option<std::process::
 /// Simulates a sequence (seed 2) into `dir` and replays it deterministically in `mode`: the config, the
 /// bag and the replay's ATE.
 fn sim_and_replay(dir: &Path, sim_args: &[&str], mode: &str) -> (std::path::PathBuf, std::path::PathBuf, f64) {
+    sim_and_replay_with(dir, sim_args, mode, |c| c)
+}
+
+/// The same with the simulated config edited (its text) before the replay.
+fn sim_and_replay_with(
+    dir: &Path,
+    sim_args: &[&str],
+    mode: &str,
+    edit: impl FnOnce(String) -> String,
+) -> (std::path::PathBuf, std::path::PathBuf, f64) {
     let o = Command::new(bin())
         .arg("sim")
         .args(sim_args)
@@ -48,6 +58,8 @@ fn sim_and_replay(dir: &Path, sim_args: &[&str], mode: &str) -> (std::path::Path
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (cfg, bag) = (dir.join("config.yaml"), dir.join("sequence.bag"));
+    let text = std::fs::read_to_string(&cfg).unwrap();
+    std::fs::write(&cfg, edit(text)).unwrap();
     let o = Command::new(bin())
         .args(["run", "--mode", mode, "--config"])
         .arg(&cfg)
@@ -161,7 +173,9 @@ fn live_node_follows_rosbag_play_and_shuts_down_cleanly() {
     assert!(odom_n as f64 >= 0.95 * poses as f64 && poses > 5000, "{odom_n} odometry messages for {poses} poses");
 }
 
-/// The whole real-time pipeline live: camera images through ROS into the front end and the window.
+/// The whole real-time pipeline live: camera images through ROS into the front end and the window,
+/// with a 12 s GNSS dropout (`gnss.outages`) whose return is aligned and solved over the full graph
+/// on its own thread while the node publishes.
 #[test]
 fn live_gvins_node_tracks_the_camera_through_ros() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -169,7 +183,11 @@ fn live_gvins_node_tracks_the_camera_through_ros() {
         return;
     }
     let dir = out_dir("ros_live_gvins");
-    let (cfg, bag, replay_ate) = sim_and_replay(&dir, &["--scenario", "urban", "--duration", "30"], "gvins");
+    let dropout = |c: String| {
+        assert!(c.contains("outages: []"), "the simulated config has no outages line");
+        c.replace("outages: []", "outages: [[12.0, 24.0]]")
+    };
+    let (cfg, bag, replay_ate) = sim_and_replay_with(&dir, &["--scenario", "urban", "--duration", "30"], "gvins", dropout);
     let live = dir.join("live");
     play_live(&cfg, &bag, "gvins", &live, 11900 + (std::process::id() % 40) as u16, false);
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(live.join("summary.json")).unwrap()).unwrap();
@@ -182,8 +200,14 @@ fn live_gvins_node_tracks_the_camera_through_ros() {
     assert!(s["keyframes"].as_u64().unwrap() > 100 && s["landmarks_per_keyframe"]["mean"].as_f64().unwrap() > 20.0, "{s}");
     // Accuracy is asserted on the gins live test above (within 2x of the replay, every run). With the
     // camera the live result depends on when each frame's verdicts arrive: measured 0.057-0.14 m over
-    // repeated runs against 0.045 m replayed, so it is printed here, not asserted.
+    // repeated runs against 0.045 m replayed without the dropout, 0.88 m against 0.68 m with it (12 s
+    // of VIO in a car at speed); so it is printed here, not asserted.
     assert!(live_ate.is_finite() && s["realtime_poses"].as_u64().unwrap() > 2000, "{s}");
+    // The dropout's return, live: aligned, and the full-graph solve's result taken (it ran beside
+    // the INS thread; `output_latency_ms` says whether the output paused, printed above).
+    assert_eq!(s["dropouts"]["aligned"], 1, "{s}");
+    assert!(s["dropouts"]["full_solves"].as_u64().unwrap_or(0) >= 1, "{s}");
+    assert!(s["output_latency_ms"]["max"].as_f64().is_some(), "{s}");
 }
 
 #[test]

@@ -27,7 +27,7 @@ use crate::geometry::{yaw_between, Extrinsic, Vec3};
 use crate::imu::ins::{mechanize, EarthModel, Ins, NavState};
 use crate::imu::{ImuErrorModel, ImuSample, Preintegration};
 use crate::measurements::{FrameFeedback, FrameKind, GeodeticFix, Observation};
-use crate::time::SAME_TIME_S;
+use crate::time::{same_time, SAME_TIME_S};
 use std::collections::{BTreeSet, VecDeque};
 
 /// The frame fit's residuals, per degree of freedom against the fixes' std, that a rigid track
@@ -50,6 +50,10 @@ struct Running {
     since_node: Vec<ImuSample>,
     /// The IMU sample that ended at the newest node (for the coning terms of the re-propagation).
     prev_at_node: Option<ImuSample>,
+    /// Live: the samples between the last few nodes, oldest first, so that the outcome of a job
+    /// queued behind others (for a node the INS has gone past by more nodes) can still restart the
+    /// INS. Empty in a replay (each outcome is in before the next node).
+    past: VecDeque<Segment>,
     last_node_t: f64,
     /// The camera extrinsic and time offset as last estimated (None while vision waits).
     camera: Option<(Extrinsic, f64)>,
@@ -58,6 +62,62 @@ struct Running {
     /// `FrameInit::SvdAlways` once the transform is known: every fix paired with the INS, for the
     /// fit again at each.
     refit: Option<FrameFit>,
+}
+
+/// The IMU samples from one node (at `t0`) to the next, and the sample that ended at `t0`.
+struct Segment {
+    t0: f64,
+    prev: Option<ImuSample>,
+    samples: Vec<ImuSample>,
+}
+
+/// Live: nodes whose samples are kept for a late outcome (more than the queue can hold).
+const PAST_SEGMENTS: usize = MAX_BACKLOG + 2;
+
+/// Live: jobs queued behind the window optimizer before the INS waits for one (an optimizer that
+/// far behind has its frames dropped long before: `FRAME_BACKLOG`).
+pub const MAX_BACKLOG: usize = 32;
+
+/// Live: an image is not tracked while this many jobs wait for the optimizer (its solves are
+/// slower than the frames come; the frame is dropped, counted, as for a busy front end).
+pub const FRAME_BACKLOG: usize = 3;
+
+/// The INS state now, from the optimized state of a node (`start`) through the samples since; and,
+/// when `start` is older than the newest node (live: its job was queued behind others), the state
+/// at the newest node on the way, which the next rewind starts from. None when the samples since
+/// `start` are no longer kept.
+/// `passed` sees the state at the end of every sample on the way.
+fn repropagate(r: &Running, start: &NavState, mut passed: impl FnMut(&NavState)) -> Option<(NavState, Option<NavState>)> {
+    let mut state = *start;
+    let mut step = |state: &mut NavState, prev: Option<&ImuSample>, s: &ImuSample| {
+        if s.t > start.t + SAME_TIME_S {
+            *state = mechanize(&r.ins.earth, state, prev, s);
+            passed(state);
+        }
+    };
+    if start.t >= r.last_node_t - SAME_TIME_S {
+        let mut prev = r.prev_at_node;
+        for s in &r.since_node {
+            step(&mut state, prev.as_ref(), s);
+            prev = Some(*s);
+        }
+        return Some((state, None));
+    }
+    // The segment `start` falls in (node times and frame times are sample boundaries).
+    let k = r.past.iter().rposition(|g| g.t0 <= start.t + SAME_TIME_S)?;
+    let mut prev = r.past[k].prev;
+    for g in r.past.iter().skip(k) {
+        for s in &g.samples {
+            step(&mut state, prev.as_ref(), s);
+            prev = Some(*s);
+        }
+    }
+    let newest = state;
+    for s in &r.since_node {
+        step(&mut state, prev.as_ref(), s);
+        prev = Some(*s);
+    }
+    Some((state, Some(newest)))
 }
 
 /// The start without GNSS (seed 002 IV.C): INS antenna positions in W paired with fixes in the world
@@ -329,7 +389,8 @@ impl Navigator {
         }
         let obs = obs.iter().map(|o| (o.id, FeatureObs { uv: o.uv, velocity: o.velocity, td })).collect();
         // No outcome comes back: the job is not in flight.
-        let sent = self.run_mut().and_then(|r| r.optimizer.as_mut()).map(|o| o.send(Job::LateObservations(obs)).is_ok());
+        // Behind the jobs queued live (its keyframe's among them).
+        let sent = self.run_mut().and_then(|r| r.optimizer.as_mut()).map(|o| o.submit(Job::LateObservations(obs)).is_ok());
         if sent == Some(false) {
             self.optimizer_lost();
         }
@@ -522,6 +583,7 @@ impl Navigator {
             pre,
             since_node: Vec::new(),
             prev_at_node: self.last_imu,
+            past: VecDeque::new(),
             last_node_t: newest.t,
             camera,
             frame_fit: self.vio.map(|_| FrameFit::default()),
@@ -595,6 +657,7 @@ impl Navigator {
     /// Everything moves into the world frame by the fitted transform, the Earth rate leaves the gyro
     /// biases; whether the move went to the optimizer.
     fn enter_world(&mut self, pairs: &[(f64, Vec3, Vec3, f64)], al: &super::initialization::Alignment, earth: &EarthModel) -> bool {
+        self.settle();
         let (rz, t) = (crate::geometry::rot_z(al.yaw), al.t);
         let always = self.frame_init == FrameInit::SvdAlways;
         let Some(r) = self.run_mut() else { return false };
@@ -638,12 +701,15 @@ impl Navigator {
             fixed: true,
         });
         self.enter_world(&pairs, &al, &earth);
-        self.sync();
+        self.settle();
     }
 
     /// `FrameInit::SvdAlways`: the transform fitted again over every fix so far, and the whole
     /// estimate moved by the change before the fix enters.
     fn refit_frame(&mut self, fix: &GnssFix) {
+        if self.run().is_some_and(|r| r.refit.is_some()) {
+            self.settle();
+        }
         let (lever_b, noise) = (self.lever_b, self.noise);
         let Some(r) = self.run_mut() else { return };
         let s = r.ins.state;
@@ -666,7 +732,7 @@ impl Navigator {
     fn add_node_with(&mut self, gnss: Option<(GnssFix, f64)>, visual: Option<VisualInput>) -> bool {
         self.sync();
         let Some(earth) = self.earth.clone() else { return false };
-        let (noise, lever_b) = (self.noise, self.lever_b);
+        let (noise, lever_b, live) = (self.noise, self.lever_b, self.live);
         let Some(r) = self.run_mut() else { return false };
         match place_node(r.pre.dt, r.holds, gnss.is_some(), visual.is_some()) {
             NodePlace::AttachNewest => {
@@ -690,22 +756,37 @@ impl Navigator {
         let pre = std::mem::replace(&mut r.pre, Preintegration::at_node(&state, &earth, noise, r.ins.prev));
         r.anchor = state;
         r.holds = Anchor { visual: visual.is_some(), gnss: gnss.is_some() };
-        r.since_node.clear();
+        let samples = std::mem::take(&mut r.since_node);
+        if live {
+            r.past.push_back(Segment { t0: r.last_node_t, prev: r.prev_at_node, samples });
+            while r.past.len() > PAST_SEGMENTS {
+                r.past.pop_front();
+            }
+        }
         r.prev_at_node = r.ins.prev;
         r.last_node_t = state.t;
         self.submit(Job::Node { state, pre: Box::new(pre), gnss, visual })
     }
 
-    /// Sends a job to the optimizer, after the one in flight is applied (one at a time); whether it
-    /// went.
+    /// Sends a job to the optimizer (a replay: after the one in flight is applied, one at a time;
+    /// live: queued behind it); whether it went.
     fn submit(&mut self, job: Job) -> bool {
         self.sync();
+        if self.live && self.optimizer_backlog() >= MAX_BACKLOG {
+            // Far behind for long (the camera's frames are dropped before this, `FRAME_BACKLOG`):
+            // the queue stays bounded, and the output pauses for one solve, counted.
+            let n = self.optimizer_backlog();
+            self.anomalies
+                .record(AnomalyKind::OptimizerBehind, || format!("{n} jobs queued for the window optimizer; the INS waited for one"));
+            self.wait_one();
+        }
+        let live = self.live;
         let Some(opt) = self.run_mut().and_then(|r| r.optimizer.as_mut()) else { return false };
-        let sent = opt.send(job).is_ok();
+        let sent = if live { opt.submit(job) } else { opt.send(job) }.is_ok();
         if !sent {
             self.optimizer_lost();
         }
-        if !self.live {
+        if !live {
             // A replay waits for each optimization: every outcome is applied at the node that caused
             // it, so the real-time output and the next image's time offset and prior are the same on
             // every run (the front end still works on the next image meanwhile).
@@ -714,27 +795,57 @@ impl Navigator {
         sent
     }
 
-    /// Applies the outcome of the job in flight, waiting for it.
+    /// Applies the outcomes that are due: a replay waits for the one in flight; live, those ready
+    /// now (the INS thread never waits for the optimizer, `submit` aside).
     fn sync(&mut self) {
-        let Some(opt) = self.run_mut().and_then(|r| r.optimizer.as_mut()) else { return };
-        match opt.wait() {
-            Ok(Some(o)) => self.apply(o),
-            Ok(None) => {}
-            Err(_) => self.optimizer_lost(),
+        if self.live {
+            self.poll();
+        } else {
+            self.wait_one();
         }
     }
 
-    /// Live: applies the outcome of the job in flight if it is ready.
+    /// Applies the outcome of the job in flight, waiting for it; whether there was one.
+    fn wait_one(&mut self) -> bool {
+        let Some(opt) = self.run_mut().and_then(|r| r.optimizer.as_mut()) else { return false };
+        match opt.wait() {
+            Ok(Some(o)) => {
+                self.apply(o);
+                true
+            }
+            Ok(None) => false,
+            Err(_) => {
+                self.optimizer_lost();
+                false
+            }
+        }
+    }
+
+    /// Every outcome still due, waited for: before the whole estimate moves (into the GNSS frame,
+    /// by a drift correction) and at the end, so that no outcome from before the move comes after
+    /// it. Live, the output pauses for that long (once per run, at the frame transform's fix).
+    fn settle(&mut self) {
+        while self.wait_one() {}
+    }
+
+    /// Live: applies the outcomes that are ready.
     fn poll(&mut self) {
         if !self.live {
             return;
         }
-        let Some(opt) = self.run_mut().and_then(|r| r.optimizer.as_mut()) else { return };
-        match opt.poll() {
-            Ok(Some(o)) => self.apply(o),
-            Ok(None) => {}
-            Err(_) => self.optimizer_lost(),
+        loop {
+            let Some(opt) = self.run_mut().and_then(|r| r.optimizer.as_mut()) else { return };
+            match opt.poll() {
+                Ok(Some(o)) => self.apply(o),
+                Ok(None) => return,
+                Err(_) => return self.optimizer_lost(),
+            }
         }
+    }
+
+    /// Jobs handed to the optimizer that have not answered (live; 0 in a replay between calls).
+    pub fn optimizer_backlog(&self) -> usize {
+        self.run().and_then(|r| r.optimizer.as_ref()).map(OptimizerThread::backlog).unwrap_or(0)
     }
 
     fn optimizer_lost(&mut self) {
@@ -796,7 +907,9 @@ impl Navigator {
             }
             r.anchor = a;
         }
-        if let Some(mut pre) = o.joined_pre {
+        // (Live, a keyframe node may have come since the observation frame: the INS's
+        // preintegration starts there now, and the joined one is not its.)
+        if let Some(mut pre) = o.joined_pre.filter(|p| same_time(p.t0, r.pre.t0)) {
             let t_obs = pre.t1();
             for s in r.since_node.iter().filter(|s| s.t > t_obs + SAME_TIME_S) {
                 pre.add(s);
@@ -804,21 +917,36 @@ impl Navigator {
             r.pre = pre;
         }
         if let Some(start) = o.state {
-            let mut state = start;
-            let mut prev = r.prev_at_node;
-            for s in &r.since_node {
-                if s.t > start.t + SAME_TIME_S {
-                    state = mechanize(&r.ins.earth, &state, prev.as_ref(), s);
+            // Live, the nodes queued behind this outcome were handed over at the INS's states
+            // before it: they start from the corrected ones.
+            let mut states = Vec::new();
+            let queued = r.optimizer.as_ref().is_some_and(|o| o.queued() > 0);
+            match repropagate(r, &start, |s| {
+                if queued {
+                    states.push(*s)
                 }
-                prev = Some(*s);
+            }) {
+                Some((state, newest)) => {
+                    r.ins.state = state;
+                    if let Some(a) = newest {
+                        r.anchor = a;
+                    }
+                    if let Some(opt) = r.optimizer.as_mut() {
+                        for q in opt.queued_states_mut() {
+                            if let Some(s) = states.iter().find(|s| same_time(s.t, q.t)) {
+                                *q = *s;
+                            }
+                        }
+                    }
+                }
+                None => log::debug!("the outcome for the node at t={:.3} came after its samples were dropped; not used", start.t),
             }
-            r.ins.state = state;
         }
     }
 
     /// Ends the run: the nodes still in the window are final now.
     pub fn finish(&mut self) {
-        self.sync();
+        self.settle();
         self.enter_world_at_end();
         let Some(mut opt) = self.run_mut().and_then(|r| r.optimizer.take()) else { return };
         if let Ok(Some(o)) = opt.finish() {
@@ -848,5 +976,78 @@ impl Navigator {
         if let Err(e) = opt.join() {
             self.anomalies.record(AnomalyKind::OptimizerStopped, || e.to_string());
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geo::Geodetic;
+    use crate::geometry::Quat;
+
+    const DT: f64 = 0.005;
+
+    /// A body moving north at 1 m/s, level, the accelerometer holding it against gravity.
+    fn moving(t: f64) -> NavState {
+        NavState {
+            t,
+            p_wb: Vec3::new(t, 0.0, 0.0),
+            q_wb: Quat::identity(),
+            v_wb: Vec3::new(1.0, 0.0, 0.0),
+            bg: Vec3::zeros(),
+            ba: Vec3::zeros(),
+        }
+    }
+
+    /// Samples over (t0, t1] of that motion.
+    fn samples(earth: &EarthModel, t0: f64, t1: f64) -> Vec<ImuSample> {
+        let g = earth.gravity(&Vec3::zeros());
+        let n = ((t1 - t0) / DT).round() as usize;
+        (1..=n).map(|k| ImuSample { t: t0 + k as f64 * DT, dt: DT, dtheta: Vec3::zeros(), dvel: -g * DT, gap: 0.0 }).collect()
+    }
+
+    /// Nodes at 0, 0.1, 0.2, 0.3 s; the INS at 0.4 s; live segments between the nodes.
+    fn running() -> Running {
+        let earth = EarthModel { frame: LocalFrame::new(Geodetic::from_degrees(30.0, 114.0, 20.0)), with_earth_rate: false };
+        let noise = ImuErrorModel { arw: 1e-3, vrw: 1e-3, gb_rw: 1e-6, ab_rw: 1e-5, gb_std: 1e-5, ab_std: 1e-3 };
+        let node_ts = [0.0, 0.1, 0.2, 0.3];
+        let past = node_ts.windows(2).map(|w| Segment { t0: w[0], prev: None, samples: samples(&earth, w[0], w[1]) }).collect();
+        let since_node = samples(&earth, 0.3, 0.4);
+        let anchor = moving(0.3);
+        Running {
+            ins: Ins::new(earth.clone(), moving(0.4)),
+            optimizer: None,
+            anchor,
+            holds: Anchor { visual: true, gnss: false },
+            pre: Preintegration::at_node(&anchor, &earth, noise, None),
+            since_node,
+            prev_at_node: None,
+            past,
+            last_node_t: 0.3,
+            camera: None,
+            frame_fit: None,
+            refit: None,
+        }
+    }
+
+    #[test]
+    fn a_late_outcome_restarts_the_ins_through_the_kept_segments() {
+        let r = running();
+        // The newest node's own outcome: through the samples since it alone.
+        let shifted = |t: f64| NavState { p_wb: moving(t).p_wb + Vec3::new(0.0, 0.5, 0.0), ..moving(t) };
+        let (now, newest) = repropagate(&r, &shifted(0.3), |_| {}).expect("the newest node");
+        assert!(newest.is_none());
+        assert!((now.p_wb - shifted(0.4).p_wb).norm() < 1e-6, "{:?}", now.p_wb);
+        // An outcome two nodes back (its job was queued live): the correction reaches the INS now
+        // and the newest node, which the next rewind starts from.
+        let (now, newest) = repropagate(&r, &shifted(0.1), |_| {}).expect("a kept node");
+        assert!((now.p_wb - shifted(0.4).p_wb).norm() < 1e-6, "{:?}", now.p_wb);
+        let newest = newest.expect("the newest node's state on the way");
+        assert!((newest.t - 0.3).abs() < 1e-9 && (newest.p_wb - shifted(0.3).p_wb).norm() < 1e-6, "{newest:?}");
+        // Inside a segment (an observation frame's time).
+        let (now, _) = repropagate(&r, &shifted(0.15), |_| {}).expect("inside a kept segment");
+        assert!((now.p_wb - shifted(0.4).p_wb).norm() < 1e-6, "{:?}", now.p_wb);
+        // Older than every kept segment: not used.
+        assert!(repropagate(&r, &shifted(-0.1), |_| {}).is_none());
     }
 }

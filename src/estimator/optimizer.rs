@@ -300,7 +300,9 @@ impl Optimizer {
         }
         let mut w = self.window.clone();
         let (lever, test) = (w.cfg.lever_arm, w.cfg.gnss_test);
+        let live = self.live;
         let spawned = std::thread::Builder::new().name("full-graph".into()).spawn(move || {
+            crate::thread_priority::step_back(crate::thread_priority::Worker::Background, live);
             while w.marginalize_oldest().is_some() {}
             let h = w.history.as_mut()?;
             let report = h.optimize(lever, &test, HISTORY_ITERATIONS);
@@ -417,24 +419,47 @@ pub enum OptimizerThreadError {
     Panicked,
 }
 
+/// Fault injection for the tests of a slow optimizer: `JOB:SECONDS` stalls the thread before that
+/// job (1-based). Read once at start; unset in normal use.
+const STALL_ENV: &str = "ICGVINS_INJECT_OPTIMIZER_STALL";
+
+fn injected_stall() -> Option<(usize, std::time::Duration)> {
+    let v = std::env::var(STALL_ENV).ok()?;
+    let (job, secs) = v.split_once(':')?;
+    let secs: f64 = secs.parse().ok().filter(|s: &f64| s.is_finite() && *s >= 0.0 && *s <= 600.0)?;
+    Some((job.parse().ok()?, std::time::Duration::from_secs_f64(secs)))
+}
+
 /// The optimizer on its own thread, joined by bounded channels, and the protocol with it: at most one
 /// job that answers is in flight; its outcome is taken (waited for, or polled live) before the next
-/// one goes.
+/// one goes. Live, the jobs behind it wait in a queue on this side.
 pub struct OptimizerThread {
     jobs: Option<Sender<Job>>,
     outcomes: Receiver<Outcome>,
     worker: Option<JoinHandle<()>>,
     in_flight: bool,
+    /// Live: the jobs behind the one in flight, in order (the INS thread never waits to hand one
+    /// over); each goes when the outcome before it is taken.
+    queue: std::collections::VecDeque<Job>,
+    /// A queued job could not be handed over after an outcome was taken: said at the next call.
+    lost: bool,
 }
 
 impl OptimizerThread {
     pub fn spawn(mut opt: Optimizer) -> Result<Self, OptimizerThreadError> {
         let (jobs, job_rx) = bounded::<Job>(1);
         let (out_tx, outcomes) = bounded::<Outcome>(1);
+        let live = opt.live;
+        let stall = injected_stall();
         let worker = std::thread::Builder::new()
             .name("optimizer".into())
             .spawn(move || {
-                for job in job_rx {
+                crate::thread_priority::step_back(crate::thread_priority::Worker::Pipeline, live);
+                for (k, job) in job_rx.into_iter().enumerate() {
+                    if let Some((at, d)) = stall.filter(|s| s.0 == k + 1) {
+                        log::warn!("{STALL_ENV}: the optimizer stalls for {:.1} s at job {at}", d.as_secs_f64());
+                        std::thread::sleep(d);
+                    }
                     let answers = job.answers();
                     let out = opt.handle(job);
                     if answers && out_tx.send(out).is_err() {
@@ -443,7 +468,49 @@ impl OptimizerThread {
                 }
             })
             .map_err(OptimizerThreadError::Start)?;
-        Ok(Self { jobs: Some(jobs), outcomes, worker: Some(worker), in_flight: false })
+        Ok(Self { jobs: Some(jobs), outcomes, worker: Some(worker), in_flight: false, queue: Default::default(), lost: false })
+    }
+
+    /// Live: hands a job over, or queues it behind the one in flight; never waits.
+    pub fn submit(&mut self, job: Job) -> Result<(), OptimizerStopped> {
+        if self.lost {
+            return Err(OptimizerStopped);
+        }
+        if self.in_flight || !self.queue.is_empty() {
+            self.queue.push_back(job);
+            return Ok(());
+        }
+        self.send(job)
+    }
+
+    /// Jobs waiting behind the one in flight.
+    pub fn queued(&self) -> usize {
+        self.queue.len()
+    }
+
+    /// The INS states the queued nodes were handed over with (their initial values in the window).
+    pub fn queued_states_mut(&mut self) -> impl Iterator<Item = &mut NavState> {
+        self.queue.iter_mut().filter_map(|j| match j {
+            Job::Node { state, .. } => Some(state),
+            _ => None,
+        })
+    }
+
+    /// Jobs handed over or queued that have not answered yet.
+    pub fn backlog(&self) -> usize {
+        self.queue.len() + usize::from(self.in_flight)
+    }
+
+    /// After an outcome was taken: the queued jobs go, up to the next that answers.
+    fn send_queued(&mut self) {
+        while !self.in_flight {
+            let Some(job) = self.queue.pop_front() else { break };
+            if self.send(job).is_err() {
+                self.lost = true;
+                self.queue.clear();
+                break;
+            }
+        }
     }
 
     /// Hands a job over; one that answers is in flight until its outcome is taken.
@@ -460,21 +527,30 @@ impl OptimizerThread {
 
     /// The outcome of the job in flight, waiting for it; None when nothing is in flight.
     pub fn wait(&mut self) -> Result<Option<Outcome>, OptimizerStopped> {
+        if self.lost {
+            return Err(OptimizerStopped);
+        }
         if !self.in_flight {
             return Ok(None);
         }
         self.in_flight = false;
-        self.outcomes.recv().map(Some).map_err(|_| OptimizerStopped)
+        let o = self.outcomes.recv().map_err(|_| OptimizerStopped)?;
+        self.send_queued();
+        Ok(Some(o))
     }
 
     /// The outcome of the job in flight if it is ready.
     pub fn poll(&mut self) -> Result<Option<Outcome>, OptimizerStopped> {
+        if self.lost {
+            return Err(OptimizerStopped);
+        }
         if !self.in_flight {
             return Ok(None);
         }
         match self.outcomes.try_recv() {
             Ok(o) => {
                 self.in_flight = false;
+                self.send_queued();
                 Ok(Some(o))
             }
             Err(TryRecvError::Empty) => Ok(None),
@@ -486,8 +562,11 @@ impl OptimizerThread {
     }
 
     /// The end of the data: the window's last nodes and landmarks (after the job in flight).
+    /// (The caller takes the outcomes still due first; any left are dropped here.)
     pub fn finish(&mut self) -> Result<Option<Outcome>, OptimizerStopped> {
-        self.wait()?;
+        while self.backlog() > 0 {
+            self.wait()?;
+        }
         self.send(Job::Finish)?;
         self.wait()
     }

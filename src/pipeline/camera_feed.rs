@@ -24,16 +24,27 @@ pub struct CameraMsg {
 }
 
 pub enum CameraFeed {
-    Bag { rx: Option<Receiver<CameraMsg>>, reader: Option<JoinHandle<Result<Option<String>, IoError>>> },
-    Pushed { queue: VecDeque<CameraMsg>, dropped: usize },
+    /// `live`: `recv` does not wait for the reader (the INS thread goes on; the image, when it
+    /// comes, is a late one).
+    Bag {
+        rx: Option<Receiver<CameraMsg>>,
+        reader: Option<JoinHandle<Result<Option<String>, IoError>>>,
+        live: bool,
+    },
+    Pushed {
+        queue: VecDeque<CameraMsg>,
+        dropped: usize,
+    },
 }
 
 impl CameraFeed {
-    pub fn spawn(bag: PathBuf, topic: String) -> Self {
+    /// `live`: the reader steps back for the INS thread (`thread_priority`).
+    pub fn spawn(bag: PathBuf, topic: String, live: bool) -> Self {
         let (tx, rx) = bounded(QUEUE);
         let reader = std::thread::Builder::new()
             .name("camera-reader".into())
             .spawn(move || {
+                crate::thread_priority::step_back(crate::thread_priority::Worker::Pipeline, live);
                 BagReader::stream(&bag, &[topic.as_str()], |m| {
                     let msg = match ros_convert::image(&m.msg_type, &m.data) {
                         Ok((t, image)) => CameraMsg { t, image: Ok(image) },
@@ -44,7 +55,7 @@ impl CameraFeed {
                 })
             })
             .ok();
-        CameraFeed::Bag { rx: Some(rx), reader }
+        CameraFeed::Bag { rx: Some(rx), reader, live }
     }
 
     /// Images pushed by someone else (the ROS node); `recv` does not wait.
@@ -63,6 +74,15 @@ impl CameraFeed {
         }
     }
 
+    /// Live, at the end: the images already read that the INS passed without taking (the reader
+    /// was behind); counted as dropped.
+    pub fn unread_before(&mut self, t: f64) -> usize {
+        match self {
+            CameraFeed::Bag { rx: Some(rx), live: true, .. } => rx.try_iter().filter(|m| m.t <= t).count(),
+            _ => 0,
+        }
+    }
+
     /// Images dropped before the front end saw them (a full pushed queue).
     pub fn dropped(&self) -> usize {
         match self {
@@ -75,7 +95,8 @@ impl CameraFeed {
     /// pushed image is waiting.
     pub fn recv(&mut self) -> Option<CameraMsg> {
         match self {
-            CameraFeed::Bag { rx, .. } => rx.as_ref()?.recv().ok(),
+            CameraFeed::Bag { rx, live: false, .. } => rx.as_ref()?.recv().ok(),
+            CameraFeed::Bag { rx, live: true, .. } => rx.as_ref()?.try_recv().ok(),
             CameraFeed::Pushed { queue, .. } => queue.pop_front(),
         }
     }
@@ -83,7 +104,7 @@ impl CameraFeed {
     /// Stops the reader and waits for it; its warning (a damaged bag) or error.
     pub fn finish(&mut self) -> Result<Option<String>, RunError> {
         match self {
-            CameraFeed::Bag { rx, reader } => {
+            CameraFeed::Bag { rx, reader, .. } => {
                 *rx = None;
                 match reader.take().map(|h| h.join()) {
                     Some(Ok(r)) => Ok(r?),

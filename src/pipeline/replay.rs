@@ -84,7 +84,7 @@ pub fn run_bag(cfg: &Config, bag: &Path, out: &Path, mode: Mode, realtime: bool)
     }
     // Replay in header-stamp order: the record times of a bag are when the recorder got them.
     imu.sort_by(|a, b| a.t().total_cmp(&b.t()));
-    let camera = (mode != Mode::Gins).then(|| CameraFeed::spawn(bag.to_path_buf(), cfg.image_topic.clone()));
+    let camera = (mode != Mode::Gins).then(|| CameraFeed::spawn(bag.to_path_buf(), cfg.image_topic.clone(), realtime));
     let session = Session::new(cfg, SessionOptions { mode, live: realtime, out: out.to_path_buf() }, camera, anomalies, wall)?;
     replay(session, &imu, gnss, received, realtime)
 }
@@ -117,13 +117,22 @@ fn replay(
             break;
         }
         if realtime {
-            // At the data's pace: wait until the wall clock reaches this sample's time.
-            let ahead = (raw.t() - t0) - pace.elapsed().as_secs_f64();
-            if ahead > 0.0 && ahead.is_finite() {
-                std::thread::sleep(std::time::Duration::from_secs_f64(ahead.min(1.0)));
+            // At the data's pace: the sample arrives when the wall clock reaches its time (in
+            // short sleeps, so that Ctrl-C in a long gap of the data is heard), and its pose's
+            // lateness counts from then, even when the loop itself is behind.
+            let due = raw.t() - t0;
+            let at = if due.is_finite() && due > 0.0 { pace + std::time::Duration::from_secs_f64(due) } else { pace };
+            loop {
+                let ahead = at.saturating_duration_since(Instant::now());
+                if ahead.is_zero() || super::stop::stop_requested() {
+                    break;
+                }
+                std::thread::sleep(ahead.min(std::time::Duration::from_millis(100)));
             }
+            session.push_imu_arrived(raw, at);
+        } else {
+            session.push_imu(raw);
         }
-        session.push_imu(raw);
         session.drain()?;
         progress.update(raw.t(), session.keyframes_written());
     }

@@ -10,6 +10,7 @@
 //! ```
 use super::camera_feed::{CameraFeed, CameraMsg};
 use super::error::RunError;
+use super::latency::LatencyRecorder;
 use super::outputs::Outputs;
 use super::summary::{MinMean, Stat, Summary};
 use super::visual::VisualRunner;
@@ -63,6 +64,8 @@ pub struct Session {
     map_points: Vec<(u64, Vec3)>,
     /// Frames dropped before they reached the session (a full subscriber queue).
     dropped_outside: usize,
+    /// Live: how late each real-time pose is written after its sample arrived.
+    latency: Option<LatencyRecorder>,
     wall: Instant,
 }
 
@@ -85,6 +88,7 @@ impl Session {
             Some(c) => Some(VisualRunner::new(cfg, c, opts.live)?),
             None => None,
         };
+        let latency = opts.live.then(|| LatencyRecorder::new(cfg.imudatarate));
         Ok(Self {
             opts,
             sanitizer,
@@ -99,6 +103,7 @@ impl Session {
             calibration: Vec::new(),
             map_points: Vec::new(),
             dropped_outside: 0,
+            latency,
             wall,
         })
     }
@@ -146,8 +151,18 @@ impl Session {
         }
     }
 
+    /// A sample as it arrives now.
     pub fn push_imu(&mut self, raw: &RawImu) {
+        self.push_imu_arrived(raw, Instant::now());
+    }
+
+    /// A sample that arrived at `at` (live: the subscriber's callback, or the replay's schedule),
+    /// from when its pose's lateness counts.
+    pub fn push_imu_arrived(&mut self, raw: &RawImu, at: Instant) {
         let t = raw.t();
+        if let Some(l) = self.latency.as_mut() {
+            l.arrived(t, at);
+        }
         if t.is_finite() {
             self.t_first.get_or_insert(t);
             self.t_last = Some(t);
@@ -175,6 +190,9 @@ impl Session {
             match e {
                 NavEvent::State(s) => {
                     self.outputs.realtime(&frame, &s)?;
+                    if let Some(l) = self.latency.as_mut() {
+                        l.written(s.t, Instant::now());
+                    }
                     d.states.push(s);
                 }
                 NavEvent::Final(n) => {
@@ -255,6 +273,7 @@ impl Session {
             fgo_ms: Stat::of(&stats.fgo_ms),
             landmarks_per_keyframe: MinMean::of(&stats.landmarks_per_keyframe),
             dropped_frames: dropped + self.dropped_outside,
+            output_latency_ms: self.latency.as_ref().and_then(LatencyRecorder::summary),
             anomalies: self.nav.anomalies().by_name(),
             origin: self.nav.frame().map(|f| [f.origin.lat.to_degrees(), f.origin.lon.to_degrees(), f.origin.h]),
             history: stats.history.clone(),

@@ -22,6 +22,30 @@ impl Stat {
     }
 }
 
+/// Live runs: how late each real-time pose was written after its IMU sample arrived (ms).
+#[derive(Clone, Debug, Serialize, Default)]
+pub struct Latency {
+    pub median: Option<f64>,
+    pub p95: Option<f64>,
+    pub max: Option<f64>,
+    /// Poses written more than one IMU period after their sample arrived: the output paused.
+    pub over_one_period: usize,
+    pub imu_period_ms: f64,
+}
+
+impl Latency {
+    pub fn of(values_ms: &[f64], imu_period_ms: f64) -> Self {
+        let s = Stat::of(values_ms);
+        Self {
+            median: s.median,
+            p95: s.p95,
+            max: values_ms.iter().copied().reduce(f64::max),
+            over_one_period: values_ms.iter().filter(|&&v| v > imu_period_ms).count(),
+            imu_period_ms,
+        }
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Default)]
 pub struct MinMean {
     pub min: Option<f64>,
@@ -57,6 +81,9 @@ pub struct Summary {
     pub fgo_ms: Stat,
     pub landmarks_per_keyframe: MinMean,
     pub dropped_frames: usize,
+    /// Live runs (`--realtime`, the ROS node): the real-time output's lateness (written only then).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub output_latency_ms: Option<Latency>,
     pub anomalies: BTreeMap<String, u64>,
     pub origin: Option<[f64; 3]>,
     /// The final full-graph solve over the kept history (`history.tum`), when kept.

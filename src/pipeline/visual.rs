@@ -10,14 +10,17 @@
 //! Deterministic (the default): the result of frame k is always taken before frame k+1 is sent and
 //! before any later node, the navigator waits for each optimization, and frame k+1 gets the verdicts
 //! of frame k-1; so the files are the same on every run while the front end and the optimizer
-//! overlap. Real time (`--realtime`): a frame that arrives while the front end is still busy is
-//! dropped and counted, results are taken when they are ready, and the INS goes on during each
-//! optimization (its outcome is applied when it comes).
+//! overlap. Real time (`--realtime`, the ROS node): the INS thread never waits for the front end. A
+//! frame that arrives while the front end is still busy waits in one slot and goes when it is free
+//! (a newer frame replaces it, and the older is dropped and counted); one that arrives while the
+//! window optimizer is behind by `FRAME_BACKLOG` jobs is dropped and counted; results are taken when
+//! they are ready, and the INS goes on during each optimization (its outcome is applied when it
+//! comes, the jobs behind it queued).
 use super::camera_feed::{CameraFeed, CameraMsg};
 use super::error::RunError;
 use crate::anomaly::AnomalyKind;
 use crate::config::Config;
-use crate::estimator::navigator::Navigator;
+use crate::estimator::navigator::{Navigator, FRAME_BACKLOG};
 use crate::frontend::{FrameOutput, FrameStats, Frontend, FrontendConfig, LateDetection};
 use crate::geometry::Extrinsic;
 use crate::geometry::{Quat, Vec3};
@@ -25,7 +28,7 @@ use crate::io::IoError;
 use crate::measurements::{FrameFeedback, FrameKind};
 use crate::time::{same_time, SAME_TIME_S};
 use crate::vision::{GrayImage, ImageError, OpenCvOps};
-use crossbeam_channel::{bounded, Receiver, RecvTimeoutError, Sender};
+use crossbeam_channel::{bounded, Receiver, Sender, TryRecvError};
 use std::collections::HashSet;
 use std::thread::JoinHandle;
 
@@ -40,6 +43,14 @@ struct Job {
     prior: Option<(Quat, Vec3)>,
     extrinsic: Option<Extrinsic>,
     feedback: Option<FrameFeedback>,
+}
+
+/// A frame before it goes to the front end (live: while it waits for the front end to be free).
+struct Held {
+    t: f64,
+    img: GrayImage,
+    prior: Option<(Quat, Vec3)>,
+    extrinsic: Option<Extrinsic>,
 }
 
 /// A frame's result, and the corner detection of the frame before it, which the front end ran after
@@ -84,6 +95,8 @@ pub struct VisualRunner {
     results: Receiver<JobResult>,
     worker: Option<JoinHandle<()>>,
     in_flight: bool,
+    /// Live: the frame that came while the front end was busy, handed over when it is free.
+    held: Option<Held>,
     /// The front-end thread has ended before the run (counted once).
     stopped: bool,
     /// It ended by a panic: the run fails once its outputs are written.
@@ -102,8 +115,6 @@ pub struct VisualRunner {
     pub log: Vec<(f64, FrameKind, FrameStats)>,
 }
 
-/// How long a real-time frame waits for the front end to finish the previous one.
-const LIVE_WAIT: std::time::Duration = std::time::Duration::from_millis(40);
 /// How far back the INS poses are kept for late frames (s).
 const HISTORY_S: f64 = 2.0;
 
@@ -118,7 +129,10 @@ impl VisualRunner {
         let (res_tx, results) = bounded::<JobResult>(1);
         let worker = std::thread::Builder::new()
             .name("front-end".into())
-            .spawn(move || front_end_thread(fe, job_rx, res_tx))
+            .spawn(move || {
+                crate::thread_priority::step_back(crate::thread_priority::Worker::Pipeline, realtime);
+                front_end_thread(fe, job_rx, res_tx)
+            })
             .map_err(|e| RunError::Thread(format!("cannot start the front-end thread: {e}")))?;
         Ok(Self {
             feed,
@@ -127,6 +141,7 @@ impl VisualRunner {
             results,
             worker: Some(worker),
             in_flight: false,
+            held: None,
             stopped: false,
             panicked: false,
             realtime,
@@ -155,23 +170,20 @@ impl VisualRunner {
         self.next.as_ref().map(|m| m.t + td)
     }
 
-    /// The front end's result, if one is out (waiting for it when `block`).
+    /// The front end's result, if one is out (waiting for it when `block`). (Not `recv_timeout` with
+    /// a zero timeout: that parks the thread, measured at 1 ms a call on the INS thread.)
     fn take_result(&mut self, block: bool) -> Option<JobResult> {
-        self.take_result_within(if block { None } else { Some(std::time::Duration::ZERO) })
-    }
-
-    /// The front end's result, waiting for it at most `wait` (for ever when None).
-    fn take_result_within(&mut self, wait: Option<std::time::Duration>) -> Option<JobResult> {
         if !self.in_flight {
             return None;
         }
-        let r = match wait {
-            None => self.results.recv().ok(),
-            Some(d) => match self.results.recv_timeout(d) {
+        let r = if block {
+            self.results.recv().ok()
+        } else {
+            match self.results.try_recv() {
                 Ok(r) => Some(r),
-                Err(RecvTimeoutError::Timeout) => return None,
-                Err(RecvTimeoutError::Disconnected) => None,
-            },
+                Err(TryRecvError::Empty) => return None,
+                Err(TryRecvError::Disconnected) => None,
+            }
         };
         self.in_flight = false;
         r
@@ -221,7 +233,13 @@ impl VisualRunner {
     /// would come after it (deterministic mode), or taken if ready (real time).
     pub fn before_imu(&mut self, nav: &mut Navigator, t: f64) {
         if self.realtime {
-            self.collect(nav, false);
+            if let Some(r) = self.take_result(false) {
+                // The front end is free: the frame waiting for it goes first, then the result.
+                if let Some(h) = self.held.take() {
+                    self.dispatch(nav, h);
+                }
+                self.insert(nav, r);
+            }
         } else if self.in_flight && nav.node_due_by(t) {
             self.collect(nav, true);
         }
@@ -247,38 +265,52 @@ impl VisualRunner {
             return;
         }
         self.last_t = Some(t);
-        let prior = self.prior_at(nav, t);
-        let extrinsic = nav.camera_calibration().map(|c| c.0);
-        // Real time waits a little for the previous frame, so that a front end that keeps up gives
-        // the same order of verdicts as the deterministic replay (frame k+1 with the verdicts on
-        // k-1); one that does not keep up loses this frame, and the INS output pauses at most that.
-        let previous = self.take_result_within(self.realtime.then_some(LIVE_WAIT));
-        if self.in_flight {
-            // Real time and the front end is still busy: this frame is dropped.
-            self.dropped += 1;
+        let frame = Held { t, img, prior: self.prior_at(nav, t), extrinsic: nav.camera_calibration().map(|c| c.0) };
+        if self.realtime {
+            // Live, the INS thread never waits for the front end (nor, through it, the optimizer):
+            // a frame that finds the front end busy waits for it in one slot (a newer frame takes
+            // the slot, the older is dropped); one that finds the optimizer behind by more than
+            // the frames is not tracked. Both counted as dropped.
+            let previous = self.take_result(false);
+            if nav.optimizer_backlog() >= FRAME_BACKLOG {
+                self.dropped += 1;
+            } else if self.in_flight {
+                self.dropped += usize::from(self.held.replace(frame).is_some());
+            } else {
+                self.dispatch(nav, frame);
+            }
+            if let Some(r) = previous {
+                self.insert(nav, r);
+            }
             return;
         }
+        let previous = self.take_result(true);
+        self.dispatch(nav, frame);
+        // The previous frame's optimization runs while the front end works on this one.
+        if let Some(r) = previous {
+            self.insert(nav, r);
+        }
+    }
+
+    /// Hands a frame to the front end, with what the window decided since the last one.
+    fn dispatch(&mut self, nav: &mut Navigator, f: Held) {
         if self.worker.as_ref().is_some_and(|w| w.is_finished()) {
             // The front end died (a panic): the frame cannot be tracked. Counted once as the
             // stop, every frame as dropped; the INS and GNSS go on.
             if !self.stopped {
                 self.stopped = true;
                 nav.anomalies_mut().record(AnomalyKind::FrontendStopped, || {
-                    format!("the front-end thread stopped at t={t:.3}; the run goes on without the camera")
+                    format!("the front-end thread stopped at t={:.3}; the run goes on without the camera", f.t)
                 });
             }
             self.dropped += 1;
             return;
         }
-        let job = Job { t, img, prior, extrinsic, feedback: nav.take_feedback() };
+        let job = Job { t: f.t, img: f.img, prior: f.prior, extrinsic: f.extrinsic, feedback: nav.take_feedback() };
         if let Some(tx) = &self.jobs {
             self.in_flight = tx.send(job).is_ok();
             // The thread is gone but not yet seen finished: this frame is lost with it.
             self.dropped += usize::from(!self.in_flight);
-        }
-        // The previous frame's optimization runs while the front end works on this one.
-        if let Some(r) = previous {
-            self.insert(nav, r);
         }
     }
 
@@ -367,6 +399,10 @@ impl VisualRunner {
     /// Takes the last frame, stops the threads; the camera reader's warning (a damaged bag).
     pub fn finish(&mut self, nav: &mut Navigator) -> Result<Option<String>, RunError> {
         self.collect(nav, true);
+        if let Some(h) = self.held.take() {
+            self.dispatch(nav, h);
+            self.collect(nav, true);
+        }
         self.jobs = None;
         if let Some(w) = self.worker.take() {
             // A panic is not the run's end: the outputs are still written, then the caller fails.
@@ -378,8 +414,16 @@ impl VisualRunner {
                 }
             }
         }
-        // Images the pushed queue lost before the front end saw them are dropped frames too.
+        // Images the pushed queue lost before the front end saw them are dropped frames too, and
+        // live, those read too late to be taken before the end.
         self.dropped += self.feed.dropped();
+        if self.realtime {
+            let td = nav.camera_calibration().map(|c| c.1).unwrap_or(self.td0);
+            if let Some(now) = nav.ins_state() {
+                self.dropped += usize::from(self.next.take().is_some_and(|m| m.t + td <= now.t));
+                self.dropped += self.feed.unread_before(now.t - td);
+            }
+        }
         self.feed.finish()
     }
 }

@@ -27,7 +27,8 @@ const CAMERA_QUEUE: usize = 4;
 const PATH_LENGTH: usize = 5000;
 
 enum Input {
-    Imu(RawImu),
+    /// With when the callback got it: the pose's lateness counts from then.
+    Imu(RawImu, Instant),
     Gnss(crate::io::ros_msgs::NavSatFix),
     Image(CameraMsg),
 }
@@ -170,7 +171,7 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
             gyro: crate::geometry::Vec3::new(w.x, w.y, w.z),
             accel: crate::geometry::Vec3::new(a.x, a.y, a.z),
         };
-        let _ = imu_tx.send(Input::Imu(raw));
+        let _ = imu_tx.send(Input::Imu(raw, Instant::now()));
     })
     .map_err(sub_err(&cfg.imu_topic))?;
     let gnss_tx = tx.clone();
@@ -258,9 +259,9 @@ fn estimate(session: &mut Session, rx: &Receiver<Input>, cam_rx: &Receiver<Camer
                 session.count_received(0, 1);
                 session.push_fix_with(|an| crate::io::ros_convert::gnss(&m, an));
             }
-            Input::Imu(raw) => {
+            Input::Imu(raw, at) => {
                 session.count_received(1, 0);
-                session.push_imu(&raw);
+                session.push_imu_arrived(&raw, at);
             }
             Input::Image(img) => session.push_image(img),
         }
