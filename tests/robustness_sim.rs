@@ -252,5 +252,5 @@ fn a_stalled_optimizer_does_not_stop_the_real_time_output() {
     // 60 frames came during the stall; a few go on to the front end before the queue is full.
     assert!(dropped >= 50, "{dropped} frames dropped: {s}");
     assert!(s["anomalies"].get("optimizer_behind").is_none(), "{s}");
-    assert!(after < 0.1, "the estimate did not come back after the stall: {after} m");
+    assert!(after < 0.08, "the estimate did not come back after the stall: {after} m");
 }

@@ -20,6 +20,7 @@ pub struct LatencyRecorder {
     late_ms: Vec<f64>,
     count: usize,
     max_ms: f64,
+    max_t: f64,
     over_period: usize,
     period_ms: f64,
 }
@@ -32,6 +33,7 @@ impl LatencyRecorder {
             late_ms: Vec::new(),
             count: 0,
             max_ms: 0.0,
+            max_t: f64::NAN,
             over_period: 0,
             period_ms: 1e3 / imu_rate_hz,
         }
@@ -57,7 +59,9 @@ impl LatencyRecorder {
         let Some(&(_, at)) = self.pending.front() else { return };
         let ms = now.saturating_duration_since(at).as_secs_f64() * 1e3;
         self.count += 1;
-        self.max_ms = self.max_ms.max(ms);
+        if ms > self.max_ms {
+            (self.max_ms, self.max_t) = (ms, t);
+        }
         self.over_period += usize::from(ms > self.period_ms);
         match ((ms / BIN_MS) as usize).min(BINS) {
             BINS => self.late_ms.push(ms),
@@ -88,6 +92,7 @@ impl LatencyRecorder {
             median: self.quantile(0.5),
             p95: self.quantile(0.95),
             max: Some(self.max_ms),
+            max_t: Some(self.max_t),
             over_one_period: self.over_period,
             imu_period_ms: self.period_ms,
         })
@@ -114,6 +119,7 @@ mod tests {
         let s = r.summary().expect("poses were written");
         assert_eq!(s.over_one_period, 1);
         assert!((s.max.unwrap_or(0.0) - 30.0).abs() < 1e-6);
+        assert!((s.max_t.unwrap_or(0.0) - 0.25).abs() < 1e-9);
         let median = s.median.unwrap_or(0.0);
         assert!(median > 0.99 && median <= 1.05, "median {median}");
         assert!((s.imu_period_ms - 5.0).abs() < 1e-12);

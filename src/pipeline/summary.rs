@@ -28,22 +28,11 @@ pub struct Latency {
     pub median: Option<f64>,
     pub p95: Option<f64>,
     pub max: Option<f64>,
+    /// The sensor time of the latest pose (s).
+    pub max_t: Option<f64>,
     /// Poses written more than one IMU period after their sample arrived: the output paused.
     pub over_one_period: usize,
     pub imu_period_ms: f64,
-}
-
-impl Latency {
-    pub fn of(values_ms: &[f64], imu_period_ms: f64) -> Self {
-        let s = Stat::of(values_ms);
-        Self {
-            median: s.median,
-            p95: s.p95,
-            max: values_ms.iter().copied().reduce(f64::max),
-            over_one_period: values_ms.iter().filter(|&&v| v > imu_period_ms).count(),
-            imu_period_ms,
-        }
-    }
 }
 
 #[derive(Clone, Debug, Serialize, Default)]
