@@ -22,8 +22,15 @@ fn sim(spec: &Path, duration: &str, seed: &str, out: &Path) {
 
 /// `icgvins run` in gvins mode on `dir`'s sequence into `dir/run`, with extra environment variables.
 fn run_with(dir: &Path, env: &[(&str, &str)]) -> std::process::Output {
+    run_live_with(dir, false, env)
+}
+
+/// The same, `--realtime` when `live`.
+fn run_live_with(dir: &Path, live: bool, env: &[(&str, &str)]) -> std::process::Output {
     Command::new(bin())
-        .args(["run", "--mode", "gvins", "--config"])
+        .args(["run", "--mode", "gvins"])
+        .args(live.then_some("--realtime"))
+        .arg("--config")
         .arg(dir.join("config.yaml"))
         .arg("--bag")
         .arg(dir.join("sequence.bag"))
@@ -54,6 +61,12 @@ fn errors(dir: &Path) -> Vec<(f64, f64, f64)> {
         out.push((gt[i1].0 - 1000.0, (est[j1].1 - gt[i1].1).norm(), step));
     }
     out
+}
+
+/// The built-in `robot` scenario, 25 s, seed 3, into `dir`.
+fn robot_25_s(dir: &Path) {
+    let o = Command::new(bin()).args(["sim", "--scenario", "robot", "--duration", "25", "--seed", "3", "--out"]).arg(dir).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 fn robot_spec(edit: impl FnOnce(&mut serde_yaml::Value)) -> serde_yaml::Value {
@@ -192,9 +205,7 @@ fn an_image_stamped_far_ahead_does_not_stop_the_camera() {
 #[test]
 fn a_panicked_front_end_leaves_complete_outputs_and_a_failed_exit() {
     let dir = out_dir("robot_frontend_panic");
-    let o =
-        Command::new(bin()).args(["sim", "--scenario", "robot", "--duration", "25", "--seed", "3", "--out"]).arg(&*dir).output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    robot_25_s(&dir);
     let o = run_with(&dir, &[("ICGVINS_INJECT_FRONTEND_PANIC_AT", "150")]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "a panicked front end must fail the run");
@@ -224,19 +235,8 @@ fn a_panicked_front_end_leaves_complete_outputs_and_a_failed_exit() {
 #[test]
 fn a_stalled_optimizer_does_not_stop_the_real_time_output() {
     let dir = out_dir("robot_optimizer_stall");
-    let o =
-        Command::new(bin()).args(["sim", "--scenario", "robot", "--duration", "25", "--seed", "3", "--out"]).arg(&*dir).output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let o = Command::new(bin())
-        .args(["run", "--mode", "gvins", "--realtime", "--config"])
-        .arg(dir.join("config.yaml"))
-        .arg("--bag")
-        .arg(dir.join("sequence.bag"))
-        .arg("--out")
-        .arg(dir.join("run"))
-        .env("ICGVINS_INJECT_OPTIMIZER_STALL", "100:3")
-        .output()
-        .unwrap();
+    robot_25_s(&dir);
+    let o = run_live_with(&dir, true, &[("ICGVINS_INJECT_OPTIMIZER_STALL", "100:3")]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert!(err.contains("stalls for 3.0 s"), "the stall was not injected: {err}");
