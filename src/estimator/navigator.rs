@@ -71,6 +71,9 @@ struct Segment {
     samples: Vec<ImuSample>,
 }
 
+/// Live: how long a fix waits for a frame before it at the front end (s).
+const FIX_HOLD_S: f64 = 0.1;
+
 /// Live: nodes whose samples are kept for a late outcome (more than the queue can hold).
 const PAST_SEGMENTS: usize = MAX_BACKLOG + 2;
 
@@ -157,6 +160,8 @@ pub struct Navigator {
     /// Frames given since the front end last took the verdicts.
     frames_since_take: usize,
     live: bool,
+    /// Live: the oldest frame time at the front end (or waiting for it) not yet given back.
+    frame_out: Option<f64>,
     /// The time offset the last frame's observations were taken with, when it entered the window as
     /// a keyframe: its late-detected features join it with the same.
     last_keyframe_td: Option<f64>,
@@ -191,6 +196,7 @@ impl Navigator {
             retired_since_frame: BTreeSet::new(),
             frames_since_take: 0,
             live: opts.live,
+            frame_out: None,
             last_keyframe_td: None,
             vio,
             dropout: opts.dropout,
@@ -407,6 +413,29 @@ impl Navigator {
         self.pending.push_back(GnssFix { t: f.t, p_w, std: f.std_ned });
     }
 
+    /// Live: the oldest frame given to the front end (or waiting for it) and not back yet. A fix
+    /// after it waits for it (up to `FIX_HOLD_S`), then goes in at its own time: its node first
+    /// would leave the frame behind a later node, dropped (`frame_late`; 4 % of the EuRoC frames
+    /// with 10 Hz fixes, measured).
+    pub fn set_frame_out(&mut self, t: Option<f64>) {
+        self.frame_out = t;
+    }
+
+    /// Live: a fix the IMU has gone past (held for a frame): the INS goes back to its time for its
+    /// node, then on through the samples since. False when a node came after its time already.
+    fn step_gnss_back(&mut self, fix: &GnssFix) -> bool {
+        let Some(tail) = self.rewind_to(fix.t) else { return false };
+        self.step_gnss(fix);
+        if let Some(r) = self.run_mut() {
+            for s in &tail {
+                r.ins.propagate(s);
+                r.pre.add(s);
+                r.since_node.push(*s);
+            }
+        }
+        true
+    }
+
     /// Feeds one clean IMU sample; fixes that fall inside it split it.
     pub fn feed_imu(&mut self, s: &ImuSample) {
         self.feed(s, true);
@@ -427,10 +456,18 @@ impl Navigator {
             if fix.t > rest.t {
                 break;
             }
+            let held = self.frame_out.is_some_and(|tf| tf < fix.t - SAME_TIME_S) && rest.t - fix.t <= FIX_HOLD_S;
+            if self.live && held && self.run().is_some() {
+                break;
+            }
             self.pending.pop_front();
             if fix.t <= rest.t - rest.dt {
-                // Older than this interval: the IMU went past it already (a late message).
+                // Older than this interval: the IMU went past it already (held for a frame, or a
+                // late message).
                 let late = rest.t - rest.dt - fix.t;
+                if late > SAME_TIME_S && self.live && self.run().is_some() && self.step_gnss_back(&fix) {
+                    continue;
+                }
                 if late > SAME_TIME_S {
                     self.anomalies.record(AnomalyKind::GnssLate, || {
                         format!("GNSS fix at t={} arrived {late:.3} s after the IMU passed it; skipped", fix.t)

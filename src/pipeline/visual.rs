@@ -97,6 +97,8 @@ pub struct VisualRunner {
     in_flight: bool,
     /// Live: the frame that came while the front end was busy, handed over when it is free.
     held: Option<Held>,
+    /// The time of the frame at the front end.
+    in_flight_t: Option<f64>,
     /// The front-end thread has ended before the run (counted once).
     stopped: bool,
     /// It ended by a panic: the run fails once its outputs are written.
@@ -142,6 +144,7 @@ impl VisualRunner {
             worker: Some(worker),
             in_flight: false,
             held: None,
+            in_flight_t: None,
             stopped: false,
             panicked: false,
             realtime,
@@ -185,6 +188,7 @@ impl VisualRunner {
                 Err(TryRecvError::Disconnected) => None,
             }
         };
+        self.in_flight_t = None;
         self.in_flight = false;
         r
     }
@@ -240,6 +244,7 @@ impl VisualRunner {
                 }
                 self.insert(nav, r);
             }
+            self.tell_frame_out(nav);
         } else if self.in_flight && nav.node_due_by(t) {
             self.collect(nav, true);
         }
@@ -282,6 +287,7 @@ impl VisualRunner {
             if let Some(r) = previous {
                 self.insert(nav, r);
             }
+            self.tell_frame_out(nav);
             return;
         }
         let previous = self.take_result(true);
@@ -290,6 +296,11 @@ impl VisualRunner {
         if let Some(r) = previous {
             self.insert(nav, r);
         }
+    }
+
+    /// Live: the navigator hears which frame is out, so that a fix after it waits for it.
+    fn tell_frame_out(&self, nav: &mut Navigator) {
+        nav.set_frame_out(self.in_flight_t.or(self.held.as_ref().map(|h| h.t)));
     }
 
     /// Hands a frame to the front end, with what the window decided since the last one.
@@ -309,6 +320,7 @@ impl VisualRunner {
         let job = Job { t: f.t, img: f.img, prior: f.prior, extrinsic: f.extrinsic, feedback: nav.take_feedback() };
         if let Some(tx) = &self.jobs {
             self.in_flight = tx.send(job).is_ok();
+            self.in_flight_t = self.in_flight.then_some(f.t);
             // The thread is gone but not yet seen finished: this frame is lost with it.
             self.dropped += usize::from(!self.in_flight);
         }
