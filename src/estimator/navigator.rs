@@ -64,6 +64,16 @@ struct Running {
     refit: Option<FrameFit>,
 }
 
+impl Running {
+    /// One sample: the INS, the preintegration since the newest node, and the samples kept for a
+    /// re-propagation.
+    fn step(&mut self, s: &ImuSample) {
+        self.ins.propagate(s);
+        self.pre.add(s);
+        self.since_node.push(*s);
+    }
+}
+
 /// The IMU samples from one node (at `t0`) to the next, and the sample that ended at `t0`.
 struct Segment {
     t0: f64,
@@ -375,14 +385,17 @@ impl Navigator {
             self.last_keyframe_td = (keyframe && sent).then_some(td_obs);
         }
         // Replay what the IMU gave after the frame's time.
+        self.replay_tail(&tail);
+        true
+    }
+
+    /// After a node inserted back in time (`rewind_to`): the samples since it, again.
+    fn replay_tail(&mut self, tail: &[ImuSample]) {
         if let Some(r) = self.run_mut() {
-            for s in &tail {
-                r.ins.propagate(s);
-                r.pre.add(s);
-                r.since_node.push(*s);
+            for s in tail {
+                r.step(s);
             }
         }
-        true
     }
 
     /// The corners the front end found in the last frame after its result (`LateDetection`): they
@@ -394,8 +407,8 @@ impl Navigator {
             return;
         }
         let obs = obs.iter().map(|o| (o.id, FeatureObs { uv: o.uv, velocity: o.velocity, td })).collect();
-        // No outcome comes back: the job is not in flight.
-        // Behind the jobs queued live (its keyframe's among them).
+        // No outcome comes back (the job is not in flight); live it goes behind the jobs queued,
+        // its keyframe's among them.
         let sent = self.run_mut().and_then(|r| r.optimizer.as_mut()).map(|o| o.submit(Job::LateObservations(obs)).is_ok());
         if sent == Some(false) {
             self.optimizer_lost();
@@ -426,13 +439,7 @@ impl Navigator {
     fn step_gnss_back(&mut self, fix: &GnssFix) -> bool {
         let Some(tail) = self.rewind_to(fix.t) else { return false };
         self.step_gnss(fix);
-        if let Some(r) = self.run_mut() {
-            for s in &tail {
-                r.ins.propagate(s);
-                r.pre.add(s);
-                r.since_node.push(*s);
-            }
-        }
+        self.replay_tail(&tail);
         true
     }
 
@@ -503,11 +510,7 @@ impl Navigator {
                     self.start(res, EarthModel { with_earth_rate: false, ..e });
                 }
             }
-            Phase::Running(r) => {
-                r.ins.propagate(s);
-                r.pre.add(s);
-                r.since_node.push(*s);
-            }
+            Phase::Running(r) => r.step(s),
         }
         self.last_imu = Some(*s);
         let due = self.run().map(|r| s.t - r.last_node_t >= self.node_max_interval).unwrap_or(false);

@@ -9,6 +9,9 @@ use std::time::Instant;
 /// one is reported exactly).
 const BIN_MS: f64 = 0.05;
 const BINS: usize = 4000;
+/// Poses later than the histogram kept one by one; beyond, only counted (a quantile that falls
+/// there is reported as the maximum, an upper bound).
+const MAX_LATE: usize = 4096;
 /// Samples awaiting their pose: more means the INS is far behind; the oldest are forgotten.
 const MAX_PENDING: usize = 1 << 14;
 /// The clean sample's time can differ from the raw stamp by rounding (the sanitizer's grid).
@@ -64,7 +67,9 @@ impl LatencyRecorder {
         }
         self.over_period += usize::from(ms > self.period_ms);
         match ((ms / BIN_MS) as usize).min(BINS) {
-            BINS => self.late_ms.push(ms),
+            // Past `MAX_LATE` such poses only `count` and `max_ms` hear of one.
+            BINS if self.late_ms.len() < MAX_LATE => self.late_ms.push(ms),
+            BINS => {}
             b => self.bins[b] += 1,
         }
     }
@@ -84,7 +89,8 @@ impl LatencyRecorder {
         }
         let mut late = self.late_ms.clone();
         late.sort_by(f64::total_cmp);
-        late.get(rank - seen).copied()
+        // Ranks past the kept ones: at most the maximum.
+        Some(late.get(rank - seen).copied().unwrap_or(self.max_ms))
     }
 
     pub fn summary(&self) -> Option<Latency> {
@@ -123,6 +129,28 @@ mod tests {
         let median = s.median.unwrap_or(0.0);
         assert!(median > 0.99 && median <= 1.05, "median {median}");
         assert!((s.imu_period_ms - 5.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn very_late_poses_are_bounded_and_still_reported() {
+        let t0 = Instant::now();
+        let mut r = LatencyRecorder::new(200.0);
+        let n = MAX_LATE + 100;
+        for k in 0..n {
+            r.arrived(k as f64, t0);
+        }
+        // Every pose 1 s late, the last 2 s: past the histogram, more than the list keeps.
+        for k in 0..n {
+            let late = if k + 1 == n { 2000 } else { 1000 };
+            r.written(k as f64, t0 + Duration::from_millis(late));
+        }
+        assert_eq!(r.late_ms.len(), MAX_LATE);
+        let s = r.summary().expect("poses were written");
+        assert_eq!(s.over_one_period, n);
+        assert!((s.median.unwrap_or(0.0) - 1000.0).abs() < 1e-6, "{:?}", s.median);
+        // The 95th percentile falls among the kept ones; the max is exact.
+        assert!((s.p95.unwrap_or(0.0) - 1000.0).abs() < 1e-6, "{:?}", s.p95);
+        assert!((s.max.unwrap_or(0.0) - 2000.0).abs() < 1e-6);
     }
 
     #[test]
