@@ -11,7 +11,7 @@ import sys
 
 # Lowest first. A module may use a module of its own layer or of one below.
 # The core at the bottom (geometry up to the estimator), the adapters and the drivers above it: `config`
-# builds the core's options, `io` converts file and message formats, `sim` writes sequences, `pipeline`
+# builds the core's options, `io` converts file and message formats, `sim` writes sequences, `faults` damaged copies of them, `pipeline`
 # runs sessions, `ros` is the live node.
 LAYERS = [
     ["geometry", "time", "logging", "thread_priority"],
@@ -22,7 +22,7 @@ LAYERS = [
     ["config"],
     ["io"],
     ["eval"],
-    ["sim"],
+    ["sim", "faults"],
     ["pipeline"],
     ["ros"],
     ["main"],

@@ -59,6 +59,8 @@ kinds! {
     ImageUnusable = "image_unusable",
     ImageTimeBackwards = "image_time_backwards",
     ImageTimeJump = "image_time_jump",
+    /// No image for more than a second (frames resumed after it).
+    ImageGap = "image_gap",
     /// A frame whose time a later node had already passed.
     FrameLate = "frame_late",
     FgoUnusable = "fgo_unusable",

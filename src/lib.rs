@@ -9,6 +9,7 @@ pub mod anomaly;
 pub mod config;
 pub mod estimator;
 pub mod eval;
+pub mod faults;
 pub mod frontend;
 pub mod geo;
 pub mod geometry;

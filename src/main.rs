@@ -59,6 +59,11 @@ enum Cmd {
     /// Benchmarks that print figures (release build): `frontend` runs the visual front end on a
     /// rendered scenario with truth priors, INS-aided and not, and prints per-frame times and tracking.
     Bench(BenchArgs),
+    /// Damaged copies of a bag for the fault-injection suite: one `<fault>.bag` per fault (IMU gaps,
+    /// time going backwards, duplicated stamps, NaN/Inf readings, a camera blackout, corrupt,
+    /// unsupported and wrongly sized images, GNSS jumps and absurd std, a 120 s GNSS outage, a
+    /// truncated bag, a corrupt chunk, a damaged header), clean.bag and faults.json in --out.
+    Faults(FaultsArgs),
     /// ATE (m) and ARE (deg) of an estimate against ground truth (TUM or EuRoC ASL files).
     Eval(EvalArgs),
 }
@@ -112,6 +117,20 @@ struct SimArgs {
     no_camera: bool,
     #[arg(long)]
     out: PathBuf,
+}
+
+#[derive(Args)]
+struct FaultsArgs {
+    #[arg(long)]
+    bag: PathBuf,
+    #[arg(long)]
+    out: PathBuf,
+    /// Chooses the random bytes of the corrupt chunk and the damaged header.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Only these faults (comma-separated names; all when absent).
+    #[arg(long, value_delimiter = ',')]
+    only: Vec<String>,
 }
 
 #[derive(Args)]
@@ -219,6 +238,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
         Cmd::Ros(a) => ros_cmd(a),
         Cmd::Bench(a) => bench_cmd(a),
         Cmd::Eval(a) => eval_cmd(a),
+        Cmd::Faults(a) => faults_cmd(a),
     }
 }
 
@@ -274,6 +294,21 @@ fn run_cmd(a: RunArgs) -> Result<(), Box<dyn std::error::Error>> {
     }
     if s.frontend_panicked {
         return Err(format!("the front-end thread panicked; the outputs in {} hold what was processed", out.display()).into());
+    }
+    Ok(())
+}
+
+fn faults_cmd(a: FaultsArgs) -> Result<(), Box<dyn std::error::Error>> {
+    use icgvins::faults::{write_faults, Fault};
+    let mut faults = Vec::new();
+    for name in &a.only {
+        let names: Vec<&str> = Fault::ALL.iter().map(|f| f.name()).collect();
+        faults.push(Fault::from_name(name).ok_or_else(|| format!("unknown fault `{name}` (known: {})", names.join(", ")))?);
+    }
+    let m = write_faults(&a.bag, &a.out, &faults, a.seed)?;
+    for w in &m.faults {
+        let at = w.window_s.map(|[a, b]| format!(" over [{a:.1}, {b:.1}) s")).unwrap_or_default();
+        println!("{:<22} {} ({} changed{at})", w.fault, w.what, w.changed);
     }
     Ok(())
 }

@@ -63,7 +63,7 @@ fn written_bags_read_back_and_repeat_byte_for_byte() {
     std::fs::write(&cut, &data[..data.len() / 2]).unwrap();
     let (m, w) = BagReader::read(&cut, &[]).unwrap();
     assert!(
-        w.is_some_and(|w| w.contains("no index")) && !m.is_empty() && m.len() < 2010,
+        w.is_some_and(|w| w.contains("an index past its end")) && !m.is_empty() && m.len() < 2010,
         "a cut bag reads its complete chunks, with a warning"
     );
     assert!(same_messages(&m, &msgs[..m.len()]), "what a cut bag gives is the start of the bag");
@@ -228,7 +228,8 @@ fn a_damaged_index_position_reads_in_file_order() {
         let path = dir.join(format!("index_{pos}.bag"));
         std::fs::write(&path, &bad).unwrap();
         let (msgs, warn) = BagReader::read(&path, &[]).unwrap();
-        assert!(warn.is_some_and(|w| w.contains("no index")), "index_pos {pos}");
+        // The warning says what is wrong with the header.
+        assert!(warn.as_ref().is_some_and(|w| w.contains(&format!("index_pos {pos}"))), "index_pos {pos}: {warn:?}");
         assert_eq!(msgs.len(), 2010, "index_pos {pos}");
     }
 }

@@ -241,7 +241,13 @@ impl Session {
         let visual = self.visual.is_some();
         if let Some(mut v) = self.visual.take() {
             if let Some(w) = v.finish(&mut self.nav)? {
-                self.nav.anomalies_mut().record(AnomalyKind::BagDamaged, || w.clone());
+                // The camera's reading of a bag the IMU's reading already found damaged meets the same
+                // damage: one count, and its own figures only in the log.
+                if self.nav.anomalies_mut().count(AnomalyKind::BagDamaged) == 0 {
+                    self.nav.anomalies_mut().record(AnomalyKind::BagDamaged, || w.clone());
+                } else {
+                    log::info!("camera: {w}");
+                }
             }
             v.write_log(&self.opts.out.join("frontend.csv"))?;
             (frames, frontend_ms, dropped, frontend_panicked) = (v.frames, Stat::of(&v.frontend_ms), v.dropped, v.panicked);

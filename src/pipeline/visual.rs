@@ -32,6 +32,9 @@ use crossbeam_channel::{bounded, Receiver, Sender, TryRecvError};
 use std::collections::HashSet;
 use std::thread::JoinHandle;
 
+/// Longer than this between two images is a camera that stopped (a cable, a driver), counted.
+const CAMERA_GAP_S: f64 = 1.0;
+
 /// The OpenCV operations with the config's LK, corner and CLAHE settings.
 fn image_ops(c: &FrontendConfig) -> OpenCvOps {
     OpenCvOps { window: c.lk_window, levels: c.lk_levels, quality: c.corner_quality, clahe: c.clahe }
@@ -268,6 +271,10 @@ impl VisualRunner {
             nav.anomalies_mut()
                 .record(AnomalyKind::ImageTimeBackwards, || format!("image at t={:.3} is not after the previous one; skipped", msg.t));
             return;
+        }
+        if let Some(l) = self.last_t.filter(|l| t - l > CAMERA_GAP_S) {
+            nav.anomalies_mut()
+                .record(AnomalyKind::ImageGap, || format!("no image for {:.1} s before t={t:.3}; the INS and GNSS carried it", t - l));
         }
         self.last_t = Some(t);
         let frame = Held { t, img, prior: self.prior_at(nav, t), extrinsic: nav.camera_calibration().map(|c| c.0) };

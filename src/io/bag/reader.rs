@@ -9,10 +9,10 @@ use std::path::Path;
 
 pub struct BagReader;
 
-/// Whether the header's `index_pos` points into the file. The `rosbag` crate slices the file there
-/// without checking it, so a truncated or unindexed bag (a recorder that was killed) would panic in
-/// it: such a bag is read record by record instead (`unindexed`).
-fn check_index_pos(path: &Path) -> Result<bool, IoError> {
+/// Why the header's `index_pos` cannot be used, if it cannot: the `rosbag` crate slices the file there
+/// without checking it, so a truncated or unindexed bag (a recorder that was killed) or a damaged
+/// header would panic in it; such a bag is read record by record instead (`unindexed`).
+fn index_problem(path: &Path) -> Result<Option<String>, IoError> {
     use std::io::Read;
     let len = std::fs::metadata(path).map_err(|e| IoError::open(path, e))?.len();
     let mut head = vec![0u8; 4096 + 13];
@@ -42,8 +42,16 @@ fn check_index_pos(path: &Path) -> Result<bool, IoError> {
     // that points into the header would have the crate slice backwards.
     let data_len = head.get(17 + hlen..21 + hlen).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as u64);
     let header_end = data_len.map(|d| 13 + 4 + hlen as u64 + 4 + d).unwrap_or(u64::MAX);
-    // `index_pos=0` is what a recorder writes first and fixes when it closes the bag.
-    Ok(matches!(index_pos, Some(p) if p >= header_end && p < len))
+    Ok(match index_pos {
+        // What a recorder writes first and fixes when it closes the bag.
+        Some(0) => Some("has no index (index_pos 0: a recording that was not closed)".to_string()),
+        Some(p) if p >= len => {
+            Some(format!("points to an index past its end (index_pos {p} in {len} bytes: a cut-off file or a damaged header)"))
+        }
+        Some(p) if p < header_end => Some(format!("points to an index inside its own header (index_pos {p}: a damaged header)")),
+        Some(_) => None,
+        None => Some("has a damaged header (no index_pos)".to_string()),
+    })
 }
 
 impl BagReader {
@@ -63,8 +71,8 @@ impl BagReader {
     /// holding the bag in memory (a camera bag is gigabytes); `f` returns false to stop. Returns a
     /// warning when the bag is damaged.
     pub fn stream(path: &Path, topics: &[&str], mut f: impl FnMut(BagMessage) -> bool) -> Result<Option<String>, IoError> {
-        if !check_index_pos(path)? {
-            return super::unindexed::stream(path, topics, f);
+        if let Some(why) = index_problem(path)? {
+            return super::unindexed::stream(path, &why, topics, f);
         }
         let bag = RosBag::new(path).map_err(|e| IoError::open(path, e))?;
         let mut conns: HashMap<u32, (String, String)> = HashMap::new();

@@ -97,9 +97,9 @@ fn chunk_records(data: &[u8]) -> Vec<(&[u8], &[u8])> {
     out
 }
 
-/// Streams the messages on `topics` (all when empty) in file order; returns a warning when chunks
-/// were skipped or the file ends inside a record.
-pub fn stream(path: &Path, topics: &[&str], mut f: impl FnMut(BagMessage) -> bool) -> Result<Option<String>, IoError> {
+/// Streams the messages on `topics` (all when empty) in file order; returns a warning (starting
+/// with `why` the index was not used) when chunks were skipped or the file ends inside a record.
+pub fn stream(path: &Path, why: &str, topics: &[&str], mut f: impl FnMut(BagMessage) -> bool) -> Result<Option<String>, IoError> {
     let name = path.display();
     let file = std::fs::File::open(path).map_err(|e| IoError::open(path, e))?;
     let mut r = BufReader::with_capacity(1 << 20, file);
@@ -154,7 +154,7 @@ pub fn stream(path: &Path, topics: &[&str], mut f: impl FnMut(BagMessage) -> boo
             }
         }
     }
-    let mut warning = format!("bag {name} has no index (a recording that was not closed, or a cut-off file): read {n} messages from {chunks} chunks in file order");
+    let mut warning = format!("bag {name} {why}: read {n} messages from {chunks} chunks in file order");
     if cut {
         warning += ", the last one cut off";
     }
