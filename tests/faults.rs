@@ -31,22 +31,21 @@ const EXPECT: &[Expect] = &[
         fault: "imu_gap_0.5s",
         anomalies: &[("imu_gap", Some(1))],
         frames_lost: 0,
-        max_in: 0.14,
-        max_rest: 0.11,
+        max_in: 0.105,
+        max_rest: 0.099,
         same_as_clean: false,
     },
-    // Five seconds of made-up rates: the gap's nodes are tied by loose IMU factors (the unmeasured
-    // motion's noise), and the output from the newest of them is up to a metre off (1.07 m); two
-    // seconds after the gap it is back.
-    Expect { fault: "imu_gap_5s", anomalies: &[("imu_gap", Some(1))], frames_lost: 0, max_in: 1.34, max_rest: 0.11, same_as_clean: false },
+    // Five seconds without a reading: bridged between the readings at its ends, the gap's nodes tied
+    // by IMU factors as loose as five seconds of unmeasured motion can be (0.346 m at its worst).
+    Expect { fault: "imu_gap_5s", anomalies: &[("imu_gap", Some(1))], frames_lost: 0, max_in: 0.43, max_rest: 0.099, same_as_clean: false },
     // Replay orders the IMU by header stamp: the 20 stamps a second back land on those of the
     // readings there (duplicates), and their own place is a bridged gap.
     Expect {
         fault: "imu_time_backwards",
         anomalies: &[("imu_duplicate", Some(20)), ("imu_gap", Some(1))],
         frames_lost: 0,
-        max_in: 0.09,
-        max_rest: 0.095,
+        max_in: 0.065,
+        max_rest: 0.093,
         same_as_clean: false,
     },
     Expect {
@@ -61,8 +60,8 @@ const EXPECT: &[Expect] = &[
         fault: "imu_nan_inf",
         anomalies: &[("imu_non_finite", Some(20)), ("imu_gap", Some(1))],
         frames_lost: 0,
-        max_in: 0.09,
-        max_rest: 0.095,
+        max_in: 0.065,
+        max_rest: 0.093,
         same_as_clean: false,
     },
     Expect {
@@ -128,15 +127,15 @@ const EXPECT: &[Expect] = &[
         max_rest: 0.09,
         same_as_clean: false,
     },
-    // One chunk (768 KiB: three frames and 0.155 s of IMU) skipped. The keyframe after it is solved
-    // 0.8 deg off in pitch on its loose IMU factor and a few landmarks, and the output restarted from
-    // it is 0.45 m off for 0.3 s until the next fix's node (a defect left open: docs/experiments.md).
+    // One chunk (768 KiB: three frames and 0.155 s of IMU) skipped. (With the old gap noise, a
+    // constant unmeasured rate over the whole gap, the keyframe after it was solved 0.8 deg off and
+    // the output restarted from it was 0.45 m off for 0.3 s: docs/experiments.md.)
     Expect {
         fault: "corrupt_chunk",
         anomalies: &[("bag_damaged", Some(1)), ("imu_gap", Some(1))],
         frames_lost: 3,
         max_in: 0.065,
-        max_rest: 0.56,
+        max_rest: 0.105,
         same_as_clean: false,
     },
     // Read in file order without the index: the same messages, the same output.

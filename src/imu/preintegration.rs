@@ -18,9 +18,10 @@ pub type Mat15 = SMatrix<f64, 15, 15>;
 /// second-order error is not.
 pub const REINTEGRATE_GYRO: f64 = 1e-4;
 pub const REINTEGRATE_ACCEL: f64 = 1e-3;
-/// Angular rate and acceleration a platform may change by during an IMU data gap (rad/s, m/s^2).
-const GAP_GYRO_STD: f64 = 0.3;
-const GAP_ACCEL_STD: f64 = 2.0;
+/// How fast the unmeasured angular rate and specific force of a platform wander during an IMU data
+/// gap, as random walks from the readings at its ends (rad/s per sqrt(s), m/s^2 per sqrt(s)).
+const GAP_GYRO_WALK: f64 = 0.5;
+const GAP_ACCEL_WALK: f64 = 2.0;
 
 #[derive(Clone, Debug)]
 pub struct Preintegration {
@@ -123,10 +124,11 @@ impl Preintegration {
         a.fixed_view_mut::<3, 3>(6, 3).copy_from(&(-r * sk));
         a.fixed_view_mut::<3, 3>(6, 9).copy_from(&(r * dinc_dbg));
         a.fixed_view_mut::<3, 3>(6, 12).copy_from(&(r * dinc_dba));
-        // A bridged sample's held rates are a guess: add the error of unmeasured motion over its gap
-        // (fully correlated across the gap, so its variance grows with the gap's square).
-        let qa = self.noise.arw.powi(2) * dt + GAP_GYRO_STD.powi(2) * dt * s.gap;
-        let qv = self.noise.vrw.powi(2) * dt + GAP_ACCEL_STD.powi(2) * dt * s.gap;
+        // A bridged sample's rates are a guess: the unmeasured rates wander from the readings at the
+        // gap's ends (a Brownian bridge), whose integral over a gap g has variance walk^2 g^3 / 12,
+        // spread over the gap's samples.
+        let qa = self.noise.arw.powi(2) * dt + GAP_GYRO_WALK.powi(2) * dt * s.gap.powi(2) / 12.0;
+        let qv = self.noise.vrw.powi(2) * dt + GAP_ACCEL_WALK.powi(2) * dt * s.gap.powi(2) / 12.0;
         let mut q = Mat15::zeros();
         let jq = jr * jr.transpose() * qa;
         q.fixed_view_mut::<3, 3>(3, 3).copy_from(&jq);

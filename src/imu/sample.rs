@@ -13,7 +13,7 @@ pub struct ImuSample {
     pub dtheta: Vec3,
     /// Velocity increment, m/s (body frame).
     pub dvel: Vec3,
-    /// Length (s) of the data gap this sample bridges with held rates; 0 for a measured sample. The
+    /// Length (s) of the data gap this sample bridges with interpolated rates; 0 for a measured sample. The
     /// preintegration gives bridged samples the uncertainty of motion nobody measured.
     pub gap: f64,
 }

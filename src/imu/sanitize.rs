@@ -1,8 +1,8 @@
 //! Turns raw IMU readings (rates or increments, in sensor axes) into clean body-frame `ImuSample`s.
 //! Non-finite or out-of-range readings, duplicates, time going backwards and stamps thrown more than
-//! a minute ahead are skipped; gaps are bridged at the nominal rate with the rates held (what
-//! IC-GVINS does by duplicating samples), so the INS never takes one giant step. Each case is
-//! counted in `Anomalies`.
+//! a minute ahead are skipped; gaps are bridged at the nominal rate with the rates interpolated
+//! between the readings at the gap's ends (IC-GVINS duplicates the last sample), so the INS never
+//! takes one giant step. Each case is counted in `Anomalies`.
 use super::sample::{ImuSample, SensorToBody};
 use crate::anomaly::{Anomalies, AnomalyKind};
 use crate::geometry::Vec3;
@@ -122,13 +122,17 @@ impl ImuSanitizer {
             let (dth, dv) = if is_rate { (0.5 * (w0 + w) * dt, 0.5 * (f0 + f) * dt) } else { (w * dt, f * dt) };
             return vec![ImuSample::new(t, dt, dth, dv)];
         }
-        anomalies.record(AnomalyKind::ImuGap, || format!("IMU gap of {dt:.3} s before t={t}; bridged with the rates held"));
+        anomalies.record(AnomalyKind::ImuGap, || format!("IMU gap of {dt:.3} s before t={t}; bridged between the readings at its ends"));
         let n = (dt / self.nominal_dt).round().max(1.0) as usize;
         let step = dt / n as f64;
+        // The rates go linearly from the reading before the gap to the one after it (the mean of
+        // the random walks the preintegration's gap noise models), each sample at its midpoint.
         (1..=n)
             .map(|k| {
                 let tk = if k == n { t } else { last_t + step * k as f64 };
-                ImuSample { gap: dt, ..ImuSample::new(tk, step, w * step, f * step) }
+                let a = (k as f64 - 0.5) / n as f64;
+                let (wk, fk) = (w0 + (w - w0) * a, f0 + (f - f0) * a);
+                ImuSample { gap: dt, ..ImuSample::new(tk, step, wk * step, fk * step) }
             })
             .collect()
     }

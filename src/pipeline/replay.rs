@@ -50,6 +50,13 @@ pub fn run_files(cfg: &Config, imu_path: &Path, gnss_path: &Path, out: &Path, mo
     replay(session, &imu, gnss, received, false)
 }
 
+/// An IMU or GNSS message of a bag, decoded.
+enum BagItem {
+    Imu(RawImu),
+    Fix(Box<ros_msgs::NavSatFix>),
+    Bad { is_gnss: bool, why: String },
+}
+
 /// A bag: the config's IMU and GNSS topics (sensor_msgs/Imu, sensor_msgs/NavSatFix), and for vins and
 /// gvins its image topic (sensor_msgs/Image or CompressedImage), streamed.
 pub fn run_bag(cfg: &Config, bag: &Path, out: &Path, mode: Mode, realtime: bool) -> Result<Summary, RunError> {
@@ -58,24 +65,49 @@ pub fn run_bag(cfg: &Config, bag: &Path, out: &Path, mode: Mode, realtime: bool)
     }
     let wall = Instant::now();
     let mut anomalies = Anomalies::default();
-    let (msgs, warning) = BagReader::read(bag, &[cfg.imu_topic.as_str(), cfg.gnss_topic.as_str()])?;
+    // Decoded while the bag streams, not held as raw messages: an hour of 200 Hz IMU is 720 000
+    // of them, 0.4 GB for the whole run. Then in record-time order (a stable sort of the chunk
+    // order, as `BagReader::read` gives it), so that the anomalies come in the order they did.
+    let mut items: Vec<(f64, BagItem)> = Vec::new();
+    let topics = [cfg.imu_topic.as_str(), cfg.gnss_topic.as_str()];
+    let warning = BagReader::stream(bag, &topics, |m| {
+        let item = if m.topic == cfg.imu_topic {
+            match ros_msgs::Imu::deserialize(&m.data) {
+                Ok(x) => BagItem::Imu(ros_convert::imu(&x)),
+                Err(e) => BagItem::Bad { is_gnss: false, why: format!("{} at {:.3}: {e}", m.topic, m.time) },
+            }
+        } else {
+            match ros_msgs::NavSatFix::deserialize(&m.data) {
+                Ok(x) => BagItem::Fix(Box::new(x)),
+                Err(e) => BagItem::Bad { is_gnss: true, why: format!("{} at {:.3}: {e}", m.topic, m.time) },
+            }
+        };
+        items.push((m.time, item));
+        true
+    })?;
+    items.sort_by(|a, b| a.0.total_cmp(&b.0));
     if let Some(w) = warning {
         anomalies.record(AnomalyKind::BagDamaged, || w.clone());
     }
     let (mut imu, mut gnss) = (Vec::new(), Vec::new());
     let mut received = (0, 0);
-    for m in &msgs {
-        if m.topic == cfg.imu_topic {
-            received.0 += 1;
-            match ros_msgs::Imu::deserialize(&m.data) {
-                Ok(x) => imu.push(ros_convert::imu(&x)),
-                Err(e) => anomalies.record(AnomalyKind::BagBadMessage, || format!("{} at {:.3}: {e}", m.topic, m.time)),
+    for (_, item) in items {
+        match item {
+            BagItem::Imu(x) => {
+                received.0 += 1;
+                imu.push(x);
             }
-        } else if m.topic == cfg.gnss_topic {
-            received.1 += 1;
-            match ros_msgs::NavSatFix::deserialize(&m.data) {
-                Ok(x) => gnss.extend(ros_convert::gnss(&x, &mut anomalies)),
-                Err(e) => anomalies.record(AnomalyKind::BagBadMessage, || format!("{} at {:.3}: {e}", m.topic, m.time)),
+            BagItem::Fix(x) => {
+                received.1 += 1;
+                gnss.extend(ros_convert::gnss(&x, &mut anomalies));
+            }
+            BagItem::Bad { is_gnss, why } => {
+                if is_gnss {
+                    received.1 += 1;
+                } else {
+                    received.0 += 1;
+                }
+                anomalies.record(AnomalyKind::BagBadMessage, || why.clone());
             }
         }
     }
