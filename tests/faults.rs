@@ -150,15 +150,7 @@ const EXPECT: &[Expect] = &[
 ];
 
 fn run(config: &Path, bag: &Path, out: &Path) -> (std::process::Output, Value) {
-    let o = Command::new(bin())
-        .args(["run", "--mode", "gvins", "--config"])
-        .arg(config)
-        .arg("--bag")
-        .arg(bag)
-        .arg("--out")
-        .arg(out)
-        .output()
-        .unwrap();
+    let o = common::run_gvins(config, bag, out);
     let s = std::fs::read_to_string(out.join("summary.json")).map(|t| serde_json::from_str(&t).unwrap()).unwrap_or(Value::Null);
     (o, s)
 }

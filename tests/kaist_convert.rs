@@ -164,15 +164,7 @@ fn write_bayer_png(path: &Path, img: &Image) {
 }
 
 fn run(config: &Path, bag: &Path, out: &Path) {
-    let o = Command::new(bin())
-        .args(["run", "--mode", "gvins", "--config"])
-        .arg(config)
-        .arg("--bag")
-        .arg(bag)
-        .arg("--out")
-        .arg(out)
-        .output()
-        .unwrap();
+    let o = common::run_gvins(config, bag, out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 

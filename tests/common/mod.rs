@@ -24,6 +24,19 @@ pub fn bin() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_icgvins"))
 }
 
+/// `icgvins run --mode gvins` on a config and a bag into `out`.
+pub fn run_gvins(config: &Path, bag: &Path, out: &Path) -> std::process::Output {
+    std::process::Command::new(bin())
+        .args(["run", "--mode", "gvins", "--config"])
+        .arg(config)
+        .arg("--bag")
+        .arg(bag)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("icgvins runs")
+}
+
 /// A fresh output directory for one test. Its bags (a rendered minute is 1.5 GB) are deleted when the
 /// test ends, passed or failed, so a CI run's disk holds one test's bags at a time, not all of them;
 /// the small files (configs, trajectories, summaries) stay for a post-mortem.
