@@ -387,45 +387,51 @@ pub fn write_faults(bag: &Path, out: &Path, faults: &[Fault], seed: u64) -> Resu
     Ok(manifest)
 }
 
-/// A file fault on a copy of the bag's bytes; returns the bytes changed or cut.
+/// A file fault on a copy of the bag; returns the bytes changed or cut. The copy is patched in
+/// place, never read whole (a camera bag is gigabytes).
 fn damage_file(fault: Fault, bag: &Path, out: &Path, seed: u64) -> Result<u64, IoError> {
-    let mut bytes = std::fs::read(bag).map_err(|e| IoError::read(bag, e))?;
+    use std::io::{Read, Seek, SeekFrom, Write};
+    std::fs::copy(bag, out).map_err(|e| IoError::create(out, e))?;
+    let mut f = std::fs::OpenOptions::new().read(true).write(true).open(out).map_err(|e| IoError::open(out, e))?;
+    let len = f.metadata().map_err(|e| IoError::read(out, e))?.len();
     let mut noise = crate::sim::noise::Noise::new(seed);
-    let changed = match fault {
+    // Up to `n` bytes from `at`.
+    let read_at = |f: &mut std::fs::File, at: u64, n: u64| -> Result<Vec<u8>, IoError> {
+        let mut buf = Vec::new();
+        f.seek(SeekFrom::Start(at)).map_err(|e| IoError::read(out, e))?;
+        f.take(n).read_to_end(&mut buf).map_err(|e| IoError::read(out, e))?;
+        Ok(buf)
+    };
+    let (at, patch) = match fault {
         Fault::Truncated => {
-            let keep = bytes.len() * 6 / 10;
-            let cut = bytes.len() - keep;
-            bytes.truncate(keep);
-            cut
+            let keep = len * 6 / 10;
+            f.set_len(keep).map_err(|e| IoError::write(out, e))?;
+            return Ok(len - keep);
         }
         Fault::CorruptChunk => {
             // At the records of the first chunk after the middle of the file: random bytes inside
             // pixel data would go unseen (a bag has no checksums), these break the chunk's structure.
+            // A chunk is 768 KiB and one message; 8 MiB past the middle holds a chunk's header.
             let key = b"op=\x05";
-            let mid = bytes.len() / 2;
-            let at = bytes[mid..].windows(key.len()).position(|w| w == key).map(|p| mid + p + 64).unwrap_or(mid);
-            let end = (at + 4096).min(bytes.len());
-            for b in &mut bytes[at..end] {
-                *b = noise.uniform(0.0, 256.0) as u8;
-            }
-            end - at
+            let mid = len / 2;
+            let window = read_at(&mut f, mid, 8 << 20)?;
+            let at = window.windows(key.len()).position(|w| w == key).map(|p| mid + p as u64 + 64).unwrap_or(mid);
+            let n = 4096.min(len.saturating_sub(at));
+            (at, (0..n).map(|_| noise.uniform(0.0, 256.0) as u8).collect::<Vec<u8>>())
         }
         _ => {
             // The bag header's fields follow the 13-byte magic and the header length.
             let key = b"index_pos=";
-            let pos = bytes
-                .windows(key.len())
-                .take(4096)
-                .position(|w| w == key)
-                .ok_or_else(|| IoError::content(bag, "no index_pos in the bag header"))?;
-            let v = pos + key.len();
+            let head = read_at(&mut f, 0, 4096 + key.len() as u64)?;
+            let pos =
+                head.windows(key.len()).position(|w| w == key).ok_or_else(|| IoError::content(bag, "no index_pos in the bag header"))?;
             let value = (noise.uniform(0.0, 1.0) * u64::MAX as f64) as u64;
-            bytes[v..v + 8].copy_from_slice(&value.to_le_bytes());
-            8
+            ((pos + key.len()) as u64, value.to_le_bytes().to_vec())
         }
     };
-    std::fs::write(out, &bytes).map_err(|e| IoError::write(out, e))?;
-    Ok(changed as u64)
+    f.seek(SeekFrom::Start(at)).map_err(|e| IoError::write(out, e))?;
+    f.write_all(&patch).map_err(|e| IoError::write(out, e))?;
+    Ok(patch.len() as u64)
 }
 
 #[cfg(test)]

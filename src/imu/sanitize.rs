@@ -174,6 +174,28 @@ mod tests {
     }
 
     #[test]
+    fn a_gap_is_bridged_between_the_readings_at_its_ends() {
+        // 100 Hz; 0.1 s without a reading while the rate about z goes from 0.2 to 0.6 rad/s.
+        let mut s = ImuSanitizer::new(SensorToBody(Mat3::identity()), 100.0);
+        let mut an = Anomalies::quiet();
+        let at = |t: f64, wz: f64| RawImu::Rate { t, gyro: Vec3::new(0.0, 0.0, wz), accel: Vec3::new(0.0, 0.0, -9.8) };
+        s.push(&at(0.00, 0.2), &mut an);
+        s.push(&at(0.01, 0.2), &mut an);
+        let out = s.push(&at(0.11, 0.6), &mut an);
+        assert_eq!(an.count(AnomalyKind::ImuGap), 1);
+        assert_eq!(out.len(), 10);
+        assert!(out.iter().all(|x| x.gap == 0.1));
+        // Each sample's rate at its midpoint of the straight line between the two readings.
+        for (k, x) in out.iter().enumerate() {
+            let want = 0.2 + 0.4 * (k as f64 + 0.5) / 10.0;
+            assert!((x.dtheta.z / x.dt - want).abs() < 1e-12, "sample {k}: {} against {want}", x.dtheta.z / x.dt);
+        }
+        // The angle over the gap is the trapezoid's, not the later reading's held (0.06 rad).
+        let angle: f64 = out.iter().map(|x| x.dtheta.z).sum();
+        assert!((angle - 0.04).abs() < 1e-12, "{angle}");
+    }
+
+    #[test]
     fn a_wrong_configured_rate_gives_way_to_the_data() {
         // 200 Hz data, the config saying 10 kHz: every interval would be a gap of 50 samples.
         let mut san = ImuSanitizer::new(SensorToBody(Mat3::identity()), 10_000.0);
