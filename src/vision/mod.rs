@@ -3,6 +3,7 @@
 pub mod bayer;
 pub mod camera;
 pub mod compressed;
+pub mod helpers;
 pub mod image;
 pub mod opencv_ops;
 pub mod ops;

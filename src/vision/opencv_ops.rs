@@ -2,6 +2,7 @@
 //! Lucas-Kanade (`calcOpticalFlowPyrLK` on pyramids built once per frame with their derivatives
 //! and reused for the forward and the backward pass), RANSAC on the fundamental matrix, CLAHE and
 //! compressed-image decoding. No OpenCV type leaves this file.
+use super::helpers;
 use super::ops::{CellRequest, ImageOps};
 use super::{GrayImage, ImageError, Vec2};
 use opencv::core::{self, Mat, Point2f, Rect, Scalar, Size, TermCriteria, Vector};
@@ -156,20 +157,30 @@ impl ImageOps for OpenCvOps {
     fn detect(&self, img: &Prepared, cells: &[CellRequest], occupied: &[Vec2], min_distance: f64) -> Vec<Vec<Vec2>> {
         let Ok(image) = img.base() else { return vec![Vec::new(); cells.len()] };
         let Ok(mask) = self.mask(&image, occupied, min_distance) else { return vec![Vec::new(); cells.len()] };
-        let workers = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).clamp(1, 8).min(cells.len().max(1));
+        // The cells split over the caller and the persistent helpers (`helpers`: a thread per
+        // frame would leak OpenCV's per-thread state); the same split as one thread per share.
+        let workers = helpers::parallelism().min(cells.len().max(1));
         let per = cells.len().div_ceil(workers.max(1)).max(1);
-        let mut out = vec![Vec::new(); cells.len()];
-        std::thread::scope(|sc| {
-            for (chunk_out, chunk) in out.chunks_mut(per).zip(cells.chunks(per)) {
-                let (image, mask) = (&image, &mask);
-                sc.spawn(move || {
-                    for (o, c) in chunk_out.iter_mut().zip(chunk) {
-                        *o = self.detect_cell(image, mask, c, min_distance).unwrap_or_default();
-                    }
-                });
-            }
-        });
-        out
+        let (image, mask) = (std::sync::Arc::new(image), std::sync::Arc::new(mask));
+        let jobs: Vec<Box<dyn FnOnce() -> Vec<Vec<Vec2>> + Send>> = cells
+            .chunks(per)
+            .map(|chunk| {
+                let (ops, image, mask, chunk) = (self.clone(), image.clone(), mask.clone(), chunk.to_vec());
+                Box::new(move || chunk.iter().map(|c| ops.detect_cell(&image, &mask, c, min_distance).unwrap_or_default()).collect())
+                    as Box<dyn FnOnce() -> Vec<Vec<Vec2>> + Send>
+            })
+            .collect();
+        let sizes: Vec<usize> = cells.chunks(per).map(|c| c.len()).collect();
+        // A share whose job panicked comes back empty: its cells get no corners this frame.
+        helpers::run_all(jobs)
+            .into_iter()
+            .zip(sizes)
+            .flat_map(|(found, n)| {
+                let mut found = found;
+                found.resize(n, Vec::new());
+                found
+            })
+            .collect()
     }
 
     fn track(&self, prev: &Prepared, cur: &Prepared, from: &[Vec2], guess: &[Vec2]) -> Vec<Option<Vec2>> {
