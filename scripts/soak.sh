@@ -7,7 +7,7 @@
 # with the kept history (default; it grows by design, summary.json says by how much per node) and
 # with `history: false` (flat). The camera renders a sixteenth of the Mako's pixels at 10 Hz so that
 # the hour's bag is 3 GB.
-#   scripts/soak.sh [OUT_DIR] [DURATION_S]
+#   scripts/soak.sh [OUT_DIR] [DURATION_S]     (ICGVINS_BIN=path: that binary instead of a fresh build)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-/tmp/icgvins-soak}
@@ -15,8 +15,12 @@ duration=${2:-3600}
 export ICGVINS_DATA=${ICGVINS_DATA:-$PWD/../shared/data}
 # The rendered world's textures are real photographs; without them the camera sees another world.
 [ -d "$ICGVINS_DATA/euroc_v101/mav0/cam0/data" ] || { echo "no $ICGVINS_DATA/euroc_v101/mav0/cam0/data (set ICGVINS_DATA)" >&2; exit 1; }
-cargo build --release -q
-bin=$PWD/target/release/icgvins
+if [ -n "${ICGVINS_BIN:-}" ]; then
+  bin=$ICGVINS_BIN
+else
+  cargo build --release -q
+  bin=$PWD/target/release/icgvins
+fi
 mkdir -p "$out"
 python3 - "$out/spec.yaml" <<'EOF'
 import sys, re

@@ -3,9 +3,11 @@
 //! `imu_err.txt` (each node's final IMU biases, IC-GVINS's IMU_ERR in text), `history.tum` (every
 //! node after the final full-graph solve).
 use crate::estimator::state::Node;
+use crate::frontend::FrameStats;
 use crate::geo::LocalFrame;
 use crate::imu::NavState;
 use crate::io::{nav, tum, IoError};
+use crate::measurements::FrameKind;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -17,9 +19,18 @@ pub struct Outputs {
     imu_err: OutFile,
     /// `tgw.txt`, from the first fit of a start without GNSS.
     tgw: Option<OutFile>,
+    /// With a camera: `frontend.csv`, `extrinsic.txt`, `landmarks.txt`, written as the run goes
+    /// (held to the end, an hour's rows were megabytes of a heap that should stay flat).
+    visual: Option<VisualFiles>,
     dir: PathBuf,
     pub realtime_count: usize,
     pub keyframe_count: usize,
+}
+
+struct VisualFiles {
+    frontend: OutFile,
+    extrinsic: OutFile,
+    landmarks: OutFile,
 }
 
 /// A buffered output file that knows its path (for the errors).
@@ -41,8 +52,21 @@ impl OutFile {
     }
 }
 
+impl VisualFiles {
+    fn create(dir: &Path) -> Result<Self, IoError> {
+        let mut frontend = OutFile::create(dir, "frontend.csv")?;
+        frontend.put(|w| writeln!(w, "t,kind,features,tracked,lost,new,landmarks,parallax_px,track_ms,detect_ms,total_ms"))?;
+        let mut extrinsic = OutFile::create(dir, "extrinsic.txt")?;
+        extrinsic.put(|w| writeln!(w, "# t tx ty tz [m] roll pitch yaw [deg] td [s]: camera in the body frame (P_b = R_bc P_c + t_bc)"))?;
+        let mut landmarks = OutFile::create(dir, "landmarks.txt")?;
+        landmarks.put(|w| writeln!(w, "# id x y z [m]: landmarks in the world frame (local NED at the origin)"))?;
+        Ok(Self { frontend, extrinsic, landmarks })
+    }
+}
+
 impl Outputs {
-    pub fn create(dir: &Path) -> Result<Self, IoError> {
+    /// The run's files; `visual` adds the camera's.
+    pub fn create(dir: &Path, visual: bool) -> Result<Self, IoError> {
         std::fs::create_dir_all(dir).map_err(|e| IoError::create(dir, e))?;
         let mut trajectory = OutFile::create(dir, "trajectory.tum")?;
         let mut keyframes = OutFile::create(dir, "keyframes.tum")?;
@@ -53,7 +77,8 @@ impl Outputs {
         let header = "# t x y z qx qy qz qw: IMU pose in the world frame (local NED at the origin)";
         trajectory.put(|w| writeln!(w, "{header}"))?;
         keyframes.put(|w| writeln!(w, "{header}"))?;
-        Ok(Self { trajectory, keyframes, nav, imu_err, tgw: None, dir: dir.to_path_buf(), realtime_count: 0, keyframe_count: 0 })
+        let visual = if visual { Some(VisualFiles::create(dir)?) } else { None };
+        Ok(Self { trajectory, keyframes, nav, imu_err, tgw: None, visual, dir: dir.to_path_buf(), realtime_count: 0, keyframe_count: 0 })
     }
 
     pub fn realtime(&mut self, frame: &LocalFrame, s: &NavState) -> Result<(), IoError> {
@@ -113,44 +138,56 @@ impl Outputs {
         })
     }
 
-    /// `extrinsic.txt` as IC-GVINS writes it (`t tx ty tz roll pitch yaw[deg] td`) and
-    /// `landmarks.txt` (`id x y z`, world frame): the calibration over time and the final map.
-    pub fn visual(
-        dir: &Path,
-        calibration: &[(f64, crate::geometry::Extrinsic, f64)],
-        points: &[(u64, crate::geometry::Vec3)],
-    ) -> Result<(), IoError> {
-        let mut e = OutFile::create(dir, "extrinsic.txt")?;
-        e.put(|w| {
-            writeln!(w, "# t tx ty tz [m] roll pitch yaw [deg] td [s]: camera in the body frame (P_b = R_bc P_c + t_bc)")?;
-            for (t, ex, td) in calibration {
-                let a = crate::geometry::euler_zyx(&ex.q_bc);
-                writeln!(
-                    w,
-                    "{t:.6} {:.5} {:.5} {:.5} {:.4} {:.4} {:.4} {td:.6}",
-                    ex.t_bc.x,
-                    ex.t_bc.y,
-                    ex.t_bc.z,
-                    a.x.to_degrees(),
-                    a.y.to_degrees(),
-                    a.z.to_degrees()
-                )?;
-            }
-            w.flush()
-        })?;
-        let mut l = OutFile::create(dir, "landmarks.txt")?;
-        l.put(|w| {
-            writeln!(w, "# id x y z [m]: landmarks in the world frame (local NED at the origin)")?;
-            for (id, p) in points {
-                writeln!(w, "{id} {:.4} {:.4} {:.4}", p.x, p.y, p.z)?;
-            }
-            w.flush()
+    /// One processed frame's line of `frontend.csv`.
+    pub fn frame(&mut self, t: f64, kind: FrameKind, s: &FrameStats) -> Result<(), IoError> {
+        let Some(v) = self.visual.as_mut() else { return Ok(()) };
+        let kind = match kind {
+            FrameKind::Keyframe => "keyframe",
+            FrameKind::Observation => "observation",
+            FrameKind::Tracking => "tracking",
+        };
+        v.frontend.put(|w| {
+            writeln!(
+                w,
+                "{t:.6},{kind},{},{},{},{},{},{:.2},{:.3},{:.3},{:.3}",
+                s.features, s.tracked, s.lost, s.new, s.landmarks, s.parallax, s.track_ms, s.detect_ms, s.total_ms
+            )
         })
+    }
+
+    /// One calibration estimate of `extrinsic.txt`, as IC-GVINS writes it (`t tx ty tz roll pitch
+    /// yaw[deg] td`).
+    pub fn calibration(&mut self, t: f64, ex: &crate::geometry::Extrinsic, td: f64) -> Result<(), IoError> {
+        let Some(v) = self.visual.as_mut() else { return Ok(()) };
+        let a = crate::geometry::euler_zyx(&ex.q_bc);
+        v.extrinsic.put(|w| {
+            writeln!(
+                w,
+                "{t:.6} {:.5} {:.5} {:.5} {:.4} {:.4} {:.4} {td:.6}",
+                ex.t_bc.x,
+                ex.t_bc.y,
+                ex.t_bc.z,
+                a.x.to_degrees(),
+                a.y.to_degrees(),
+                a.z.to_degrees()
+            )
+        })
+    }
+
+    /// A landmark of `landmarks.txt` (world frame), as it leaves the map.
+    pub fn map_point(&mut self, id: u64, p: &crate::geometry::Vec3) -> Result<(), IoError> {
+        let Some(v) = self.visual.as_mut() else { return Ok(()) };
+        v.landmarks.put(|w| writeln!(w, "{id} {:.4} {:.4} {:.4}", p.x, p.y, p.z))
     }
 
     pub fn flush(&mut self) -> Result<(), IoError> {
         for f in [&mut self.trajectory, &mut self.keyframes, &mut self.nav, &mut self.imu_err] {
             f.put(|w| w.flush())?;
+        }
+        if let Some(v) = self.visual.as_mut() {
+            for f in [&mut v.frontend, &mut v.extrinsic, &mut v.landmarks] {
+                f.put(|w| w.flush())?;
+            }
         }
         match self.tgw.as_mut() {
             Some(f) => f.put(|w| w.flush()),

@@ -19,7 +19,7 @@ use crate::config::{Config, Mode};
 use crate::estimator::navigator::Navigator;
 use crate::estimator::output::NavEvent;
 use crate::estimator::state::Node;
-use crate::geometry::{Extrinsic, Vec3};
+use crate::geometry::Vec3;
 use crate::imu::sample::SensorToBody;
 use crate::imu::sanitize::ImuSanitizer;
 use crate::imu::NavState;
@@ -44,6 +44,8 @@ pub struct SessionOptions {
 pub struct Drained {
     pub states: Vec<NavState>,
     pub nodes: Vec<Node>,
+    /// Landmarks that left the map since the last drain, at their final positions.
+    pub map_points: Vec<(u64, Vec3)>,
 }
 
 pub struct Session {
@@ -60,8 +62,6 @@ pub struct Session {
     t_first: Option<f64>,
     t_last: Option<f64>,
     t_clean_end: Option<f64>,
-    calibration: Vec<(f64, Extrinsic, f64)>,
-    map_points: Vec<(u64, Vec3)>,
     /// Frames dropped before they reached the session (a full subscriber queue).
     dropped_outside: usize,
     /// Live: how late each real-time pose is written after its sample arrived.
@@ -80,7 +80,7 @@ impl Session {
         anomalies: Anomalies,
         wall: Instant,
     ) -> Result<Self, RunError> {
-        let outputs = Outputs::create(&opts.out)?;
+        let outputs = Outputs::create(&opts.out, camera.is_some())?;
         let r_bs = SensorToBody(nalgebra::Matrix3::from_row_slice(&cfg.imu_to_body));
         let sanitizer = ImuSanitizer::new(r_bs, cfg.imudatarate);
         let nav = Navigator::new(cfg.estimator_options(opts.mode, opts.live)?, anomalies);
@@ -100,8 +100,6 @@ impl Session {
             t_first: None,
             t_last: None,
             t_clean_end: None,
-            calibration: Vec::new(),
-            map_points: Vec::new(),
             dropped_outside: 0,
             latency,
             wall,
@@ -184,6 +182,11 @@ impl Session {
     /// Writes what the navigator produced since the last call and returns it.
     pub fn drain(&mut self) -> Result<Drained, RunError> {
         let mut d = Drained::default();
+        if let Some(v) = self.visual.as_mut() {
+            for (t, kind, stats) in v.take_rows(false) {
+                self.outputs.frame(t, kind, &stats)?;
+            }
+        }
         let Some(frame) = self.nav.frame().cloned() else { return Ok(d) };
         let events: Vec<NavEvent> = self.nav.drain_events().collect();
         for e in events {
@@ -199,8 +202,11 @@ impl Session {
                     self.outputs.keyframe(&n)?;
                     d.nodes.push(n);
                 }
-                NavEvent::Calibration { t, extrinsic, td } => self.calibration.push((t, extrinsic, td)),
-                NavEvent::MapPoint { id, p_w } => self.map_points.push((id, p_w)),
+                NavEvent::Calibration { t, extrinsic, td } => self.outputs.calibration(t, &extrinsic, td)?,
+                NavEvent::MapPoint { id, p_w } => {
+                    self.outputs.map_point(id, &p_w)?;
+                    d.map_points.push((id, p_w));
+                }
                 NavEvent::History(states) => Outputs::history(&self.opts.out, &states)?,
                 NavEvent::FrameTransform { t, yaw, t_gw, yaw_std, fixes, fixed } => {
                     self.outputs.frame_transform(t, yaw, &t_gw, yaw_std, fixes, fixed)?
@@ -219,11 +225,6 @@ impl Session {
         self.outputs.keyframe_count
     }
 
-    /// Landmarks that left the window so far, at their final positions.
-    pub fn map_points(&self) -> &[(u64, Vec3)] {
-        &self.map_points
-    }
-
     pub fn out_dir(&self) -> &Path {
         &self.opts.out
     }
@@ -238,7 +239,6 @@ impl Session {
             });
         }
         let (mut frames, mut frontend_ms, mut dropped, mut frontend_panicked) = (0, Stat::default(), 0, false);
-        let visual = self.visual.is_some();
         if let Some(mut v) = self.visual.take() {
             if let Some(w) = v.finish(&mut self.nav)? {
                 // The camera's reading of a bag the IMU's reading already found damaged meets the same
@@ -249,15 +249,14 @@ impl Session {
                     log::info!("camera: {w}");
                 }
             }
-            v.write_log(&self.opts.out.join("frontend.csv"))?;
+            for (t, kind, stats) in v.take_rows(true) {
+                self.outputs.frame(t, kind, &stats)?;
+            }
             (frames, frontend_ms, dropped, frontend_panicked) = (v.frames, Stat::of(&v.frontend_ms), v.dropped, v.panicked);
         }
         self.nav.finish();
         self.drain()?;
         self.outputs.flush()?;
-        if visual {
-            Outputs::visual(&self.opts.out, &self.calibration, &self.map_points)?;
-        }
         if !self.nav.initialized() {
             log::warn!("the initialization did not complete: {}", self.nav.init_status());
         }

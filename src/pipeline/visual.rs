@@ -24,7 +24,6 @@ use crate::estimator::navigator::{Navigator, FRAME_BACKLOG};
 use crate::frontend::{FrameOutput, FrameStats, Frontend, FrontendConfig, LateDetection};
 use crate::geometry::Extrinsic;
 use crate::geometry::{Quat, Vec3};
-use crate::io::IoError;
 use crate::measurements::{FrameFeedback, FrameKind};
 use crate::time::{same_time, SAME_TIME_S};
 use crate::vision::{GrayImage, ImageError, OpenCvOps};
@@ -116,8 +115,8 @@ pub struct VisualRunner {
     pub keyframes: usize,
     pub dropped: usize,
     pub frontend_ms: Vec<f64>,
-    /// Per-frame statistics (written to frontend.csv).
-    pub log: Vec<(f64, FrameKind, FrameStats)>,
+    /// Per-frame statistics not yet written to frontend.csv (`take_rows`).
+    log: Vec<(f64, FrameKind, FrameStats)>,
 }
 
 /// How far back the INS poses are kept for late frames (s).
@@ -360,28 +359,12 @@ impl VisualRunner {
         }
     }
 
-    /// `frontend.csv`: one line per processed frame.
-    pub fn write_log(&self, path: &std::path::Path) -> Result<(), IoError> {
-        use std::io::Write;
-        let f = std::fs::File::create(path).map_err(|e| IoError::create(path, e))?;
-        let mut w = std::io::BufWriter::new(f);
-        let mut put = || -> std::io::Result<()> {
-            writeln!(w, "t,kind,features,tracked,lost,new,landmarks,parallax_px,track_ms,detect_ms,total_ms")?;
-            for (t, k, s) in &self.log {
-                let kind = match k {
-                    FrameKind::Keyframe => "keyframe",
-                    FrameKind::Observation => "observation",
-                    FrameKind::Tracking => "tracking",
-                };
-                writeln!(
-                    w,
-                    "{t:.6},{kind},{},{},{},{},{},{:.2},{:.3},{:.3},{:.3}",
-                    s.features, s.tracked, s.lost, s.new, s.landmarks, s.parallax, s.track_ms, s.detect_ms, s.total_ms
-                )?;
-            }
-            w.flush()
-        };
-        put().map_err(|e| IoError::write(path, e))
+    /// The per-frame rows (`frontend.csv`) that are final: all but the newest, which the next
+    /// frame's late detection may still complete; `all` at the end.
+    pub fn take_rows(&mut self, all: bool) -> Vec<(f64, FrameKind, FrameStats)> {
+        let keep = usize::from(!all).min(self.log.len());
+        let n = self.log.len() - keep;
+        self.log.drain(..n).collect()
     }
 
     /// One clean IMU sample with the images inside it: the INS is brought to each image time for its

@@ -82,7 +82,6 @@ struct Publishers {
     landmarks: rosrust::Publisher<sensor_msgs::PointCloud>,
     tf: rosrust::Publisher<tf2_msgs::TFMessage>,
     path_msg: nav_msgs::Path,
-    published_points: usize,
 }
 
 impl Publishers {
@@ -94,7 +93,6 @@ impl Publishers {
             landmarks: rosrust::publish("~landmarks", 10).map_err(e)?,
             tf: rosrust::publish("/tf", 1000).map_err(e)?,
             path_msg: nav_msgs::Path { header: header(0.0, "world"), poses: Vec::new() },
-            published_points: 0,
         })
     }
 
@@ -118,11 +116,12 @@ impl Publishers {
         let _ = self.path.send(self.path_msg.clone());
     }
 
+    /// The landmarks that left the map since the last message (as VINS-Fusion's margin cloud:
+    /// rviz accumulates them with a decay time); the whole map each time grew without bound.
     fn landmarks(&mut self, map_points: &[(u64, crate::geometry::Vec3)], t: f64) {
-        if map_points.len() == self.published_points {
+        if map_points.is_empty() {
             return;
         }
-        self.published_points = map_points.len();
         let points = map_points.iter().map(|(_, p)| geometry_msgs::Point32 { x: p.x as f32, y: p.y as f32, z: p.z as f32 }).collect();
         let _ = self.landmarks.send(sensor_msgs::PointCloud { header: header(t, "world"), points, channels: Vec::new() });
     }
@@ -270,7 +269,7 @@ fn estimate(session: &mut Session, rx: &Receiver<Input>, cam_rx: &Receiver<Camer
             pubs.realtime(s);
         }
         pubs.nodes(&d.nodes);
-        pubs.landmarks(session.map_points(), session.time());
+        pubs.landmarks(&d.map_points, session.time());
     }
     Ok(())
 }
