@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # Soak: an hour of the `robot` scenario (its route repeated) replayed, gins and gvins; the process's
-# resident memory sampled every 0.5 s beside the data time it has reached (the newest pose written),
+# resident memory sampled every 0.1 s beside the data time it has reached (the newest pose written),
 # and printed at 5, 30 and 60 min of data, with the history's size from summary.json. Anonymous
 # memory (the heap) is what counts: the bag reader maps the bag, and the pages it has read count in
-# the RSS as file-backed pages (reclaimable, gone when the reading ends). gvins runs twice:
-# with the kept history (default; it grows by design, summary.json says by how much per node) and
-# with `history: false` (flat). The camera renders a sixteenth of the Mako's pixels at 10 Hz so that
-# the hour's bag is 3 GB.
-#   scripts/soak.sh [OUT_DIR] [DURATION_S]     (ICGVINS_BIN=path: that binary instead of a fresh build)
+# the RSS as file-backed pages (reclaimable, gone when the reading ends). Each mode runs twice:
+# with the kept history (default; it grows by design, summary.json counts its bytes, and the growth
+# is reported without them) and with `history: false`. The camera renders a sixteenth of the
+# Mako's pixels at 10 Hz so that the hour's bag is 3 GB.
+#   scripts/soak.sh [OUT_DIR] [DURATION_S]     (ICGVINS_BIN=path: that binary instead of a fresh build;
+#                                               RUNS="gins gvins_nohistory": those runs only)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-/tmp/icgvins-soak}
@@ -40,13 +41,15 @@ reached() {
   tail -c 300 "$f" | tail -n 2 | head -n 1 | awk -v t0="$t0" '{printf "%.0f", $1 - t0}'
 }
 
-sed 's/^history: true/history: false/' "$out/gvins/config.yaml" > "$out/gvins/config_nohistory.yaml"
-grep -q '^history: false' "$out/gvins/config_nohistory.yaml"
-for run in gins gvins gvins_nohistory; do
+for mode in gins gvins; do
+  sed 's/^history: true/history: false/' "$out/$mode/config.yaml" > "$out/$mode/config_nohistory.yaml"
+  grep -q '^history: false' "$out/$mode/config_nohistory.yaml"
+done
+for run in ${RUNS:-gins gins_nohistory gvins gvins_nohistory}; do
   mode=${run%_nohistory}
   seq=$out/$mode
   config=$seq/config.yaml
-  [ "$run" = gvins_nohistory ] && config=$seq/config_nohistory.yaml
+  [ "$run" = "${mode}_nohistory" ] && config=$seq/config_nohistory.yaml
   t0=$(awk '!/^#/ {print $1; exit}' "$seq/groundtruth.tum")
   rm -rf "$out/run_$run"
   "$bin" -q run --mode "$mode" --config "$config" --bag "$seq/sequence.bag" --out "$out/run_$run" > "$out/run_$run.log" 2>&1 &
@@ -55,26 +58,35 @@ for run in gins gvins gvins_nohistory; do
   while kill -0 $pid 2>/dev/null; do
     rss=$(awk '/RssAnon/ {a=$2} /RssFile/ {f=$2} END {if (a != "") print a, f}' /proc/$pid/status 2>/dev/null || true)
     [ -n "$rss" ] && echo "$(reached "$out/run_$run" "$t0") $rss" >> "$out/rss_$run.txt"
-    sleep 0.5
+    sleep 0.1
   done
   wait $pid
   ate=$("$bin" eval --gt "$seq/groundtruth.tum" --est "$out/run_$run/trajectory.tum" --align none | head -n 1)
   echo "$run: $ate"
-  python3 - "$out/rss_$run.txt" "$out/run_$run/summary.json" "$run" "$duration" <<'EOF'
+  python3 - "$out/rss_$run.txt" "$out/run_$run/summary.json" "$run" "$duration" "$out/run_$run/keyframes.tum" "$t0" <<'EOF'
 import json, sys
 rows = [tuple(map(float, l.split())) for l in open(sys.argv[1]) if len(l.split()) == 3]
 s = json.load(open(sys.argv[2]))
-run, duration = sys.argv[3], float(sys.argv[4])
+run, duration, t0 = sys.argv[3], float(sys.argv[4]), float(sys.argv[6])
+kf = [float(l.split()[0]) - t0 for l in open(sys.argv[5]) if not l.startswith("#")]
 def at(t):
-    c = [r for r in rows if r[0] >= t]
-    return c[0][1] / 1024 if c else float("nan")
+    # The last sample before the data reached t (within a minute of it: a fast run's samples are
+    # far apart; the one after may be the teardown's).
+    c = [r for r in rows if t - 60 <= r[0] <= t]
+    return c[-1][1] / 1024 if c else float("nan")
+# The kept history grows by design (issue 17); its bytes at a mark are its final count in
+# summary.json times the share of the run's nodes made by then (keyframes.tum), an estimate.
+hist = s.get("history") or {}
+hist_mb = hist.get("heap_mb", 0.0)
+def history_at(t):
+    return hist_mb * sum(1 for k in kf if k <= t) / max(len(kf), 1)
 # The last mark 10 s before the end: the end's full-graph solve is reported as the max.
 marks = [m for m in (300, 1800, duration - 10) if m <= duration - 10]
 line = ", ".join(f"{m / 60:.0f} min {at(m):.0f} MB" for m in marks)
-later = [at(m) for m in marks[1:]]
-growth = (max(later) - at(300)) / at(300) * 100 if later else float("nan")
-print(f"{run}: heap (RssAnon) {line}; {growth:+.1f} % after 5 min; max {max(r[1] for r in rows) / 1024:.0f} MB "
-      f"(the final solve included); file-backed max {max(r[2] for r in rows) / 1024:.0f} MB; "
-      f"{s['keyframes']} keyframes, history {s.get('history', {}).get('nodes', '-')} nodes")
+rest = [at(m) - history_at(m) for m in marks]
+growth = (max(rest[1:]) - rest[0]) / rest[0] * 100 if len(rest) > 1 else float("nan")
+hline = f"; without the history ({hist_mb:.0f} MB at the end, {hist.get('nodes', 0)} nodes): " + ", ".join(f"{r:.0f}" for r in rest) + " MB" if hist_mb else ""
+print(f"{run}: heap (RssAnon) {line}{hline}; {growth:+.1f} % after 5 min; max {max(r[1] for r in rows) / 1024:.0f} MB "
+      f"(the final solve included); file-backed max {max(r[2] for r in rows) / 1024:.0f} MB; {s['keyframes']} keyframes")
 EOF
 done

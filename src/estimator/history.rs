@@ -94,7 +94,7 @@ impl History {
         self.heap += std::mem::size_of::<HistoryNode>() + 32;
         self.nodes.insert(id, HistoryNode { t: d.node.t, pose: d.node.pose, sb: d.node.sb, gnss: d.node.gnss.map(|g| g.fix) });
         if let Some((next, pre)) = d.imu_to_next {
-            self.heap += std::mem::size_of::<Preintegration>() + pre.samples_len() * std::mem::size_of::<crate::imu::ImuSample>();
+            self.heap += std::mem::size_of::<Preintegration>() + pre.samples_bytes();
             self.imu.push((id, next, pre));
         }
         if let Some((observers, f)) = d.visual {

@@ -168,6 +168,12 @@ impl Preintegration {
         self.samples.len()
     }
 
+    /// Bytes its samples take (capacity, not length: a vector grown sample by sample holds up to
+    /// twice what it uses).
+    pub fn samples_bytes(&self) -> usize {
+        self.samples.capacity() * std::mem::size_of::<ImuSample>()
+    }
+
     pub fn maybe_reintegrate(&mut self, bg: &Vec3, ba: &Vec3) -> bool {
         let far = (bg - self.bg_lin).amax() > REINTEGRATE_GYRO || (ba - self.ba_lin).amax() > REINTEGRATE_ACCEL;
         if far {
