@@ -391,7 +391,7 @@ fn bench_cmd(a: BenchArgs) -> Result<(), Box<dyn std::error::Error>> {
         frontend_sim::Variant { name: "ins-aided".into(), ins_aided: true, max_features: n },
         frontend_sim::Variant { name: "no-aiding".into(), ins_aided: false, max_features: n },
     ];
-    let reports = frontend_sim::run(&s, seed, from, to, measure_from, &variants)?;
+    let (reports, base) = frontend_sim::run_with_baseline(&s, seed, from, to, measure_from, &variants, Some(n))?;
     let res = s.camera.as_ref().map(|c| format!("{}x{}", c.resolution[0], c.resolution[1])).unwrap_or_default();
     println!("front end on `{scenario}` {res}, {n} features, camera time {from}-{to} s (measured from {measure_from} s), truth priors:");
     for r in &reports {
@@ -400,8 +400,28 @@ fn bench_cmd(a: BenchArgs) -> Result<(), Box<dyn std::error::Error>> {
             r.name, r.frames, r.keyframes, r.frontend_ms_median, r.frontend_ms_p95, r.track_ms_median, r.detect_ms_median, r.tracked_per_frame_mean, r.features_per_frame_mean, r.mean_track_keyframes, r.landmarks_per_keyframe_min, r.landmarks_per_keyframe_mean, 100.0 * r.depth_rel_error_median, 100.0 * r.depth_rel_error_p90, r.landmarks
         );
     }
+    // The machine's speed varies several-fold between sessions: the figures that carry are ratios
+    // to OpenCV itself on the same frames, in the same run.
+    if let Some(b) = &base {
+        let lk_and_st = b.lk_ms_median + b.detect_ms_median;
+        println!(
+            "  bare OpenCV on the same frames ({} frames, {:.0} corners): Shi-Tomasi {:.2} ms, LK forward + backward {:.2} ms, both {:.2} ms (medians)",
+            b.frames, b.corners_mean, b.detect_ms_median, b.lk_ms_median, lk_and_st
+        );
+        for r in &reports {
+            println!(
+                "  {:<10} per frame {:.2}x bare LK, {:.2}x bare LK + Shi-Tomasi; its tracking {:.2}x bare LK; its detection (frames that detect) {:.2}x bare Shi-Tomasi",
+                r.name,
+                r.frontend_ms_median / b.lk_ms_median,
+                r.frontend_ms_median / lk_and_st,
+                r.track_ms_median / b.lk_ms_median,
+                r.detect_ms_median_detecting / b.detect_ms_median
+            );
+        }
+    }
     if let Some(j) = json {
-        std::fs::write(&j, serde_json::to_string_pretty(&reports)?).map_err(|e| IoError::write(&j, e))?;
+        let doc = serde_json::json!({ "variants": reports, "bare_opencv": base });
+        std::fs::write(&j, serde_json::to_string_pretty(&doc)?).map_err(|e| IoError::write(&j, e))?;
     }
     Ok(())
 }

@@ -7,7 +7,7 @@ use crate::measurements::FrameKind;
 use crate::sim::camera_sim::CameraSim;
 use crate::sim::error::SimError;
 use crate::sim::scenario::Scenario;
-use crate::vision::{GrayImage, OpenCvOps};
+use crate::vision::{bare_opencv_frame, BareTiming, GrayImage, OpenCvOps};
 use std::collections::BTreeMap;
 
 #[derive(Clone, Debug)]
@@ -38,6 +38,17 @@ pub struct VariantReport {
     pub frontend_ms_p95: f64,
     pub track_ms_median: f64,
     pub detect_ms_median: f64,
+    /// Over the frames that found new corners (most frames only track).
+    pub detect_ms_median_detecting: f64,
+}
+
+/// OpenCV alone on the same frames (`vision::bare_opencv_frame`), measured in the same run.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct BaselineReport {
+    pub frames: usize,
+    pub corners_mean: f64,
+    pub detect_ms_median: f64,
+    pub lk_ms_median: f64,
 }
 
 pub fn percentile(v: &[f64], q: f64) -> f64 {
@@ -68,6 +79,21 @@ pub fn run(
     measure_from: f64,
     variants: &[Variant],
 ) -> Result<Vec<VariantReport>, SimError> {
+    run_with_baseline(scenario, seed, from, to, measure_from, variants, None).map(|(r, _)| r)
+}
+
+/// As `run`, and with `baseline: Some(n)` bare OpenCV on every measured frame too, between the
+/// variants (the same frames, the same machine state): Shi-Tomasi for `n` corners, LK forward and
+/// back.
+pub fn run_with_baseline(
+    scenario: &Scenario,
+    seed: u64,
+    from: f64,
+    to: f64,
+    measure_from: f64,
+    variants: &[Variant],
+    baseline: Option<usize>,
+) -> Result<(Vec<VariantReport>, Option<BaselineReport>), SimError> {
     let spec = scenario.camera.as_ref().ok_or("the scenario has no camera")?;
     let motion = scenario.motion(Some(to + 2.0))?;
     let mut cam = CameraSim::new(scenario, spec, motion.as_ref(), seed)?;
@@ -96,6 +122,9 @@ pub fn run(
         .collect();
     let (w, h) = (cam.camera.width as usize, cam.camera.height as usize);
     let mut k = (from * spec.rate_hz).ceil() as usize;
+    let mut prev: Option<GrayImage> = None;
+    let mut bare: Vec<BareTiming> = Vec::new();
+    let min_distance = crate::frontend::FrontendConfig::default().min_distance;
     loop {
         let t_cam = motion.start() + k as f64 / spec.rate_hz;
         if t_cam >= motion.start() + to {
@@ -127,8 +156,22 @@ pub fn run(
                 r.stats.push((t_cam, out.kind, out.stats));
             }
         }
+        if let (Some(n), Some(p)) = (baseline, prev.as_ref()) {
+            if t_cam >= motion.start() + measure_from {
+                bare.push(bare_opencv_frame(p, &img, n, min_distance).map_err(|e| e.to_string())?);
+            }
+        }
+        if baseline.is_some() {
+            prev = Some(img);
+        }
     }
-    Ok(runs.into_iter().map(report).collect())
+    let base = baseline.map(|_| BaselineReport {
+        frames: bare.len(),
+        corners_mean: bare.iter().map(|b| b.corners as f64).sum::<f64>() / bare.len().max(1) as f64,
+        detect_ms_median: percentile(&bare.iter().map(|b| b.detect_ms).collect::<Vec<_>>(), 0.5),
+        lk_ms_median: percentile(&bare.iter().map(|b| b.lk_ms).collect::<Vec<_>>(), 0.5),
+    });
+    Ok((runs.into_iter().map(report).collect(), base))
 }
 
 fn report(r: Run) -> VariantReport {
@@ -155,5 +198,6 @@ fn report(r: Run) -> VariantReport {
         frontend_ms_p95: percentile(&ms, 0.95),
         track_ms_median: percentile(&track_ms, 0.5),
         detect_ms_median: percentile(&detect_ms, 0.5),
+        detect_ms_median_detecting: percentile(&r.stats.iter().filter(|s| s.2.new > 0).map(|s| s.2.detect_ms).collect::<Vec<_>>(), 0.5),
     }
 }

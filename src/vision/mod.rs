@@ -10,4 +10,4 @@ pub mod ops;
 
 pub use camera::{Camera, Distortion, Vec2};
 pub use image::{GrayImage, ImageError};
-pub use opencv_ops::{decode_compressed, OpenCvOps};
+pub use opencv_ops::{bare_opencv_frame, decode_compressed, BareTiming, OpenCvOps};

@@ -195,6 +195,36 @@ impl ImageOps for OpenCvOps {
     }
 }
 
+/// What OpenCV alone takes for one frame, the yardstick of the front end's timings (machines of
+/// one class differ several-fold in speed, so a front-end time means something only beside this):
+/// Shi-Tomasi over the whole previous image (`n` corners, quality 0.01, `min_distance`), then
+/// pyramidal LK forward to the current image and back (21x21 window, 3 levels, 30 iterations or
+/// 0.01 px, pyramids built inside each call), as a tracker without an INS prior would.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct BareTiming {
+    pub detect_ms: f64,
+    pub lk_ms: f64,
+    pub corners: usize,
+}
+
+pub fn bare_opencv_frame(prev: &GrayImage, cur: &GrayImage, n: usize, min_distance: f64) -> Result<BareTiming, ImageError> {
+    let e = |e: opencv::Error| ImageError::Corrupt(e.to_string());
+    let a = Mat::new_rows_cols_with_data(prev.height as i32, prev.width as i32, &prev.data).map_err(e)?;
+    let b = Mat::new_rows_cols_with_data(cur.height as i32, cur.width as i32, &cur.data).map_err(e)?;
+    let t0 = std::time::Instant::now();
+    let mut corners = Vector::<Point2f>::new();
+    imgproc::good_features_to_track(&a, &mut corners, n as i32, 0.01, min_distance, &core::no_array(), 3, false, 0.04).map_err(e)?;
+    let t1 = std::time::Instant::now();
+    let criteria = TermCriteria::new(core::TermCriteria_COUNT + core::TermCriteria_EPS, 30, 0.01).map_err(e)?;
+    let (mut fwd, mut back) = (Vector::<Point2f>::new(), Vector::<Point2f>::new());
+    let (mut status, mut err) = (Vector::<u8>::new(), Vector::<f32>::new());
+    let window = Size::new(21, 21);
+    video::calc_optical_flow_pyr_lk(&a, &b, &corners, &mut fwd, &mut status, &mut err, window, 3, criteria, 0, 1e-4).map_err(e)?;
+    video::calc_optical_flow_pyr_lk(&b, &a, &fwd, &mut back, &mut status, &mut err, window, 3, criteria, 0, 1e-4).map_err(e)?;
+    let t2 = std::time::Instant::now();
+    Ok(BareTiming { detect_ms: (t1 - t0).as_secs_f64() * 1e3, lk_ms: (t2 - t1).as_secs_f64() * 1e3, corners: corners.len() })
+}
+
 /// Decodes a `sensor_msgs/CompressedImage` payload (JPEG, PNG) to grey.
 pub fn decode_compressed(data: &[u8]) -> Result<GrayImage, ImageError> {
     if data.is_empty() {
