@@ -266,4 +266,26 @@ mod tests {
         // A JPEG 2000 stream OpenCV would try to decode is not a camera transport.
         assert!(matches!(decode_compressed(b"\0\0\0\x0cjP  \r\n\x87\n\0\0\0\x14ftypjp2 "), Err(ImageError::Unsupported(_))));
     }
+
+    /// The yardstick finds the corners asked for in a textured frame and tracks them both ways.
+    #[test]
+    fn the_bare_opencv_yardstick_detects_and_tracks_a_textured_frame() {
+        let (w, h) = (320usize, 240usize);
+        // Blobs on a grid: each a corner for Shi-Tomasi, and a 2 px shift between the frames.
+        let frame = |dx: usize| {
+            let mut px = vec![40u8; w * h];
+            for y in 0..h {
+                for x in 0..w {
+                    let (gx, gy) = ((x + w - dx) % w / 20, y / 20);
+                    if (gx + gy) % 2 == 0 && (x + w - dx) % 20 < 12 && y % 20 < 12 {
+                        px[y * w + x] = 200;
+                    }
+                }
+            }
+            GrayImage::new(w, h, px).expect("a valid image")
+        };
+        let b = bare_opencv_frame(&frame(0), &frame(2), 50, 10.0).expect("OpenCV runs");
+        assert_eq!(b.corners, 50, "{b:?}");
+        assert!(b.detect_ms > 0.0 && b.lk_ms > 0.0, "{b:?}");
+    }
 }
