@@ -4,6 +4,7 @@ pub mod camera_feed;
 pub mod error;
 pub mod frontend_sim;
 pub mod latency;
+pub mod memory;
 pub mod outputs;
 pub mod progress;
 pub mod replay;

@@ -66,6 +66,7 @@ pub struct Session {
     dropped_outside: usize,
     /// Live: how late each real-time pose is written after its sample arrived.
     latency: Option<LatencyRecorder>,
+    memory: super::memory::MemorySampler,
     wall: Instant,
 }
 
@@ -102,6 +103,7 @@ impl Session {
             t_clean_end: None,
             dropped_outside: 0,
             latency,
+            memory: Default::default(),
             wall,
         })
     }
@@ -167,6 +169,8 @@ impl Session {
         }
         for s in self.sanitizer.push(raw, self.nav.anomalies_mut()) {
             self.t_clean_end = Some(s.t);
+            // The clean time: a damaged stamp far ahead must not stop the sampling.
+            self.memory.at(s.t);
             while self.held_fixes.front().is_some_and(|f| f.t <= s.t) {
                 if let Some(f) = self.held_fixes.pop_front() {
                     self.nav.feed_gnss(&f);
@@ -283,6 +287,8 @@ impl Session {
             origin: self.nav.frame().map(|f| [f.origin.lat.to_degrees(), f.origin.lon.to_degrees(), f.origin.h]),
             history: stats.history.clone(),
             dropouts: (stats.dropouts != Default::default()).then(|| stats.dropouts.clone()),
+            // The final full-graph solve's own peak is over by now: in peak_rss_mb, not peak_anon_mb.
+            memory: self.memory.finish(),
             interrupted: false,
             frontend_panicked,
         };

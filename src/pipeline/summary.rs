@@ -81,6 +81,9 @@ pub struct Summary {
     /// Long GNSS dropouts and the returns after them (written when there was one).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dropouts: Option<crate::estimator::output::DropoutStats>,
+    /// Peak resident set and peak anonymous memory (MB; Linux).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub memory: Option<super::memory::MemoryStats>,
     /// Stopped by Ctrl-C before the end of the data (written only then).
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub interrupted: bool,
