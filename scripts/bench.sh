@@ -2,6 +2,10 @@
 # Benchmarks (figures, not tests): full-length simulated sequences in gvins and vins mode with ATE/ARE
 # against the exact truth and the timing of summary.json, and the front end alone at 1280x1024 and
 # 1280x560. Release build, this machine. Usage: scripts/bench.sh [out-dir] [seed]
+# Timings are ratios: the front end's to bare OpenCV on the same frames (printed by `bench
+# frontend`), and with ICGVINS_BASELINE=path/to/the/previous/icgvins every run's timings to that
+# binary's on the same sequence, run right after it (alternating, so that both see the same
+# machine).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh core
@@ -25,6 +29,18 @@ print(f"== {sys.argv[2]} {sys.argv[3]}: {s['data_s']:.0f} s of data in {s['wall_
       f"landmarks/keyframe {s['landmarks_per_keyframe']['mean']:.1f}; dropped {s['dropped_frames']}; anomalies {s['anomalies']}")
 PY
     $bin eval --gt "$out/$s/groundtruth.tum" --est "$out/$s/$m/trajectory.tum"
+    if [[ -n ${ICGVINS_BASELINE:-} ]]; then
+      "$ICGVINS_BASELINE" run --config "$out/$s/config.yaml" --bag "$out/$s/sequence.bag" --mode $m --out "$out/$s/${m}_baseline" 2>/dev/null >/dev/null
+      python3 - "$out/$s/$m/summary.json" "$out/$s/${m}_baseline/summary.json" <<'PY'
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+r = lambda x, y: f"{x / y:.2f}x" if y else "-"
+print(f"   against the baseline binary: wall {r(a['wall_s'], b['wall_s'])} ({a['wall_s']:.1f} / {b['wall_s']:.1f} s), "
+      f"front end median {r(a['frontend_ms']['median'], b['frontend_ms']['median'])}, FGO median {r(a['fgo_ms']['median'], b['fgo_ms']['median'])}")
+PY
+      printf '   baseline: '
+      $bin eval --gt "$out/$s/groundtruth.tum" --est "$out/$s/${m}_baseline/trajectory.tum"
+    fi
   done
 done
 # The hard conditions (scenario robot-hard: 13 mg accelerometer turn-on bias, slow start, fixes off
