@@ -391,7 +391,7 @@ fn bench_cmd(a: BenchArgs) -> Result<(), Box<dyn std::error::Error>> {
         frontend_sim::Variant { name: "ins-aided".into(), ins_aided: true, max_features: n },
         frontend_sim::Variant { name: "no-aiding".into(), ins_aided: false, max_features: n },
     ];
-    let (reports, base) = frontend_sim::run_with_baseline(&s, seed, from, to, measure_from, &variants, Some(n))?;
+    let (reports, base) = frontend_sim::run(&s, seed, from, to, measure_from, &variants, Some(n))?;
     let res = s.camera.as_ref().map(|c| format!("{}x{}", c.resolution[0], c.resolution[1])).unwrap_or_default();
     println!("front end on `{scenario}` {res}, {n} features, camera time {from}-{to} s (measured from {measure_from} s), truth priors:");
     for r in &reports {

@@ -70,22 +70,10 @@ struct Run {
 }
 
 /// Runs the variants over camera times `[from, to)` of `scenario` (seed as for `icgvins sim`);
-/// statistics count from `measure_from` on (after the tracks have warmed up).
+/// statistics count from `measure_from` on (after the tracks have warmed up). With `baseline:
+/// Some(n)`, bare OpenCV on every measured frame too, between the variants (the same frames, the
+/// same machine state): Shi-Tomasi for `n` corners, LK forward and back.
 pub fn run(
-    scenario: &Scenario,
-    seed: u64,
-    from: f64,
-    to: f64,
-    measure_from: f64,
-    variants: &[Variant],
-) -> Result<Vec<VariantReport>, SimError> {
-    run_with_baseline(scenario, seed, from, to, measure_from, variants, None).map(|(r, _)| r)
-}
-
-/// As `run`, and with `baseline: Some(n)` bare OpenCV on every measured frame too, between the
-/// variants (the same frames, the same machine state): Shi-Tomasi for `n` corners, LK forward and
-/// back.
-pub fn run_with_baseline(
     scenario: &Scenario,
     seed: u64,
     from: f64,
