@@ -73,13 +73,21 @@ mod tests {
         assert_eq!(parse_status("Name:\ticgvins\nVmHWM:\t 1 kB\n"), None);
     }
 
-    /// On Linux the process's own figures: anonymous memory is part of the resident set.
+    /// The process's own figures (Linux, where the project runs): anonymous memory is part of the
+    /// resident set, and a sample within the same second of data is not taken again.
+    #[cfg(target_os = "linux")]
     #[test]
     fn this_process_has_a_peak_rss_at_least_its_anonymous_memory() {
         let mut m = MemorySampler::new();
         m.at(0.0);
-        if let Some(s) = m.finish() {
-            assert!(s.peak_anon_mb > 0.0 && s.peak_rss_mb >= s.peak_anon_mb, "{s:?}");
-        }
+        let first = m.peak_anon_kb;
+        assert!(first > 0, "no RssAnon read");
+        m.peak_anon_kb = 0;
+        m.at(0.5);
+        assert_eq!(m.peak_anon_kb, 0, "sampled again within a second of data");
+        m.at(f64::NAN);
+        assert_eq!(m.peak_anon_kb, 0, "a NaN time sampled");
+        let s = m.finish().expect("/proc/self/status on Linux");
+        assert!(s.peak_anon_mb > 0.0 && s.peak_rss_mb >= s.peak_anon_mb, "{s:?}");
     }
 }
