@@ -136,6 +136,18 @@ fn run(heading: &str, lever: [f64; 3], live: bool, frame_lead: Option<f64>, dama
     Run { max_p, max_att, nodes, gnss_used: nav.stats().gnss_used, time_jumps: nav.anomalies().count(AnomalyKind::GnssTimeJump) }
 }
 
+/// The largest errors over the last 10 s the tests allow, (m, deg). Measured over 7 runs, on a machine
+/// loaded by another test run, a simulation and (4 of them) two busy loops: replayed 4.2e-5-6.1e-5 m
+/// and 3.4e-4-6.1e-4 deg, the same in every run; live 2.8e-4-3.5e-4 m and 4.4e-4-6.0e-4 deg, which vary
+/// with when each solve's outcome comes back (the INS runs on from an older correction meanwhile).
+fn bounds(live: bool) -> (f64, f64) {
+    if live {
+        (6e-4, 1e-3)
+    } else {
+        (1e-4, 1e-3)
+    }
+}
+
 #[test]
 fn estimator_reproduces_ins_generated_truth() {
     for (heading, lever, live) in [
@@ -147,8 +159,9 @@ fn estimator_reproduces_ins_generated_truth() {
     ] {
         let Run { max_p: p, max_att: att, .. } = run(heading, lever, live, None, false);
         println!("{heading} (live {live}): max position error {p:.2e} m, attitude {att:.2e} deg over the last 10 s");
-        assert!(p < 5e-3, "{heading}: position error {p} m");
-        assert!(att < 0.05, "{heading}: attitude error {att} deg");
+        let (max_p, max_att) = bounds(live);
+        assert!(p < max_p, "{heading} (live {live}): position error {p} m");
+        assert!(att < max_att, "{heading} (live {live}): attitude error {att} deg");
     }
 }
 
@@ -169,7 +182,9 @@ fn a_fix_just_after_a_keyframe_joins_its_node() {
     );
     assert!(joined > 400, "only {joined} fixes joined a keyframe's node");
     assert!(closest > 0.01, "nodes {closest} s apart");
-    assert!(r.max_p < 5e-3 && r.max_att < 0.05, "error {} m / {} deg", r.max_p, r.max_att);
+    // Measured 4.97e-5 m / 4.8e-4 deg: the replay's bounds.
+    let (max_p, max_att) = bounds(false);
+    assert!(r.max_p < max_p && r.max_att < max_att, "error {} m / {} deg", r.max_p, r.max_att);
 }
 
 /// Live, fixes come as they arrive: one stamped far ahead (a damaged message) is skipped and counted,
@@ -178,8 +193,12 @@ fn a_fix_just_after_a_keyframe_joins_its_node() {
 fn a_fix_stamped_far_ahead_does_not_hold_back_the_others() {
     let clean = run("velocity", [0.3, -0.2, -0.5], true, None, false);
     let r = run("velocity", [0.3, -0.2, -0.5], true, None, true);
-    println!("fixes used: {} clean, {} with the damaged one; {} counted", clean.gnss_used, r.gnss_used, r.time_jumps);
+    println!(
+        "fixes used: {} clean, {} with the damaged one; {} counted; max position error {:.2e} m, attitude {:.2e} deg",
+        clean.gnss_used, r.gnss_used, r.time_jumps, r.max_p, r.max_att
+    );
     assert_eq!(r.time_jumps, 1);
     assert_eq!(r.gnss_used, clean.gnss_used, "every real fix is still used");
-    assert!(r.max_p < 5e-3 && r.max_att < 0.05, "error {} m / {} deg", r.max_p, r.max_att);
+    let (max_p, max_att) = bounds(true);
+    assert!(r.max_p < max_p && r.max_att < max_att, "error {} m / {} deg", r.max_p, r.max_att);
 }

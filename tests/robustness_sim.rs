@@ -99,11 +99,13 @@ fn a_camera_blackout_and_50_m_gnss_jumps_leave_no_mark() {
     // Every black frame is counted and skipped; every jump is seen.
     assert_eq!(s["anomalies"]["image_unusable"].as_u64(), Some(200), "{s}");
     assert_eq!(s["anomalies"]["gnss_jump"].as_u64(), Some(3), "{s}");
-    // INS + GNSS carry the blackout; the jumps move nothing.
-    assert!(max_in(25.0, 36.0, 1) < 0.15, "error in the blackout {}", max_in(25.0, 36.0, 1));
+    // INS + GNSS carry the blackout; the jumps move nothing. The bounds: this seed's figure plus the
+    // spread over seeds 3-7 (RMS 0.044 m, 0.036-0.057; in the blackout 0.070 m, 0.040-0.090; around
+    // the jumps 0.074 m, 0.035-0.074; the largest step error 0.068 m, 0.044-0.088).
+    assert!(max_in(25.0, 36.0, 1) < 0.12, "error in the blackout {}", max_in(25.0, 36.0, 1));
     assert!(max_in(44.0, 50.0, 1) < 0.10, "error around the jumps {}", max_in(44.0, 50.0, 1));
-    assert!(max_in(0.0, 61.0, 2) < 0.5, "a step of the output is {} m off the truth's", max_in(0.0, 61.0, 2));
-    assert!(rms < 0.10, "RMS {rms}");
+    assert!(max_in(0.0, 61.0, 2) < 0.11, "a step of the output is {} m off the truth's", max_in(0.0, 61.0, 2));
+    assert!(rms < 0.07, "RMS {rms}");
     // Tracking recovers: within a second of the light coming back the front end tracks and the
     // keyframes carry landmarks again.
     let csv = std::fs::read_to_string(dir.join("run/frontend.csv")).unwrap();
@@ -131,7 +133,9 @@ fn robot_hard_starts_slowly_with_a_13_mg_bias_and_converges() {
     let init = s["init_time_s"].as_f64().unwrap();
     println!("robot-hard 90 s: initialized after {init:.1} s; RMS {rms:.3} m; GNSS {} of {} used", s["gnss_used"], s["gnss_fixes"]);
     assert!(stderr.contains("the GNSS moved"), "{stderr}");
-    assert!(init < 25.0, "initialized after {init} s");
+    // The bounds: this seed's figure plus the spread over seeds 4-8 (initialized after 20.4 s,
+    // 20.4-21.4; RMS 0.042 m, 0.033-0.085; bias errors below).
+    assert!(init < 23.0, "initialized after {init} s");
     assert!(rms < 0.10, "RMS {rms}");
     // Fixes 0.37 s off the frames: every one from the start of the motion on enters the estimator.
     let fixes = s["gnss_fixes"].as_u64().unwrap() as f64;
@@ -150,8 +154,10 @@ fn robot_hard_starts_slowly_with_a_13_mg_bias_and_converges() {
         (bg / dph).as_slice(),
         (tg / dph).as_slice()
     );
+    // Largest axis error 0.26 mg, 0.23-0.74 over the seeds (0.74 on seed 8: the accelerometer bound
+    // stays 0.5 mg, tighter than the spread allows, as this seed is deterministic); 5.6 deg/h, 4.2-7.7.
     assert!((ba - ta).amax() < 0.5 * mg, "accel bias {ba} vs {ta}");
-    assert!((bg - tg).amax() < 10.0 * dph, "gyro bias {bg} vs {tg}");
+    assert!((bg - tg).amax() < 9.0 * dph, "gyro bias {bg} vs {tg}");
 }
 
 /// One image stamped 1e6 s ahead (a damaged header, written with Debian's rosbag): it is skipped and
@@ -225,7 +231,8 @@ fn a_panicked_front_end_leaves_complete_outputs_and_a_failed_exit() {
     assert!(end_gt - end_est < 0.01, "the output stopped at {end_est}, the data at {end_gt}");
     let m = icgvins::eval::evaluate(&gt, &est, icgvins::eval::Alignment::None).unwrap();
     println!("front end panicked at frame 150: {} frames, {} dropped; ATE {:.3} m", s["frames"], s["dropped_frames"], m.ate_m);
-    assert!(m.ate_m < 0.5, "the run after the panic lost its way: ATE {} m", m.ate_m);
+    // 0.052 m; 0.048-0.065 over seeds 3-6.
+    assert!(m.ate_m < 0.07, "the run after the panic lost its way: ATE {} m", m.ate_m);
 }
 
 /// Live (`--realtime`), the INS thread never waits for the window optimizer: with the optimizer
@@ -252,5 +259,6 @@ fn a_stalled_optimizer_does_not_stop_the_real_time_output() {
     // 60 frames came during the stall; a few go on to the front end before the queue is full.
     assert!(dropped >= 50, "{dropped} frames dropped: {s}");
     assert!(s["anomalies"].get("optimizer_behind").is_none(), "{s}");
+    // 0.054 m in a run beside a simulation (live: it varies with the timing).
     assert!(after < 0.08, "the estimate did not come back after the stall: {after} m");
 }

@@ -74,8 +74,9 @@ fn sim_and_replay_with(
     (cfg, bag, replay_ate)
 }
 
-/// Starts a master and `icgvins ros`, plays the bag into it, stops the node with SIGINT and checks it
-/// stopped cleanly; returns the number of odometry messages `rostopic echo` recorded (when `echo`).
+/// Starts a master and `icgvins ros`, plays the bag into it, stops the node with SIGINT once it has
+/// published the pose of the last IMU sample and checks it stopped cleanly; returns the number of
+/// odometry messages `rostopic echo` recorded (when `echo`).
 fn play_live(cfg: &Path, bag: &Path, mode: &str, live: &Path, port: u16, echo: bool) -> usize {
     let master = RosMaster::start(port);
     let env = master.env.clone();
@@ -102,8 +103,9 @@ fn play_live(cfg: &Path, bag: &Path, mode: &str, live: &Path, port: u16, echo: b
             .spawn()
             .unwrap()
     });
-    // The node and the recorder are registered with the master before the data starts: the node has
-    // advertised its odometry (it subscribes first), the recorder is listed as its subscriber.
+    // The node, the recorder and the end-of-data waiter (below) are registered with the master before
+    // the data starts: the node has advertised its odometry (it subscribes first), the others are
+    // listed as its subscribers.
     let ros = |args: &[&str]| {
         Command::new(args[0])
             .args(&args[1..])
@@ -112,23 +114,36 @@ fn play_live(cfg: &Path, bag: &Path, mode: &str, live: &Path, port: u16, echo: b
             .output()
             .map(|o| String::from_utf8_lossy(&o.stdout).to_string())
     };
+    // The end of the data: the node has published the pose of the bag's last IMU sample (the truth
+    // ends with it). Messages of one topic come in order, so by then every IMU message was taken in;
+    // waiting on this instead of a fixed time after `rosbag play` returns.
+    let gt = icgvins::io::read_trajectory(&bag.with_file_name("groundtruth.tum")).unwrap();
+    let t_end = gt.last().unwrap().0 - 0.002;
+    let mut last_pose = Command::new("rostopic")
+        .args(["echo", "-n", "1", "--filter", &format!("m.header.stamp.to_sec() >= {t_end:.6}"), "/icgvins/odometry"])
+        .envs(env.clone())
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let subscribers = 1 + echo as usize;
     let registered = (0..300).any(|_| {
         let up = ros(&["rostopic", "list"]).map(|l| l.contains("/icgvins/odometry")).unwrap_or(false);
-        let heard = !echo
-            || ros(&["rostopic", "info", "/icgvins/odometry"])
-                .map(|i| i.split("Subscribers:").nth(1).is_some_and(|s| s.contains("* /")))
-                .unwrap_or(false);
+        let heard = ros(&["rostopic", "info", "/icgvins/odometry"])
+            .map(|i| i.split("Subscribers:").nth(1).is_some_and(|s| s.matches("* /").count() >= subscribers))
+            .unwrap_or(false);
         up && heard || {
             std::thread::sleep(Duration::from_millis(100));
             false
         }
     });
-    assert!(registered, "the node (and recorder) did not register within 30 s");
+    assert!(registered, "the node and its {subscribers} subscribers did not register within 30 s");
     // `--delay`: after advertising each topic rosbag waits for its subscribers to connect; without
     // it the first IMU message can go out before the node's connection is up (8000 of 8001 seen).
     let play = Command::new("rosbag").args(["play", "-q", "--delay=1"]).arg(bag).envs(env.clone()).stdin(Stdio::null()).output().unwrap();
     assert!(play.status.success(), "{}", String::from_utf8_lossy(&play.stderr));
-    std::thread::sleep(Duration::from_secs(2));
+    let reached = wait_for(&mut last_pose, 60).map(|s| s.success()).unwrap_or(false);
     sigint(&node);
     let status = wait_for(&mut node, 20);
     if let Some(r) = recorder.as_mut() {
@@ -139,6 +154,7 @@ fn play_live(cfg: &Path, bag: &Path, mode: &str, live: &Path, port: u16, echo: b
     use std::io::Read;
     let _ = node.stderr.take().map(|mut e| e.read_to_string(&mut err));
     drop(master);
+    assert!(reached, "no odometry at the last IMU sample's time {t_end:.3} within 60 s of the bag's end\n{err}");
     assert!(status.map(|s| s.success()).unwrap_or(false), "the node did not stop cleanly on SIGINT: {status:?}\n{err}");
     if echo {
         std::fs::read_to_string(&odom_path).unwrap().lines().skip(1).count()
