@@ -80,28 +80,25 @@ fn sim_and_replay_with(
 fn play_live(cfg: &Path, bag: &Path, mode: &str, live: &Path, port: u16, echo: bool) -> usize {
     let master = RosMaster::start(port);
     let env = master.env.clone();
-    let mut node = Command::new(bin())
-        .args(["ros", "--mode", mode, "--config"])
-        .arg(cfg)
-        .arg("--out")
-        .arg(live)
-        .envs(env.clone())
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let odom_path = live.with_extension("odometry.csv");
-    let mut recorder = echo.then(|| {
-        let odom_csv = std::fs::File::create(&odom_path).unwrap();
-        Command::new("rostopic")
-            .args(["echo", "-p", "/icgvins/odometry"])
+    // A process on the master, its output to `stdout` (and its stderr kept when `stderr`).
+    let spawn = |program: &Path, args: &[&std::ffi::OsStr], stdout: Stdio, stderr: bool| {
+        Command::new(program)
+            .args(args)
             .envs(env.clone())
             .stdin(Stdio::null())
-            .stdout(odom_csv)
-            .stderr(Stdio::null())
+            .stdout(stdout)
+            .stderr(if stderr { Stdio::piped() } else { Stdio::null() })
             .spawn()
             .unwrap()
+    };
+    let os = |a: &'static str| std::ffi::OsStr::new(a);
+    let args = [os("ros"), os("--mode"), std::ffi::OsStr::new(mode), os("--config"), cfg.as_os_str(), os("--out"), live.as_os_str()];
+    let mut node = spawn(&bin(), &args, Stdio::null(), true);
+    let odom_path = live.with_extension("odometry.csv");
+    let rostopic = Path::new("rostopic");
+    let mut recorder = echo.then(|| {
+        let odom_csv = std::fs::File::create(&odom_path).unwrap();
+        spawn(rostopic, &[os("echo"), os("-p"), os("/icgvins/odometry")], odom_csv.into(), false)
     });
     // The node, the recorder and the end-of-data waiter (below) are registered with the master before
     // the data starts: the node has advertised its odometry (it subscribes first), the others are
@@ -119,14 +116,9 @@ fn play_live(cfg: &Path, bag: &Path, mode: &str, live: &Path, port: u16, echo: b
     // waiting on this instead of a fixed time after `rosbag play` returns.
     let gt = icgvins::io::read_trajectory(&bag.with_file_name("groundtruth.tum")).unwrap();
     let t_end = gt.last().unwrap().0 - 0.002;
-    let mut last_pose = Command::new("rostopic")
-        .args(["echo", "-n", "1", "--filter", &format!("m.header.stamp.to_sec() >= {t_end:.6}"), "/icgvins/odometry"])
-        .envs(env.clone())
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let filter = format!("m.header.stamp.to_sec() >= {t_end:.6}");
+    let waiter_args = [os("echo"), os("-n"), os("1"), os("--filter"), std::ffi::OsStr::new(&filter), os("/icgvins/odometry")];
+    let mut last_pose = spawn(rostopic, &waiter_args, Stdio::null(), false);
     let subscribers = 1 + echo as usize;
     let registered = (0..300).any(|_| {
         let up = ros(&["rostopic", "list"]).map(|l| l.contains("/icgvins/odometry")).unwrap_or(false);
