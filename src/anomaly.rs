@@ -39,6 +39,7 @@ kinds! {
     /// A gap bridged at the nominal rate.
     ImuGap = "imu_gap",
     ImuErrMalformedLine = "imu_err_malformed_line",
+    CovarianceMalformedLine = "covariance_malformed_line",
     /// The configured `imudatarate` is not the data's: the data's is used.
     ImuRateMismatch = "imu_rate_mismatch",
     GnssMalformedLine = "gnss_malformed_line",

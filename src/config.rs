@@ -153,6 +153,11 @@ pub struct Config {
     /// (`history.tum`: seed 002's final trajectory estimates).
     #[serde(default = "d_true")]
     pub history: bool,
+    /// Write `covariance.txt`: after each window solve, the newest node's estimate and its marginal
+    /// covariance (position, velocity, world-frame attitude), for consistency checks against truth
+    /// (`icgvins nees`). Costs a marginalization of the whole window per solve.
+    #[serde(default)]
+    pub output_covariance: bool,
     /// A node is inserted after this long without one (s), so GNSS outages do not make one long
     /// preintegration.
     #[serde(default = "d_node_interval")]
@@ -550,6 +555,7 @@ impl Config {
                 iterations: self.optimize_num_iterations,
                 gnss_test: GnssTest { chi2: self.gnss.chi2 },
                 keep_history: self.history,
+                marginals: self.output_covariance,
             },
             node_max_interval_s: self.node_max_interval,
             gnss: GnssGateOptions {

@@ -66,6 +66,32 @@ enum Cmd {
     Faults(FaultsArgs),
     /// ATE (m) and ARE (deg) of an estimate against ground truth (TUM or EuRoC ASL files).
     Eval(EvalArgs),
+    /// Consistency over Monte-Carlo runs: the averaged NEES of the newest window node's position,
+    /// attitude and yaw (each run's `covariance.txt`, from `output_covariance: true`) against its
+    /// truth, and the share of the run inside the 95 % chi-square band.
+    Nees(NeesArgs),
+}
+
+#[derive(Args)]
+struct NeesArgs {
+    /// Each run's truth (TUM or EuRoC ASL), in the order of --cov; one truth serves every run.
+    #[arg(long, required = true, num_args = 1..)]
+    gt: Vec<PathBuf>,
+    /// Each run's covariance.txt.
+    #[arg(long, required = true, num_args = 1..)]
+    cov: Vec<PathBuf>,
+    /// Width of the time bins the runs are averaged in (s).
+    #[arg(long, default_value_t = 1.0)]
+    bin: f64,
+    /// Only the bins from this many seconds after the truth's start (the initialization's first
+    /// seconds are not the steady state).
+    #[arg(long, default_value_t = 0.0)]
+    from: f64,
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// An SVG of the averaged NEES over time with its bands.
+    #[arg(long)]
+    plot: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -238,6 +264,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
         Cmd::Ros(a) => ros_cmd(a),
         Cmd::Bench(a) => bench_cmd(a),
         Cmd::Eval(a) => eval_cmd(a),
+        Cmd::Nees(a) => nees_cmd(a),
         Cmd::Faults(a) => faults_cmd(a),
     }
 }
@@ -457,6 +484,46 @@ fn eval_cmd(a: EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
     if let Some(p) = plot {
         let svg = eval::plot_svg(&reference, &estimate, alignment)?;
         std::fs::write(&p, svg).map_err(|e| IoError::write(&p, e))?;
+    }
+    Ok(())
+}
+
+fn nees_cmd(a: NeesArgs) -> Result<(), Box<dyn std::error::Error>> {
+    let NeesArgs { gt, cov, bin, from, json, plot } = a;
+    if gt.len() != 1 && gt.len() != cov.len() {
+        return Err(format!("--gt: {} truths for {} runs (give one, or one per --cov)", gt.len(), cov.len()).into());
+    }
+    if !(bin.is_finite() && bin > 0.0) {
+        return Err(format!("--bin {bin}: must be a positive number of seconds").into());
+    }
+    let mut runs = Vec::new();
+    for (i, c) in cov.iter().enumerate() {
+        let truth = icgvins::io::read_trajectory(&gt[if gt.len() == 1 { 0 } else { i }])?;
+        let rows = icgvins::io::covariance::read(c)?;
+        let mut r = eval::nees::run_nees(&truth, &rows, i + 1)?;
+        r.retain(|x| x.t >= from);
+        runs.push(r);
+    }
+    let rep = eval::nees::average(&runs, bin)?;
+    println!("{} runs, {} bins of {bin} s from {from} s; averaged NEES against its 95 % band:", rep.runs, rep.bins);
+    for (name, q) in [("position", &rep.position), ("attitude", &rep.attitude), ("yaw", &rep.yaw)] {
+        println!(
+            "{name:<9} ({} dof) mean {:8.2} median {:8.2}  band [{:.2}, {:.2}]: {:5.1} % inside, {:5.1} % above, {:5.1} % below",
+            q.dof,
+            q.mean,
+            q.median,
+            q.band.0,
+            q.band.1,
+            q.inside * 100.0,
+            q.above * 100.0,
+            q.below * 100.0
+        );
+    }
+    if let Some(j) = json {
+        std::fs::write(&j, serde_json::to_string_pretty(&rep)?).map_err(|e| IoError::write(&j, e))?;
+    }
+    if let Some(p) = plot {
+        std::fs::write(&p, eval::nees::svg(&rep, "icgvins nees")).map_err(|e| IoError::write(&p, e))?;
     }
     Ok(())
 }

@@ -16,9 +16,13 @@ fn config() -> PathBuf {
 }
 
 fn run(imu: &Path, gnss: &Path, out: &Path) -> serde_json::Value {
+    run_with(&config(), imu, gnss, out)
+}
+
+fn run_with(config: &Path, imu: &Path, gnss: &Path, out: &Path) -> serde_json::Value {
     let o = Command::new(bin())
         .args(["run", "--mode", "gins", "--config"])
-        .arg(config())
+        .arg(config)
         .arg("--imu")
         .arg(imu)
         .arg("--gnss")
@@ -65,6 +69,37 @@ fn gins_accuracy_on_real_imu() {
         "{} real-time poses, expected ~{expected}",
         s["realtime_poses"]
     );
+}
+
+/// `output_covariance` writes the newest window node and its marginal covariance after each solve
+/// without touching the estimate (the same trajectory to the byte), one row per solve, and `icgvins
+/// nees` reads them back against the truth.
+#[test]
+fn the_covariance_output_leaves_the_estimate_alone() {
+    let (Some(imu), Some(gnss), Some(truth)) = (data_file(IMU), data_file(GNSS), data_file(TRUTH)) else { return };
+    let out = out_dir("euroc_covariance");
+    let cfg = out.join("covariance.yaml");
+    std::fs::write(&cfg, std::fs::read_to_string(config()).unwrap() + "\noutput_covariance: true\n").unwrap();
+    let (plain, with) = (out.join("plain"), out.join("with"));
+    run(&imu, &gnss, &plain);
+    let s = run_with(&cfg, &imu, &gnss, &with);
+    assert!(!plain.join("covariance.txt").exists(), "off by default");
+    let traj = |d: &Path| std::fs::read(d.join("trajectory.tum")).unwrap();
+    assert!(traj(&plain) == traj(&with), "the covariance output changed the estimate");
+    let rows = icgvins::io::covariance::read(&with.join("covariance.txt")).unwrap();
+    // One row per solve: a node at each 10 Hz fix after the initialization (the batch's nodes
+    // before it had no solve of their own).
+    let nodes = s["keyframes"].as_u64().unwrap() as usize;
+    let after_init = s["data_s"].as_f64().unwrap() - s["init_time_s"].as_f64().unwrap();
+    println!("{} covariance rows for {nodes} nodes, {after_init:.1} s after the initialization", rows.len());
+    assert!(rows.len() as f64 >= 0.9 * 10.0 * after_init && rows.len() <= nodes, "{} rows for {nodes} nodes", rows.len());
+    assert!(rows.iter().all(|r| r.cov_p_w.symmetric_eigenvalues().min() > 0.0 && r.cov_att_w.symmetric_eigenvalues().min() > 0.0));
+    let gt = icgvins::io::read_trajectory(&truth).unwrap();
+    let nees = eval::nees::run_nees(&gt, &rows, 1).unwrap();
+    let rep = eval::nees::average(&[nees], 1.0).unwrap();
+    // The EuRoC truth is in the motion-capture frame, not the world's: no NEES figure here (the
+    // simulated sequences share their truth's frame: scripts/nees.sh); the rows match it in time.
+    assert!(rep.bins as f64 >= 0.9 * (s["data_s"].as_f64().unwrap() - s["init_time_s"].as_f64().unwrap()) - 2.0, "{} bins", rep.bins);
 }
 
 /// Position errors after aligning on the poses outside `gaps` (seconds from the first IMU sample).

@@ -142,7 +142,14 @@ mod tests {
     use crate::imu::NavState;
 
     fn window(nodes: &[(f64, Vec3)], fixed: bool) -> SlidingWindow {
-        let cfg = WindowConfig { size: 50, lever_arm: Vec3::zeros(), iterations: 5, gnss_test: GnssTest::default(), keep_history: true };
+        let cfg = WindowConfig {
+            size: 50,
+            lever_arm: Vec3::zeros(),
+            iterations: 5,
+            gnss_test: GnssTest::default(),
+            keep_history: true,
+            marginals: false,
+        };
         let mut w = SlidingWindow::new(cfg);
         for &(t, p_wb) in nodes {
             let s =

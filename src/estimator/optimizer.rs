@@ -11,7 +11,7 @@ use super::dropout::{Action, Dropouts};
 use super::history::HistoryReport;
 use super::options::DropoutOptions;
 use super::state::{GnssFix, Node, NodeId, VisualFrame};
-use super::window::SlidingWindow;
+use super::window::{NewestMarginal, SlidingWindow};
 use crate::geometry::Extrinsic;
 use crate::geometry::Vec3;
 use crate::imu::{NavState, Preintegration};
@@ -93,6 +93,8 @@ pub struct Outcome {
     pub aligned_m: Option<f64>,
     /// A full-graph solve's result taken: nodes it solved, how far it moved the window (m).
     pub full_solve: Option<(usize, f64)>,
+    /// With `marginals`: the newest node and its marginal covariance after the solve.
+    pub marginal: Option<NewestMarginal>,
 }
 
 /// The final full-graph solve over the kept history (seed 002's final trajectory estimates).
@@ -402,6 +404,9 @@ impl Optimizer {
         }
         out.unusable = !report.usable;
         out.state = newest.filter(|s| s.p_wb.iter().chain(s.v_wb.iter()).all(|x| x.is_finite()));
+        if self.window.cfg.marginals && report.usable {
+            out.marginal = self.window.newest_marginal();
+        }
     }
 }
 

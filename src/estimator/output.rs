@@ -1,6 +1,7 @@
 //! What the navigator hands out: one queue of events in the order they happened, and the run's
 //! figures for summary.json.
 use super::state::Node;
+use super::window::NewestMarginal;
 use crate::geometry::{Extrinsic, Vec3};
 use crate::imu::NavState;
 
@@ -18,6 +19,8 @@ pub enum NavEvent {
     /// Started without GNSS: a fit of the 4-DoF transform from the camera/IMU frame W into the world
     /// (`x_G = Rz(yaw) x_W + t_gw`) at a fix, and whether it was fixed there (`tgw.txt`).
     FrameTransform { t: f64, yaw: f64, t_gw: Vec3, yaw_std: f64, fixes: usize, fixed: bool },
+    /// After a window solve (`output_covariance`): the newest node and its marginal covariance.
+    Marginal(NewestMarginal),
     /// At the end: every node of the run after the final full-graph solve, oldest first.
     History(Vec<NavState>),
 }

@@ -8,7 +8,7 @@ use super::marginalization::{marginalize, LinearizedFactor};
 use super::state::{GnssFix, GnssObservation, Key, Node, NodeId, VisualFrame};
 use super::visual_map::VisualMap;
 use super::world_move::{move_nav, world_block};
-use crate::geometry::Vec3;
+use crate::geometry::{Mat3, Vec3};
 use crate::imu::{NavState, Preintegration};
 use crate::solver::{linearize, BlockId, BlockKind, Factor, LinearSolver, Loss, Problem, ResidualId, SolverOptions};
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
@@ -25,6 +25,9 @@ pub struct WindowConfig {
     pub gnss_test: GnssTest,
     /// Keep every node that leaves the window (`history`), for the full-graph solves.
     pub keep_history: bool,
+    /// After each solve, the newest node's marginal covariance (`newest_marginal`, for the
+    /// consistency output `covariance.txt`; costs a marginalization of the whole window).
+    pub marginals: bool,
 }
 
 #[derive(Clone, Debug, Default)]
@@ -69,6 +72,19 @@ pub struct SlidingWindow {
     /// hundreds of metres (measured: 533 m in one solve, euroc seed 2). Its tilt stays free:
     /// gravity observes it. (Only for runs started without GNSS so far; issue 19 has the others.)
     pub gauge_when_unobserved: bool,
+}
+
+/// The newest node of the window and its marginal covariance blocks, world frame (`newest_marginal`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NewestMarginal {
+    pub nav: NavState,
+    /// Position, m^2.
+    pub cov_p_w: Mat3,
+    /// Velocity, (m/s)^2; None when nothing in the window holds the node's speed.
+    pub cov_v_w: Option<Mat3>,
+    /// Attitude error as a world-frame rotation vector (`R_true = Exp(e) R_est`), rad^2; its
+    /// (2, 2) entry is the yaw's variance.
+    pub cov_att_w: Mat3,
 }
 
 struct Built {
@@ -504,12 +520,20 @@ impl SlidingWindow {
         out
     }
 
-    /// The node's GNSS observations currently reweighted as outliers.
     /// The newest node's marginal yaw std (rad, about the world's down axis) given everything in the
-    /// window: every older node and landmark is marginalized out of a copy, and the information left on
-    /// the newest pose is inverted. None when the window has no prior to invert (a yaw that nothing
+    /// window (`newest_marginal`). None when the window has no prior to invert (a yaw that nothing
     /// constrains has no std) or the information is singular.
     pub fn newest_yaw_std(&self) -> Option<f64> {
+        let m = self.newest_marginal()?;
+        let var = m.cov_att_w[(2, 2)];
+        (var.is_finite() && var >= 0.0).then(|| var.sqrt())
+    }
+
+    /// The newest node's marginal covariance given everything in the window: every older node and
+    /// landmark is marginalized out of a copy (at the current estimates, the linearization the
+    /// solve ended at), and the information left on the newest node is inverted. Costs about what
+    /// the marginalization of the whole window does; the consistency output (`covariance.txt`).
+    pub fn newest_marginal(&self) -> Option<NewestMarginal> {
         let mut w = self.clone();
         w.history = None;
         while w.nodes.len() > 1 {
@@ -517,22 +541,30 @@ impl SlidingWindow {
         }
         let newest = w.nodes.front()?;
         let (prior, keys) = w.prior.as_ref()?;
-        let mut offset = 0;
-        let mut pose_at = None;
+        let (mut offset, mut pose_at, mut speed_at) = (0, None, None);
         for k in keys {
             if *k == Key::Pose(newest.id) {
                 pose_at = Some(offset);
+            } else if *k == Key::SpeedBias(newest.id) {
+                speed_at = Some(offset);
             }
             offset += k.kind().tangent();
         }
         let pose_at = pose_at?;
         let h = prior.j.transpose() * &prior.j;
         let cov = h.cholesky()?.inverse();
-        // The attitude tangent is body-frame (q Exp(d)): the world yaw is the body axis R^T e_z.
-        let axis = newest.nav().q_wb.inverse() * Vec3::z();
-        let c = cov.view((pose_at + 3, pose_at + 3), (3, 3));
-        let var = (axis.transpose() * c * axis)[(0, 0)];
-        (var.is_finite() && var >= 0.0).then(|| var.sqrt())
+        let block = |at: usize| -> Mat3 { cov.fixed_view::<3, 3>(at, at).into_owned() };
+        // The attitude tangent is body-frame (q Exp(d)): its world-frame error is R d.
+        let nav = newest.nav();
+        let r = nav.q_wb.to_rotation_matrix().into_inner();
+        let finite = |m: &Mat3| m.iter().all(|x| x.is_finite());
+        let m = NewestMarginal {
+            nav,
+            cov_p_w: block(pose_at),
+            cov_v_w: speed_at.map(block),
+            cov_att_w: r * block(pose_at + 3) * r.transpose(),
+        };
+        (finite(&m.cov_p_w) && finite(&m.cov_att_w) && m.cov_v_w.as_ref().map(finite).unwrap_or(true)).then_some(m)
     }
 
     /// Moves the whole window into another world frame (`x' = R x + t`: the start without GNSS
@@ -603,7 +635,14 @@ mod tests {
 
     #[test]
     fn an_imu_factor_without_a_usable_covariance_is_reported_once() {
-        let cfg = WindowConfig { size: 10, lever_arm: Vec3::zeros(), iterations: 5, gnss_test: GnssTest::default(), keep_history: false };
+        let cfg = WindowConfig {
+            size: 10,
+            lever_arm: Vec3::zeros(),
+            iterations: 5,
+            gnss_test: GnssTest::default(),
+            keep_history: false,
+            marginals: false,
+        };
         let mut w = SlidingWindow::new(cfg);
         let noise = ImuErrorModel { arw: 1e-4, vrw: 1e-3, gb_rw: 1e-5, ab_rw: 1e-4, gb_std: 1e-3, ab_std: 0.01 };
         let state = |t: f64| NavState {
@@ -624,13 +663,66 @@ mod tests {
         assert_eq!(w.new_bad_imu, vec![(b - 1, b)], "reported once over two solves");
     }
 
+    /// The newest node's marginal blocks are the inverse information of a prior on its pose and
+    /// speed, the attitude turned into the world frame (`R C R^T`); with no speed held there is no
+    /// velocity block.
+    #[test]
+    fn newest_marginal_is_the_inverse_information_in_the_world_frame() {
+        let cfg = WindowConfig {
+            size: 10,
+            lever_arm: Vec3::zeros(),
+            iterations: 5,
+            gnss_test: GnssTest::default(),
+            keep_history: false,
+            marginals: true,
+        };
+        let q = crate::geometry::Quat::from_axis_angle(&Vec3::x_axis(), 0.7) * crate::geometry::Quat::from_axis_angle(&Vec3::z_axis(), 1.1);
+        let st = NavState { t: 3.0, p_wb: Vec3::new(1.0, 2.0, 3.0), q_wb: q, v_wb: Vec3::x(), bg: Vec3::zeros(), ba: Vec3::zeros() };
+        let pose_std = [0.1, 0.2, 0.3, 0.01, 0.02, 0.03];
+        let sb_std = [0.5, 0.6, 0.7, 1e-3, 1e-3, 1e-3, 1e-2, 1e-2, 1e-2];
+        let diag = |s: &[f64]| Mat3::from_diagonal(&Vec3::new(s[0] * s[0], s[1] * s[1], s[2] * s[2]));
+        let r = q.to_rotation_matrix().into_inner();
+        for with_speed in [true, false] {
+            let mut w = SlidingWindow::new(cfg.clone());
+            let id = w.push(&st, None, None);
+            let node = w.newest().unwrap().clone();
+            let (mut kinds, mut x0, mut keys, mut inv) =
+                (vec![BlockKind::Pose], vec![node.pose.to_vec()], vec![Key::Pose(id)], pose_std.to_vec());
+            if with_speed {
+                kinds.push(BlockKind::Vector(9));
+                x0.push(node.sb.to_vec());
+                keys.push(Key::SpeedBias(id));
+                inv.extend_from_slice(&sb_std);
+            }
+            let j = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(inv.len(), inv.iter().map(|s| 1.0 / s)));
+            w.add_prior(LinearPrior::new(kinds, x0, nalgebra::DVector::zeros(inv.len()), j), keys);
+            let m = w.newest_marginal().unwrap();
+            assert!((m.cov_p_w - diag(&pose_std[..3])).norm() < 1e-12);
+            assert!((m.cov_att_w - r * diag(&pose_std[3..]) * r.transpose()).norm() < 1e-12);
+            assert_eq!(m.nav.t, 3.0);
+            match m.cov_v_w {
+                Some(c) => assert!(with_speed && (c - diag(&sb_std[..3])).norm() < 1e-12),
+                None => assert!(!with_speed),
+            }
+            let yaw = w.newest_yaw_std().unwrap();
+            assert!((yaw * yaw - m.cov_att_w[(2, 2)]).abs() < 1e-15);
+        }
+    }
+
     /// The newest node's yaw std is the world-frame yaw of its information: with a body-frame prior
     /// of 0.01 / 0.02 / 0.1 rad about x / y / z, the world yaw is body z when level, body y when the
     /// body is rolled 90 deg (its y axis then points down); a fix and a second node do not change
     /// an unobservable yaw's std by more than the preintegration's gyro noise.
     #[test]
     fn newest_yaw_std_is_the_world_yaw_of_the_information() {
-        let cfg = WindowConfig { size: 10, lever_arm: Vec3::zeros(), iterations: 5, gnss_test: GnssTest::default(), keep_history: false };
+        let cfg = WindowConfig {
+            size: 10,
+            lever_arm: Vec3::zeros(),
+            iterations: 5,
+            gnss_test: GnssTest::default(),
+            keep_history: false,
+            marginals: false,
+        };
         let std = [1.0, 1.0, 1.0, 0.01, 0.02, 0.1];
         for (q, expect) in [
             (crate::geometry::Quat::identity(), 0.1),

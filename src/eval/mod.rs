@@ -3,6 +3,7 @@
 //! estimate onto the truth, ATE = RMSE of position differences (m), ARE = RMSE of the rotation angle of
 //! `q_ref^-1 q_est` (deg).
 pub mod align;
+pub mod nees;
 pub mod plot;
 
 use crate::geometry::{Quat, Vec3};

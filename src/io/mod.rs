@@ -1,6 +1,7 @@
 //! Text formats at the edge of the system: EuRoC ASL, i2Nav (KF-GINS) IMU and GNSS files, TUM
 //! trajectories and the IC-GVINS nav output. Readers skip and count malformed lines.
 pub mod bag;
+pub mod covariance;
 pub mod error;
 pub mod euroc;
 pub mod i2nav;

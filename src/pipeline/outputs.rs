@@ -3,6 +3,7 @@
 //! `imu_err.txt` (each node's final IMU biases, IC-GVINS's IMU_ERR in text), `history.tum` (every
 //! node after the final full-graph solve).
 use crate::estimator::state::Node;
+use crate::estimator::window::NewestMarginal;
 use crate::frontend::FrameStats;
 use crate::geo::LocalFrame;
 use crate::imu::NavState;
@@ -19,6 +20,8 @@ pub struct Outputs {
     imu_err: OutFile,
     /// `tgw.txt`, from the first fit of a start without GNSS.
     tgw: Option<OutFile>,
+    /// `covariance.txt`, from the first solve with `output_covariance`.
+    covariance: Option<OutFile>,
     /// With a camera: `frontend.csv`, `extrinsic.txt`, `landmarks.txt`, written as the run goes
     /// (held to the end, an hour's rows were megabytes of a heap that should stay flat).
     visual: Option<VisualFiles>,
@@ -78,7 +81,18 @@ impl Outputs {
         trajectory.put(|w| writeln!(w, "{header}"))?;
         keyframes.put(|w| writeln!(w, "{header}"))?;
         let visual = if visual { Some(VisualFiles::create(dir)?) } else { None };
-        Ok(Self { trajectory, keyframes, nav, imu_err, tgw: None, visual, dir: dir.to_path_buf(), realtime_count: 0, keyframe_count: 0 })
+        Ok(Self {
+            trajectory,
+            keyframes,
+            nav,
+            imu_err,
+            tgw: None,
+            covariance: None,
+            visual,
+            dir: dir.to_path_buf(),
+            realtime_count: 0,
+            keyframe_count: 0,
+        })
     }
 
     pub fn realtime(&mut self, frame: &LocalFrame, s: &NavState) -> Result<(), IoError> {
@@ -113,6 +127,19 @@ impl Outputs {
             format!("{t:.6} {:.4} {:.4} {:.4} {:.4} {:.4} {fixes} {stage}", yaw.to_degrees(), t_gw.x, t_gw.y, t_gw.z, yaw_std.to_degrees());
         match self.tgw.as_mut() {
             Some(f) => f.put(|w| writeln!(w, "{line}")),
+            None => Ok(()),
+        }
+    }
+
+    /// One line of `covariance.txt` (`io::covariance`): the newest window node after a solve.
+    pub fn marginal(&mut self, m: &NewestMarginal) -> Result<(), IoError> {
+        if self.covariance.is_none() {
+            let mut f = OutFile::create(&self.dir, "covariance.txt")?;
+            f.put(|w| writeln!(w, "{}", crate::io::covariance::HEADER))?;
+            self.covariance = Some(f);
+        }
+        match self.covariance.as_mut() {
+            Some(f) => f.put(|w| crate::io::covariance::write(w, m)),
             None => Ok(()),
         }
     }

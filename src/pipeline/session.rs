@@ -211,6 +211,7 @@ impl Session {
                     self.outputs.map_point(id, &p_w)?;
                     d.map_points.push((id, p_w));
                 }
+                NavEvent::Marginal(m) => self.outputs.marginal(&m)?,
                 NavEvent::History(states) => Outputs::history(&self.opts.out, &states)?,
                 NavEvent::FrameTransform { t, yaw, t_gw, yaw_std, fixes, fixed } => {
                     self.outputs.frame_transform(t, yaw, &t_gw, yaw_std, fixes, fixed)?
