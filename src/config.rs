@@ -389,6 +389,8 @@ impl Config {
             return Err(field("imudatarate", format!("must be at most {MAX_IMU_RATE_HZ} Hz, got {}", self.imudatarate)));
         }
         positive("gnssthreshold", self.gnssthreshold)?;
+        // The reprojection factors are whitened by it: zero would be an infinite weight.
+        positive("reprojection_error_std", self.reprojection_error_std)?;
         positive("node_max_interval", self.node_max_interval)?;
         positive("init.zupt_window", self.init.zupt_window)?;
         positive("gnss.chi2", self.gnss.chi2)?;
@@ -690,6 +692,7 @@ mod tests {
             ("intrinsic: [787.16, 787.39, 664.40, 519.51]", "intrinsic: [0, 787.39, 664.40, 519.51]", "cam0.intrinsic"),
             ("resolution: [1278, 1022]", "resolution: [0, 1022]", "cam0.resolution"),
             ("imudatarate: 200", "imudatarate: 1e9", "imudatarate"),
+            ("reprojection_error_std: 1.5", "reprojection_error_std: 0", "reprojection_error_std"),
         ] {
             assert!(IC_GVINS.contains(from), "{from}");
             let e = Config::from_yaml(&IC_GVINS.replace(from, to)).unwrap_err().to_string();

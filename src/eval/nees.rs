@@ -201,12 +201,14 @@ pub fn svg(report: &Report, title: &str) -> String {
     let all = report.series.iter().flat_map(|s| [s.1, s.2, s.3]).chain(panels.iter().flat_map(|p| [p.2.band.0, p.2.band.1]));
     let (lo, hi) = all.filter(|v| *v > 0.0).fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)));
     let (l0, l1) = (lo.max(1e-6).log10().floor(), hi.max(1e-6).log10().ceil().max(lo.max(1e-6).log10().floor() + 1.0));
-    let t1 = report.series.last().map(|s| s.0).unwrap_or(1.0).max(1e-9);
+    let t0 = report.series.first().map(|s| s.0).unwrap_or(0.0);
+    let t1 = report.series.last().map(|s| s.0).unwrap_or(1.0).max(t0 + 1e-9);
     let pw = (w - 4.0 * pad) / 3.0;
     let mut s = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<text x=\"{pad}\" y=\"16\">{title}: averaged NEES over {} runs (log scale 1e{l0} to 1e{l1}), 95 % chi-square band dashed</text>\n", report.runs);
     for (i, (name, k, q, color)) in panels.iter().enumerate() {
         let x0 = pad + i as f64 * (pw + pad);
-        let map = |t: f64, v: f64| (x0 + t / t1 * pw, h - pad - (v.max(1e-6).log10() - l0) / (l1 - l0) * (h - 2.0 * pad - 10.0));
+        let map =
+            |t: f64, v: f64| (x0 + (t - t0) / (t1 - t0) * pw, h - pad - (v.max(1e-6).log10() - l0) / (l1 - l0) * (h - 2.0 * pad - 10.0));
         let mut pts = String::new();
         for r in &report.series {
             let v = [r.1, r.2, r.3][k - 1];
@@ -215,14 +217,14 @@ pub fn svg(report: &Report, title: &str) -> String {
         }
         let _ = writeln!(s, "<polyline fill=\"none\" stroke=\"{color}\" stroke-width=\"1.2\" points=\"{pts}\"/>");
         for b in [q.band.0, q.band.1] {
-            let (xa, y) = map(0.0, b);
+            let (xa, y) = map(t0, b);
             let (xb, _) = map(t1, b);
             let _ =
                 writeln!(s, "<line x1=\"{xa:.1}\" y1=\"{y:.1}\" x2=\"{xb:.1}\" y2=\"{y:.1}\" stroke=\"#555\" stroke-dasharray=\"4 3\"/>");
         }
         let _ = writeln!(
             s,
-            "<text x=\"{x0:.1}\" y=\"{:.1}\">{name} ({} dof): {:.0} % inside, {:.0} % above; {t1:.0} s</text>",
+            "<text x=\"{x0:.1}\" y=\"{:.1}\">{name} ({} dof): {:.0} % inside, {:.0} % above; {t0:.0}-{t1:.0} s</text>",
             h - 12.0,
             q.dof,
             q.inside * 100.0,
