@@ -633,16 +633,21 @@ mod tests {
     use super::*;
     use crate::imu::ImuErrorModel;
 
-    #[test]
-    fn an_imu_factor_without_a_usable_covariance_is_reported_once() {
-        let cfg = WindowConfig {
+    /// A 10-node window without history, for the tests.
+    fn small_cfg() -> WindowConfig {
+        WindowConfig {
             size: 10,
             lever_arm: Vec3::zeros(),
             iterations: 5,
             gnss_test: GnssTest::default(),
             keep_history: false,
             marginals: false,
-        };
+        }
+    }
+
+    #[test]
+    fn an_imu_factor_without_a_usable_covariance_is_reported_once() {
+        let cfg = small_cfg();
         let mut w = SlidingWindow::new(cfg);
         let noise = ImuErrorModel { arw: 1e-4, vrw: 1e-3, gb_rw: 1e-5, ab_rw: 1e-4, gb_std: 1e-3, ab_std: 0.01 };
         let state = |t: f64| NavState {
@@ -668,14 +673,7 @@ mod tests {
     /// velocity block.
     #[test]
     fn newest_marginal_is_the_inverse_information_in_the_world_frame() {
-        let cfg = WindowConfig {
-            size: 10,
-            lever_arm: Vec3::zeros(),
-            iterations: 5,
-            gnss_test: GnssTest::default(),
-            keep_history: false,
-            marginals: true,
-        };
+        let cfg = small_cfg();
         let q = crate::geometry::Quat::from_axis_angle(&Vec3::x_axis(), 0.7) * crate::geometry::Quat::from_axis_angle(&Vec3::z_axis(), 1.1);
         let st = NavState { t: 3.0, p_wb: Vec3::new(1.0, 2.0, 3.0), q_wb: q, v_wb: Vec3::x(), bg: Vec3::zeros(), ba: Vec3::zeros() };
         let pose_std = [0.1, 0.2, 0.3, 0.01, 0.02, 0.03];
@@ -715,14 +713,7 @@ mod tests {
     /// an unobservable yaw's std by more than the preintegration's gyro noise.
     #[test]
     fn newest_yaw_std_is_the_world_yaw_of_the_information() {
-        let cfg = WindowConfig {
-            size: 10,
-            lever_arm: Vec3::zeros(),
-            iterations: 5,
-            gnss_test: GnssTest::default(),
-            keep_history: false,
-            marginals: false,
-        };
+        let cfg = small_cfg();
         let std = [1.0, 1.0, 1.0, 0.01, 0.02, 0.1];
         for (q, expect) in [
             (crate::geometry::Quat::identity(), 0.1),
