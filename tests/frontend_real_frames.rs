@@ -122,3 +122,64 @@ fn deferred_detection_gives_the_same_front_end() {
     println!("{inserted} keyframes and observation frames, {late_new} corners found after their frame's result");
     assert!(inserted >= 5 && late_new > 100, "{inserted} frames, {late_new} late corners");
 }
+
+/// Stereo on the 95 real pairs (issue 20), calibrated by their own `sensor.yaml`: cam0's corners
+/// found in cam1 by KLT, kept by the backward track and the epipolar test; their distance from the
+/// epipolar line is the calibration's and the tracker's error together, and the depths of a
+/// feature in consecutive pairs agree (the MAV moves 2.2 cm over all 95).
+#[test]
+fn euroc_stereo_pairs_match_on_their_epipolar_lines() {
+    use icgvins::frontend::stereo::{match_pair, StereoOptions, StereoRig};
+    use icgvins::vision::ops::{CellRequest, ImageOps};
+    let (Some(dir0), Some(dir1)) = (common::data_file("euroc_v101/mav0/cam0"), common::data_file("euroc_v101/mav0/cam1")) else { return };
+    let (cam0, ex0) = icgvins::io::euroc::read_camera_sensor(&dir0.join("sensor.yaml")).unwrap();
+    let (cam1, ex1) = icgvins::io::euroc::read_camera_sensor(&dir1.join("sensor.yaml")).unwrap();
+    let rig = StereoRig::new(cam0.clone(), &ex0, cam1, &ex1);
+    println!("baseline {:.4} m", rig.baseline_m());
+    let ops = OpenCvOps::default();
+    let mut names: Vec<_> = std::fs::read_dir(dir0.join("data")).unwrap().filter_map(|e| e.ok().map(|e| e.file_name())).collect();
+    names.sort();
+    assert_eq!(names.len(), 95);
+    let cell = CellRequest { x: 0, y: 0, w: cam0.width as usize, h: cam0.height as usize, count: 200 };
+    let (mut matched, mut epipolar, mut depth_change) = (Vec::new(), Vec::new(), Vec::new());
+    let mut prev: Option<(_, Vec<(icgvins::vision::Vec2, f64)>)> = None;
+    for n in &names {
+        let load = |d: &std::path::Path| ops.prepare(&read_gray_png(&d.join("data").join(n)).unwrap()).unwrap();
+        let (p0, p1) = (load(&dir0), load(&dir1));
+        let corners = ops.detect(&p0, &[cell], &[], 20.0).remove(0);
+        let m = match_pair(&ops, &p0, &p1, &corners, &rig, &StereoOptions::default());
+        matched.push(m.len() as f64 / corners.len().max(1) as f64);
+        epipolar.extend(m.iter().map(|x| x.epipolar_px));
+        let with_depth: Vec<(icgvins::vision::Vec2, f64)> = m.iter().filter_map(|x| x.depth0.map(|d| (corners[x.index], d))).collect();
+        // The previous pair's features tracked into this cam0 frame: where a new corner is within
+        // 0.5 px of one, the two depths are of the same point.
+        if let Some((pp0, pts)) = prev.take() {
+            let from: Vec<_> = pts.iter().map(|p: &(icgvins::vision::Vec2, f64)| p.0).collect();
+            for (t, (_, d_prev)) in ops.track(&pp0, &p0, &from, &from).iter().zip(&pts) {
+                let Some(t) = t else { continue };
+                if let Some((_, d)) = with_depth.iter().find(|(px, _)| (px - t).norm() < 0.5) {
+                    depth_change.push((d - d_prev).abs() / d_prev);
+                }
+            }
+        }
+        prev = Some((p0, with_depth));
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (m_share, m_epi, m_depth) = (median(&mut matched), median(&mut epipolar), median(&mut depth_change));
+    let p95_epi = epipolar[(epipolar.len() as f64 * 0.95) as usize];
+    println!(
+        "stereo over 95 pairs: median {:.0} % of the corners matched; epipolar distance median {m_epi:.3} px (p95 {p95_epi:.3}); {} depths seen twice, median change {:.2} %",
+        100.0 * m_share,
+        depth_change.len(),
+        100.0 * m_depth
+    );
+    // Measured: 52 % matched, 0.070 px (p95 0.835, the 1 px test cuts it), 2106 depths seen
+    // twice with a median change of 0.04 %. The issue's bound on the epipolar error is 0.5 px.
+    assert!(m_epi <= 0.5, "median epipolar distance {m_epi} px");
+    assert!(m_share >= 0.45, "median share matched {m_share}");
+    assert!(depth_change.len() >= 1800, "{} depths seen twice", depth_change.len());
+    assert!(m_depth <= 0.001, "median depth change between consecutive pairs {m_depth}");
+}

@@ -4,6 +4,7 @@
 pub mod config;
 pub mod grid;
 pub mod keyframe;
+pub mod stereo;
 pub mod tracker;
 pub mod triangulation;
 

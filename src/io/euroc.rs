@@ -31,3 +31,71 @@ pub fn read_groundtruth(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<(f
     })?;
     Ok(out)
 }
+
+/// The numbers of a `key: [a, b, ...]` list of an EuRoC / Kalibr `sensor.yaml` (OpenCV's YAML 1.0,
+/// which a YAML 1.2 parser rejects for its `%YAML:1.0` line), possibly over several lines; comments
+/// after `#` are dropped.
+fn yaml_list(text: &str, key: &str) -> Option<Vec<f64>> {
+    let lines: Vec<&str> = text.lines().map(|l| l.split('#').next().unwrap_or("")).collect();
+    let first = lines.iter().position(|l| l.trim_start().starts_with(&format!("{key}:")))?;
+    let rest = lines[first..].join("\n");
+    let open = rest.find('[')?;
+    let close = rest[open..].find(']')? + open;
+    rest[open + 1..close].split(',').map(|x| x.trim().parse::<f64>().ok()).collect()
+}
+
+/// A camera of an EuRoC `mav0/camN/sensor.yaml`: its pinhole radial-tangential model and `T_BS` as
+/// the extrinsic (`P_b = R_bc P_c + t_bc`, the body being EuRoC's IMU frame).
+pub fn read_camera_sensor(path: &Path) -> Result<(crate::vision::Camera, crate::geometry::Extrinsic), IoError> {
+    let text = std::fs::read_to_string(path).map_err(|e| IoError::read(path, e))?;
+    let list = |key: &str, n: std::ops::RangeInclusive<usize>| {
+        yaml_list(&text, key)
+            .filter(|v| n.contains(&v.len()) && v.iter().all(|x| x.is_finite()))
+            .ok_or_else(|| IoError::content(path, format!("no `{key}` list of {n:?} numbers")))
+    };
+    let t_bs = list("data", 16..=16)?;
+    let intrinsics = list("intrinsics", 4..=4)?;
+    let distortion = list("distortion_coefficients", 4..=5)?;
+    let resolution = list("resolution", 2..=2)?;
+    if !resolution.iter().all(|r| *r >= 1.0 && *r <= 1e5) {
+        return Err(IoError::content(path, format!("resolution {resolution:?} is not an image size")));
+    }
+    let r = nalgebra::Matrix3::new(t_bs[0], t_bs[1], t_bs[2], t_bs[4], t_bs[5], t_bs[6], t_bs[8], t_bs[9], t_bs[10]);
+    // Not orthonormal beyond rounding: not a rotation (a damaged or foreign file).
+    if (r.transpose() * r - nalgebra::Matrix3::identity()).norm() > 1e-4 {
+        return Err(IoError::content(path, "T_BS's rotation is not orthonormal"));
+    }
+    let q_bc = Quat::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(r));
+    let camera = crate::vision::Camera::pinhole_radtan([resolution[0] as u32, resolution[1] as u32], &intrinsics, &distortion)
+        .map_err(|e| IoError::content(path, e))?;
+    Ok((camera, crate::geometry::Extrinsic { q_bc, t_bc: Vec3::new(t_bs[3], t_bs[7], t_bs[11]) }))
+}
+
+#[cfg(test)]
+mod sensor_tests {
+    use super::*;
+
+    #[test]
+    fn a_camera_sensor_yaml_reads_and_a_damaged_one_is_an_error() {
+        let dir = std::env::temp_dir().join(format!("icgvins-sensor-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let good = "%YAML:1.0\nsensor_type: camera\nT_BS:\n  cols: 4\n  rows: 4\n  data: [0.0, -1.0, 0.0, 0.1,\n         1.0, 0.0, 0.0, 0.2,\n         0.0, 0.0, 1.0, 0.3,\n         0.0, 0.0, 0.0, 1.0]\nrate_hz: 20\nresolution: [752, 480]\nintrinsics: [457.5, 456.1, 380.0, 255.2] #fu, fv, cu, cv\ndistortion_model: radial-tangential\ndistortion_coefficients: [-0.28, 0.07, -0.0001, -3.5e-05]\n";
+        let p = dir.join("sensor.yaml");
+        std::fs::write(&p, good).unwrap();
+        let (cam, ex) = read_camera_sensor(&p).unwrap();
+        assert_eq!((cam.width, cam.height, cam.fx, cam.cy), (752, 480, 457.5, 255.2));
+        assert_eq!(ex.t_bc, Vec3::new(0.1, 0.2, 0.3));
+        assert!((ex.q_bc * Vec3::x() - Vec3::y()).norm() < 1e-12, "the camera's x is the body's y");
+        // Windows line ends and a non-ASCII comment read the same.
+        std::fs::write(&p, good.replace('\n', "\r\n").replace("#fu", "# focale \u{e9}\u{e9} fu")).unwrap();
+        assert_eq!(read_camera_sensor(&p).unwrap().0, cam);
+        for (from, to) in
+            [("1.0, 0.0, 0.0, 0.2", "2.0, 0.0, 0.0, 0.2"), ("[752, 480]", "[752]"), ("intrinsics", "intrinsic_s"), ("]\nrate", "\nrate")]
+        {
+            std::fs::write(&p, good.replace(from, to)).unwrap();
+            let e = read_camera_sensor(&p).unwrap_err().to_string();
+            assert!(!e.contains('\n') && e.contains("sensor.yaml"), "{to}: {e}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

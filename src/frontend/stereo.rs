@@ -1,0 +1,150 @@
+//! Left-to-right matching of a stereo pair (issue 20): each cam0 feature tracked into cam1 by KLT
+//! (as VINS-Fusion and OpenVINS do), kept when the backward track returns to it and it lies on its
+//! epipolar line from the calibration, with its depth in cam0 from the baseline at first sight.
+use crate::geometry::{Extrinsic, Mat3, Vec3};
+use crate::vision::ops::ImageOps;
+use crate::vision::{Camera, Vec2};
+
+/// The pair's calibration: both cameras and cam0 in cam1 (`x_c1 = r_10 x_c0 + t_10`).
+#[derive(Clone, Debug)]
+pub struct StereoRig {
+    pub cam0: Camera,
+    pub cam1: Camera,
+    pub r_10: Mat3,
+    pub t_10: Vec3,
+}
+
+/// One cam0 feature found in cam1.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StereoMatch {
+    /// Index into the cam0 points given.
+    pub index: usize,
+    pub px1: Vec2,
+    /// Distance (cam1 px) of the match from the epipolar line of its cam0 point.
+    pub epipolar_px: f64,
+    /// Depth along cam0's z (m), None when the rays do not meet in front of both cameras.
+    pub depth0: Option<f64>,
+}
+
+/// Thresholds of the matching.
+#[derive(Clone, Copy, Debug)]
+pub struct StereoOptions {
+    /// Forward-backward error (px) beyond which a track is rejected.
+    pub fb_px: f64,
+    /// Epipolar distance (px) beyond which a match is rejected.
+    pub epipolar_px: f64,
+    /// Depth (m) the cam1 search starts at: the disparity a point there has.
+    pub guess_depth_m: f64,
+}
+
+impl Default for StereoOptions {
+    /// The front end's 0.5 px forward-backward threshold; 1 px from the line (the calibration's
+    /// own error is a fraction of it); the search from 5 m.
+    fn default() -> Self {
+        Self { fb_px: 0.5, epipolar_px: 1.0, guess_depth_m: 5.0 }
+    }
+}
+
+impl StereoRig {
+    /// From both cameras' body extrinsics (`P_b = R_bc P_c + t_bc`).
+    pub fn new(cam0: Camera, ex0: &Extrinsic, cam1: Camera, ex1: &Extrinsic) -> Self {
+        let (r_b0, r_b1) = (ex0.q_bc.to_rotation_matrix().into_inner(), ex1.q_bc.to_rotation_matrix().into_inner());
+        Self { cam0, cam1, r_10: r_b1.transpose() * r_b0, t_10: r_b1.transpose() * (ex0.t_bc - ex1.t_bc) }
+    }
+
+    pub fn baseline_m(&self) -> f64 {
+        self.t_10.norm()
+    }
+
+    /// Distance (cam1 px) of `px1` from the epipolar line of `px0`, and the depth of the point in
+    /// cam0 from the two rays (least squares `d0 R x0 + t = d1 x1`); None where a pixel does not
+    /// undistort.
+    pub fn check(&self, px0: &Vec2, px1: &Vec2) -> Option<(f64, Option<f64>)> {
+        let x0 = normalized(&self.cam0, px0)?;
+        let x1 = normalized(&self.cam1, px1)?;
+        let e = skew(&self.t_10) * self.r_10;
+        let line = e * x0;
+        let dist = x1.dot(&line).abs() / line.xy().norm().max(1e-12) * self.cam1.fx;
+        let a = nalgebra::Matrix3x2::from_columns(&[self.r_10 * x0, -x1]);
+        let d = (a.transpose() * a).try_inverse().map(|m| m * a.transpose() * (-self.t_10));
+        let depth = d.filter(|d| d[0] > 0.0 && d[1] > 0.0 && d.iter().all(|v| v.is_finite())).map(|d| d[0]);
+        Some((dist, depth))
+    }
+
+    /// Where a cam0 pixel at `depth` lands in cam1 (the search's start).
+    fn guess(&self, px0: &Vec2, depth: f64) -> Option<Vec2> {
+        let x0 = normalized(&self.cam0, px0)?;
+        self.cam1.project(&(self.r_10 * (x0 * depth) + self.t_10))
+    }
+}
+
+fn normalized(cam: &Camera, px: &Vec2) -> Option<Vec3> {
+    let xd = Vec2::new((px.x - cam.cx) / cam.fx, (px.y - cam.cy) / cam.fy);
+    cam.undistort(&xd).map(|x| Vec3::new(x.x, x.y, 1.0))
+}
+
+fn skew(v: &Vec3) -> Mat3 {
+    Mat3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// Matches the cam0 points `pts0` (in `img0`) into `img1`: KLT from their disparity at
+/// `guess_depth_m`, the backward track within `fb_px`, the epipolar distance within `epipolar_px`.
+pub fn match_pair<O: ImageOps>(
+    ops: &O,
+    img0: &O::Prepared,
+    img1: &O::Prepared,
+    pts0: &[Vec2],
+    rig: &StereoRig,
+    opts: &StereoOptions,
+) -> Vec<StereoMatch> {
+    let guess: Vec<Vec2> = pts0.iter().map(|p| rig.guess(p, opts.guess_depth_m).unwrap_or(*p)).collect();
+    let fwd = ops.track(img0, img1, pts0, &guess);
+    let (idx, found): (Vec<usize>, Vec<Vec2>) = fwd.iter().enumerate().filter_map(|(i, p)| p.map(|p| (i, p))).unzip();
+    let starts: Vec<Vec2> = idx.iter().map(|&i| pts0[i]).collect();
+    let back = ops.track(img1, img0, &found, &starts);
+    let mut out = Vec::new();
+    for ((&i, px1), b) in idx.iter().zip(&found).zip(&back) {
+        let Some(b) = b else { continue };
+        if (b - pts0[i]).norm() > opts.fb_px {
+            continue;
+        }
+        let Some((epipolar_px, depth0)) = rig.check(&pts0[i], px1) else { continue };
+        if epipolar_px <= opts.epipolar_px {
+            out.push(StereoMatch { index: i, px1: *px1, epipolar_px, depth0 });
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Quat;
+
+    fn rig() -> StereoRig {
+        let cam = |cx: f64| Camera::pinhole_radtan([752, 480], &[458.0, 457.0, cx, 250.0], &[-0.28, 0.07, 0.0002, 0.00002]).unwrap();
+        let ex0 = Extrinsic { q_bc: Quat::from_axis_angle(&Vec3::z_axis(), 1.5), t_bc: Vec3::new(-0.02, -0.065, 0.01) };
+        let ex1 = Extrinsic {
+            q_bc: Quat::from_axis_angle(&Vec3::z_axis(), 1.5) * Quat::from_axis_angle(&Vec3::y_axis(), 0.01),
+            t_bc: Vec3::new(-0.02, 0.045, 0.008),
+        };
+        StereoRig::new(cam(367.0), &ex0, cam(380.0), &ex1)
+    }
+
+    /// A point seen by both cameras lies on its epipolar line and gets its depth back; a pixel a
+    /// few px off the line is measured that far off it.
+    #[test]
+    fn the_epipolar_distance_and_the_depth_come_from_the_calibration() {
+        let r = rig();
+        assert!((r.baseline_m() - 0.11).abs() < 0.002, "{}", r.baseline_m());
+        for p0 in [Vec3::new(0.3, -0.2, 2.0), Vec3::new(-1.0, 0.5, 6.0), Vec3::new(0.1, 0.1, 15.0)] {
+            let (px0, px1) = (r.cam0.project(&p0).unwrap(), r.cam1.project(&(r.r_10 * p0 + r.t_10)).unwrap());
+            let (dist, depth) = r.check(&px0, &px1).unwrap();
+            assert!(dist < 1e-6, "{dist}");
+            assert!((depth.unwrap() - p0.z).abs() < 1e-6 * p0.z, "{depth:?} vs {}", p0.z);
+            // Along the line's normal in the image (the baseline is along x: the line runs along x).
+            let (off, _) = r.check(&px0, &(px1 + Vec2::new(0.0, 3.0))).unwrap();
+            assert!((off - 3.0).abs() < 0.3, "{off}");
+        }
+    }
+}
