@@ -11,7 +11,7 @@ pub use gnss::GnssFactor;
 pub use imu::ImuFactor;
 pub use prior::{LinearPrior, WorldBlock};
 pub use relative_poses::RelativePosesFactor;
-pub use reprojection::{FeatureObs, ReprojectionFactor};
+pub use reprojection::{FeatureObs, ReprojectionFactor, SameFrameStereoFactor};
 
 #[cfg(test)]
 pub(crate) mod test_states {
