@@ -100,6 +100,22 @@ fn the_covariance_output_leaves_the_estimate_alone() {
     // The EuRoC truth is in the motion-capture frame, not the world's: no NEES figure here (the
     // simulated sequences share their truth's frame: scripts/nees.sh); the rows match it in time.
     assert!(rep.bins as f64 >= 0.9 * (s["data_s"].as_f64().unwrap() - s["init_time_s"].as_f64().unwrap()) - 2.0, "{} bins", rep.bins);
+    // The command line: a table and a plot; two truths for one run is a one-line error.
+    let cov = with.join("covariance.txt");
+    let o = Command::new(bin())
+        .args(["nees", "--gt"])
+        .arg(&truth)
+        .arg("--cov")
+        .arg(&cov)
+        .arg("--plot")
+        .arg(out.join("nees.svg"))
+        .output()
+        .unwrap();
+    assert!(o.status.success() && String::from_utf8_lossy(&o.stdout).contains("yaw"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::read_to_string(out.join("nees.svg")).unwrap().contains("<polyline"));
+    let o = Command::new(bin()).args(["nees", "--gt"]).arg(&truth).arg(&truth).arg("--cov").arg(&cov).arg(&cov).arg(&cov).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--gt") && err.trim().lines().count() == 1, "{err}");
 }
 
 /// Position errors after aligning on the poses outside `gaps` (seconds from the first IMU sample).
