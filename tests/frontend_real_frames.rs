@@ -142,12 +142,18 @@ fn euroc_stereo_pairs_match_on_their_epipolar_lines() {
     assert_eq!(names.len(), 95);
     let cell = CellRequest { x: 0, y: 0, w: cam0.width as usize, h: cam0.height as usize, count: 200 };
     let (mut matched, mut epipolar, mut depth_change) = (Vec::new(), Vec::new(), Vec::new());
+    let mut lost = (0, 0, 0, 0);
     let mut prev: Option<(_, Vec<(icgvins::vision::Vec2, f64)>)> = None;
     for n in &names {
         let load = |d: &std::path::Path| ops.prepare(&read_gray_png(&d.join("data").join(n)).unwrap()).unwrap();
         let (p0, p1) = (load(&dir0), load(&dir1));
         let corners = ops.detect(&p0, &[cell], &[], 20.0).remove(0);
-        let m = match_pair(&ops, &p0, &p1, &corners, &rig, &StereoOptions::default());
+        let (m, c) = match_pair(&ops, &p0, &p1, &corners, &rig, &StereoOptions::default());
+        assert_eq!(c.not_tracked + c.backward_failed + c.off_epipolar + c.matched, c.points);
+        lost.0 += c.not_tracked;
+        lost.1 += c.backward_failed;
+        lost.2 += c.off_epipolar;
+        lost.3 += c.points;
         matched.push(m.len() as f64 / corners.len().max(1) as f64);
         epipolar.extend(m.iter().map(|x| x.epipolar_px));
         let with_depth: Vec<(icgvins::vision::Vec2, f64)> = m.iter().filter_map(|x| x.depth0.map(|d| (corners[x.index], d))).collect();
@@ -175,6 +181,13 @@ fn euroc_stereo_pairs_match_on_their_epipolar_lines() {
         100.0 * m_share,
         depth_change.len(),
         100.0 * m_depth
+    );
+    let share = |n: usize| 100.0 * n as f64 / lost.3 as f64;
+    println!(
+        "unmatched: {:.1} % not tracked, {:.1} % back too far, {:.1} % off the epipolar line",
+        share(lost.0),
+        share(lost.1),
+        share(lost.2)
     );
     // Measured: 52 % matched, 0.070 px (p95 0.835, the 1 px test cuts it), 2106 depths seen
     // twice with a median change of 0.04 %. The bound on the epipolar error is 0.5 px.

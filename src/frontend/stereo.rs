@@ -26,6 +26,19 @@ pub struct StereoMatch {
     pub depth0: Option<f64>,
 }
 
+/// Where the cam0 points of one pair went (the front end's statistics).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StereoCounts {
+    pub points: usize,
+    /// KLT found no match (out of cam1's view, or lost).
+    pub not_tracked: usize,
+    /// The backward track did not return within `fb_px`.
+    pub backward_failed: usize,
+    /// Off the epipolar line (or a pixel that does not undistort).
+    pub off_epipolar: usize,
+    pub matched: usize,
+}
+
 /// Thresholds of the matching.
 #[derive(Clone, Copy, Debug)]
 pub struct StereoOptions {
@@ -96,24 +109,28 @@ pub fn match_pair<O: ImageOps>(
     pts0: &[Vec2],
     rig: &StereoRig,
     opts: &StereoOptions,
-) -> Vec<StereoMatch> {
+) -> (Vec<StereoMatch>, StereoCounts) {
     let guess: Vec<Vec2> = pts0.iter().map(|p| rig.guess(p, opts.guess_depth_m).unwrap_or(*p)).collect();
     let fwd = ops.track(img0, img1, pts0, &guess);
     let (idx, found): (Vec<usize>, Vec<Vec2>) = fwd.iter().enumerate().filter_map(|(i, p)| p.map(|p| (i, p))).unzip();
     let starts: Vec<Vec2> = idx.iter().map(|&i| pts0[i]).collect();
     let back = ops.track(img1, img0, &found, &starts);
+    let mut counts = StereoCounts { points: pts0.len(), not_tracked: pts0.len() - found.len(), ..Default::default() };
     let mut out = Vec::new();
     for ((&i, px1), b) in idx.iter().zip(&found).zip(&back) {
-        let Some(b) = b else { continue };
-        if (b - pts0[i]).norm() > opts.fb_px {
+        if !b.map(|b| (b - pts0[i]).norm() <= opts.fb_px).unwrap_or(false) {
+            counts.backward_failed += 1;
             continue;
         }
-        let Some((epipolar_px, depth0)) = rig.check(&pts0[i], px1) else { continue };
-        if epipolar_px <= opts.epipolar_px {
-            out.push(StereoMatch { index: i, px1: *px1, epipolar_px, depth0 });
+        match rig.check(&pts0[i], px1) {
+            Some((epipolar_px, depth0)) if epipolar_px <= opts.epipolar_px => {
+                out.push(StereoMatch { index: i, px1: *px1, epipolar_px, depth0 })
+            }
+            _ => counts.off_epipolar += 1,
         }
     }
-    out
+    counts.matched = out.len();
+    (out, counts)
 }
 
 #[cfg(test)]
