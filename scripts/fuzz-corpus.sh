@@ -61,5 +61,7 @@ printf '1544590798702427008,37.5,126.9,332000.0,4140000.0,30.0,4,10,0.5,0.02,0.0
 printf '1544590798702427008,1,0,0,332000.0,0,1,0,4140000.0,0,0,1,30.0\n' | t 9 kaist_pose
 printf '1544590798702427008\n1544590798802427008\n' | t 10 kaist_stamps
 printf 'R: 1 0 0 0 1 0 0 0 1\nT: 0.1 0.2 0.3\n' | t 11 kaist_extrinsic
+printf '%%YAML:1.0\nT_BS:\n  cols: 4\n  rows: 4\n  data: [0.0, -1.0, 0.0, -0.02,\n         1.0, 0.0, 0.0, -0.06,\n         0.0, 0.0, 1.0, 0.01,\n         0.0, 0.0, 0.0, 1.0]\nresolution: [752, 480]\nintrinsics: [458.654, 457.296, 367.215, 248.375] #fu, fv, cu, cv\ndistortion_coefficients: [-0.2834, 0.0740, 0.0002, 1.8e-05]\n' | t 12 euroc_sensor
+printf '# t x y z qx qy qz qw vx vy vz P_pp(6) P_vv(6) P_aa(6)\n1000.0 1 2 3 0 0 0 1 0.1 0.2 0.3 1e-4 0 0 1e-4 0 1e-4 nan nan nan nan nan nan 1e-6 0 0 1e-6 0 1e-6\n' | t 13 covariance
 cp config/*.yaml "$c/config/"
 echo "corpus: $(find "$c" -type f | wc -l) seeds, $(du -sh "$c" | cut -f1)"

@@ -1,8 +1,9 @@
 //! The text readers: EuRoC IMU and ground truth, i2Nav (KF-GINS) IMU and GNSS, TUM, the IMU bias log,
-//! the trajectory sniffer and the KAIST files. The first byte picks the reader.
+//! the trajectory sniffer, the KAIST files, an EuRoC camera `sensor.yaml` and `covariance.txt`. The
+//! first byte picks the reader.
 #![no_main]
 use icgvins::anomaly::Anomalies;
-use icgvins::io::{euroc, i2nav, imu_err, kaist::files, read_trajectory, tum};
+use icgvins::io::{covariance, euroc, i2nav, imu_err, kaist::files, read_trajectory, tum};
 use libfuzzer_sys::fuzz_target;
 
 #[path = "scratch.rs"]
@@ -12,7 +13,7 @@ fuzz_target!(|data: &[u8]| {
     let Some((&which, rest)) = data.split_first() else { return };
     let path = scratch::file(rest, "txt");
     let an = &mut Anomalies::quiet();
-    match which % 12 {
+    match which % 14 {
         0 => drop(euroc::read_imu(&path, an)),
         1 => drop(euroc::read_groundtruth(&path, an)),
         2 => drop(i2nav::read_imu(&path, an)),
@@ -24,9 +25,11 @@ fuzz_target!(|data: &[u8]| {
         8 => drop(files::read_vrs(&path, an)),
         9 => drop(files::read_global_pose(&path, an)),
         10 => drop(files::read_stamps(&path, an)),
-        _ => {
+        11 => {
             let _ = files::read_extrinsic(&path);
             let _ = files::read_camera_info(&path);
         }
+        12 => drop(euroc::read_camera_sensor(&path)),
+        _ => drop(covariance::read(&path)),
     }
 });
