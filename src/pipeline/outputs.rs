@@ -216,9 +216,10 @@ impl Outputs {
                 f.put(|w| w.flush())?;
             }
         }
-        match self.tgw.as_mut() {
-            Some(f) => f.put(|w| w.flush()),
-            None => Ok(()),
+        // The files a run may not have (a drop would flush them too, but lose a write error).
+        for f in [self.tgw.as_mut(), self.covariance.as_mut()].into_iter().flatten() {
+            f.put(|w| w.flush())?;
         }
+        Ok(())
     }
 }
