@@ -1,7 +1,7 @@
 //! Left-to-right matching of a stereo pair (issue 20): each cam0 feature tracked into cam1 by KLT
 //! (as VINS-Fusion and OpenVINS do), kept when the backward track returns to it and it lies on its
 //! epipolar line from the calibration, with its depth in cam0 from the baseline at first sight.
-use crate::geometry::{Extrinsic, Mat3, Vec3};
+use crate::geometry::{skew, Extrinsic, Mat3, Vec3};
 use crate::vision::ops::ImageOps;
 use crate::vision::{Camera, Vec2};
 
@@ -94,10 +94,6 @@ impl StereoRig {
 fn normalized(cam: &Camera, px: &Vec2) -> Option<Vec3> {
     let xd = Vec2::new((px.x - cam.cx) / cam.fx, (px.y - cam.cy) / cam.fy);
     cam.undistort(&xd).map(|x| Vec3::new(x.x, x.y, 1.0))
-}
-
-fn skew(v: &Vec3) -> Mat3 {
-    Mat3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
 /// Matches the cam0 points `pts0` (in `img0`) into `img1`: KLT from their disparity at

@@ -248,15 +248,19 @@ mod tests {
     use crate::solver::factor::max_relative_jacobian_error;
     use rand::{Rng, SeedableRng};
 
+    /// A random observation inside a VI-Sensor-like field of view, moving, with a small offset.
+    fn obs(rng: &mut rand::rngs::StdRng) -> FeatureObs {
+        FeatureObs {
+            uv: Vec2::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.4..0.4)),
+            velocity: Vec2::new(rng.gen_range(-0.5..0.5), rng.gen_range(-0.5..0.5)),
+            td: rng.gen_range(-0.01..0.01),
+        }
+    }
+
     #[test]
     fn jacobians_match_central_differences() {
         let mut rng = rand::rngs::StdRng::seed_from_u64(11);
         for _ in 0..30 {
-            let obs = |rng: &mut rand::rngs::StdRng| FeatureObs {
-                uv: Vec2::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.4..0.4)),
-                velocity: Vec2::new(rng.gen_range(-0.5..0.5), rng.gen_range(-0.5..0.5)),
-                td: rng.gen_range(-0.01..0.01),
-            };
             let f = ReprojectionFactor::new(obs(&mut rng), obs(&mut rng), 800.0, 1.5);
             let xi = pose(&rvec(&mut rng, 20.0), &quat(&mut rng));
             let xj = pose(&rvec(&mut rng, 20.0), &quat(&mut rng));
@@ -301,11 +305,6 @@ mod tests {
     fn stereo_jacobians_match_central_differences() {
         let mut rng = rand::rngs::StdRng::seed_from_u64(12);
         for _ in 0..30 {
-            let obs = |rng: &mut rand::rngs::StdRng| FeatureObs {
-                uv: Vec2::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.4..0.4)),
-                velocity: Vec2::new(rng.gen_range(-0.5..0.5), rng.gen_range(-0.5..0.5)),
-                td: rng.gen_range(-0.01..0.01),
-            };
             let (r_10, t_10) = stereo_pair(&mut rng);
             let f = ReprojectionFactor::new_stereo(obs(&mut rng), obs(&mut rng), 800.0, 1.5, r_10, t_10);
             let xi = pose(&rvec(&mut rng, 20.0), &quat(&mut rng));
