@@ -24,18 +24,19 @@ pub enum ConfigError {
     #[error("{0}")]
     Syntax(String),
     #[error("field `{field}` {why}")]
-    Field { field: &'static str, why: String },
+    Field { field: String, why: String },
     /// Fields that only make sense together (one IMU model, a camera section for vins and gvins).
     #[error("{0}")]
     Combination(&'static str),
-    #[error("cam0: {0}")]
+    /// The camera model rejected a section (the message names `cam0` or `cam1`).
+    #[error("{0}")]
     Camera(String),
     #[error("config {}: {inner}", path.display())]
     InFile { path: std::path::PathBuf, inner: Box<ConfigError> },
 }
 
-fn field(field: &'static str, why: impl Into<String>) -> ConfigError {
-    ConfigError::Field { field, why: why.into() }
+fn field(field: impl Into<String>, why: impl Into<String>) -> ConfigError {
+    ConfigError::Field { field: field.into(), why: why.into() }
 }
 
 /// The fastest IMU a config may name (Hz): MEMS units sample at up to a few kHz.
@@ -125,6 +126,11 @@ pub struct Config {
     pub optimize_estimate_td: bool,
     #[serde(default)]
     pub cam0: Option<CameraConfig>,
+    /// The second camera of a stereo pair (the same fields as `cam0`; its `td_b_c` is cam0's: a
+    /// stereo pair is exposed together). Checked and written to every simulated sequence's config;
+    /// the front end tracks `cam0` only until the stereo front end lands.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cam1: Option<CameraConfig>,
 
     // ---- icgvins-rs fields ----
     /// IMU noise as Kalibr densities (EuRoC `sensor.yaml`), instead of `imumodel`.
@@ -169,6 +175,9 @@ pub struct Config {
     pub gnss_topic: String,
     #[serde(default = "d_image_topic")]
     pub image_topic: String,
+    /// The second camera's images (with `cam1`).
+    #[serde(default = "d_image1_topic")]
+    pub image1_topic: String,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize)]
@@ -322,8 +331,39 @@ fn d_imu_topic() -> String {
 fn d_gnss_topic() -> String {
     "/gnss0".into()
 }
+/// A camera section's numbers, checked where the config is read (`name`: `cam0` or `cam1`).
+fn check_camera(name: &str, cam: &CameraConfig) -> Result<(), ConfigError> {
+    if cam.intrinsic.len() < 4 || !cam.intrinsic[..4].iter().all(|v| *v > 0.0 && v.is_finite()) {
+        return Err(field(format!("{name}.intrinsic"), format!("must be 4 positive numbers [fx fy cx cy], got {:?}", cam.intrinsic)));
+    }
+    if cam.resolution.contains(&0) {
+        return Err(field(format!("{name}.resolution"), format!("must be positive, got {:?}", cam.resolution)));
+    }
+    if !(cam.distortion.iter().all(|v| v.is_finite()) && cam.td_b_c.is_finite()) {
+        return Err(field(format!("{name}.distortion"), format!("and `{name}.td_b_c` must be finite")));
+    }
+    Ok(())
+}
+
+/// The camera model and body-camera extrinsic of a camera section, or a one-line error.
+fn camera_of(name: &str, c: &CameraConfig) -> Result<(crate::vision::Camera, crate::geometry::Extrinsic), ConfigError> {
+    let cam = crate::vision::Camera::pinhole_radtan(c.resolution, &c.intrinsic, &c.distortion)
+        .map_err(|e| ConfigError::Camera(format!("{name}: {e}")))?;
+    let norm = c.q_b_c.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if !((norm - 1.0).abs() <= 1e-3) || !c.t_b_c.iter().all(|x| x.is_finite()) {
+        return Err(field(
+            format!("{name}.q_b_c"),
+            format!("must be a unit quaternion [x y z w] (norm {norm:.4}) and `{name}.t_b_c` finite"),
+        ));
+    }
+    Ok((cam, crate::geometry::Extrinsic { q_bc: crate::geometry::quat_from_xyzw(&c.q_b_c), t_bc: crate::geometry::Vec3::from(c.t_b_c) }))
+}
+
 fn d_image_topic() -> String {
     "/cam0".into()
+}
+fn d_image1_topic() -> String {
+    "/cam1".into()
 }
 
 impl Default for Config {
@@ -351,6 +391,7 @@ impl Config {
             imu_topic: "/imu0".into(),
             gnss_topic: "/gnss0".into(),
             image_topic: "/cam0".into(),
+            image1_topic: d_image1_topic(),
             ..Config::default()
         }
     }
@@ -456,15 +497,13 @@ impl Config {
             positive(name, v)?;
         }
         if let Some(cam) = &self.cam0 {
-            if cam.intrinsic.len() < 4 || !cam.intrinsic[..4].iter().all(|v| *v > 0.0 && v.is_finite()) {
-                return Err(field("cam0.intrinsic", format!("must be 4 positive numbers [fx fy cx cy], got {:?}", cam.intrinsic)));
+            check_camera("cam0", cam)?;
+        }
+        if let Some(cam) = &self.cam1 {
+            if self.cam0.is_none() {
+                return Err(field("cam1", "needs a `cam0` (the pair's first camera)"));
             }
-            if cam.resolution.contains(&0) {
-                return Err(field("cam0.resolution", format!("must be positive, got {:?}", cam.resolution)));
-            }
-            if !(cam.distortion.iter().all(|v| v.is_finite()) && cam.td_b_c.is_finite()) {
-                return Err(field("cam0.distortion", "and `cam0.td_b_c` must be finite"));
-            }
+            check_camera("cam1", cam)?;
         }
         let r = nalgebra::Matrix3::from_row_slice(&self.imu_to_body);
         if ((r.transpose() * r) - nalgebra::Matrix3::identity()).amax() > 1e-6 || (r.determinant() - 1.0).abs() > 1e-6 {
@@ -476,14 +515,12 @@ impl Config {
     /// The camera of `cam0`, or a one-line error.
     pub fn camera(&self) -> Result<(crate::vision::Camera, crate::geometry::Extrinsic), ConfigError> {
         let c = self.cam0.as_ref().ok_or(ConfigError::Combination("the config has no `cam0` section (needed for vins and gvins modes)"))?;
-        let cam = crate::vision::Camera::pinhole_radtan(c.resolution, &c.intrinsic, &c.distortion)
-            .map_err(|e| ConfigError::Camera(e.to_string()))?;
-        let norm = c.q_b_c.iter().map(|x| x * x).sum::<f64>().sqrt();
-        if !((norm - 1.0).abs() <= 1e-3) || !c.t_b_c.iter().all(|x| x.is_finite()) {
-            return Err(field("cam0.q_b_c", format!("must be a unit quaternion [x y z w] (norm {norm:.4}) and `cam0.t_b_c` finite")));
-        }
-        let ex = crate::geometry::Extrinsic { q_bc: crate::geometry::quat_from_xyzw(&c.q_b_c), t_bc: crate::geometry::Vec3::from(c.t_b_c) };
-        Ok((cam, ex))
+        camera_of("cam0", c)
+    }
+
+    /// The second camera of the pair (`cam1`), if configured, or a one-line error.
+    pub fn camera1(&self) -> Result<Option<(crate::vision::Camera, crate::geometry::Extrinsic)>, ConfigError> {
+        self.cam1.as_ref().map(|c| camera_of("cam1", c)).transpose()
     }
 
     /// The front end's options (pixels, seconds, metres as configured).
@@ -702,10 +739,22 @@ mod tests {
             ("origin: [91, 8, 400]\n", "origin"),
             ("origin: [.nan, 8, 400]\n", "origin"),
             ("calibration_std: {extrinsic_m: 0}\n", "calibration_std.extrinsic_m"),
+            ("cam1: {intrinsic: [0, 1, 1, 1], distortion: [0, 0, 0, 0], resolution: [752, 480], q_b_c: [0, 0, 0, 1], t_b_c: [0, 0, 0]}\n", "cam1.intrinsic"),
+            ("cam1: {intrinsic: [1, 1, 1, 1], distortion: [.nan, 0, 0, 0], resolution: [752, 480], q_b_c: [0, 0, 0, 1], t_b_c: [0, 0, 0]}\n", "cam1.distortion"),
+            ("cam1: {intrinsic: [1, 1, 1, 1], distortion: [0, 0, 0, 0], resolution: [752, 480], q_b_c: [0, 0, 0, 1], t_b_c: [0, 0, 0], tdd: 0}\n", "tdd"),
         ] {
             let e = Config::from_yaml(&format!("{IC_GVINS}{extra}")).unwrap_err().to_string();
             assert!(e.contains(name) && !e.contains('\n'), "{extra}: {e}");
         }
+        let no_cam0 = IC_GVINS.split("cam0:").next().unwrap_or_default();
+        let e = Config::from_yaml(&format!("{no_cam0}cam1: {{intrinsic: [1, 1, 1, 1], distortion: [0, 0, 0, 0], resolution: [752, 480], q_b_c: [0, 0, 0, 1], t_b_c: [0, 0, 0]}}\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("cam1") && e.contains("cam0") && !e.contains('\n'), "{e}");
+        // A quaternion that is not one is found where the camera is built.
+        let c = Config::from_yaml(&format!("{IC_GVINS}cam1: {{intrinsic: [1, 1, 1, 1], distortion: [0, 0, 0, 0], resolution: [752, 480], q_b_c: [0, 0, 1, 1], t_b_c: [0, 0, 0]}}\n")).unwrap();
+        let e = c.camera1().unwrap_err().to_string();
+        assert!(e.contains("cam1.q_b_c") && !e.contains('\n'), "{e}");
         for bad in ["-1", ".nan"] {
             let e = Config::from_yaml(&format!("{IC_GVINS}init:\n  accel_bias_prior: {bad}\n")).unwrap_err().to_string();
             assert!(e.contains("init.accel_bias_prior") && !e.contains('\n'), "{e}");

@@ -89,6 +89,16 @@ impl Session {
             Some(c) => Some(VisualRunner::new(cfg, c, opts.live)?),
             None => None,
         };
+        if visual.is_some() {
+            // Checked here so that a broken second camera is an error now, not when stereo lands.
+            if let Some((_, ex1)) = cfg.camera1()? {
+                log::info!(
+                    "cam1 configured ({:.3} m from cam0, {}): the front end tracks cam0 alone, stereo is not used yet",
+                    cfg.camera().map(|(_, ex0)| (ex1.t_bc - ex0.t_bc).norm()).unwrap_or(f64::NAN),
+                    cfg.image1_topic
+                );
+            }
+        }
         let latency = opts.live.then(|| LatencyRecorder::new(cfg.imudatarate));
         Ok(Self {
             opts,

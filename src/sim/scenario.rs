@@ -43,6 +43,11 @@ pub struct Scenario {
     /// A camera, rendered on /cam0; none: IMU and GNSS only.
     #[serde(default)]
     pub camera: Option<CameraSpec>,
+    /// The second camera of a stereo pair, rendered on /cam1 from the same world at the same
+    /// instants (a pair is triggered and exposed together: rate, resolution, td, noise, exposure and
+    /// blackouts are `camera`'s); none: mono.
+    #[serde(default)]
+    pub camera1: Option<Camera1Spec>,
     /// How the world along a route looks (a track of poses gets a room around it).
     #[serde(default)]
     pub world: WorldStyle,
@@ -111,6 +116,46 @@ pub struct CameraSpec {
     pub blackouts: Vec<[f64; 2]>,
 }
 
+/// What a stereo pair's second camera has of its own: its lens and where it sits.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Camera1Spec {
+    pub intrinsic: [f64; 4],
+    pub distortion: Vec<f64>,
+    pub q_b_c: [f64; 4],
+    pub t_b_c: [f64; 3],
+}
+
+impl Camera1Spec {
+    /// A rig's second camera `baseline_m` to the right of `cam0` (along its x axis), toed in by a
+    /// fraction of a degree and with its own principal point, as two units of one model on one bar
+    /// are (the VI-Sensor's pair: 0.82 deg between the optical axes, principal points 13 px apart).
+    fn beside(cam0: &CameraSpec, baseline_m: f64) -> Self {
+        let q_bc0 = crate::geometry::quat_from_xyzw(&cam0.q_b_c);
+        // 0.5 deg about the camera's y axis and 0.2 deg about its x axis.
+        let q_c0c1 = crate::geometry::Quat::from_scaled_axis(Vec3::new(0.2f64.to_radians(), 0.5f64.to_radians(), 0.0));
+        let q = q_bc0 * q_c0c1;
+        let t = Vec3::from(cam0.t_b_c) + q_bc0 * Vec3::new(baseline_m, 0.0, 0.0);
+        let k = cam0.intrinsic;
+        Self {
+            intrinsic: [k[0], k[1], k[2] + 6.0, k[3] - 4.0],
+            distortion: cam0.distortion.clone(),
+            q_b_c: [q.i, q.j, q.k, q.w],
+            t_b_c: [t.x, t.y, t.z],
+        }
+    }
+
+    /// The VI-Sensor's cam1 (EuRoC `mav0/cam1/sensor.yaml`: T_BS as q_b_c / t_b_c).
+    fn vi_sensor() -> Self {
+        Self {
+            intrinsic: [457.587, 456.134, 379.999, 255.238],
+            distortion: vec![-0.28368365, 0.07451284, -0.00010473, -3.5559070e-05],
+            q_b_c: [-0.00255, 0.01532, 0.70249, 0.71153],
+            t_b_c: [-0.0198435579556, 0.0453689425024, 0.00786212447038],
+        }
+    }
+}
+
 fn d_features() -> usize {
     150
 }
@@ -167,6 +212,19 @@ const BUMP_LENGTH: f64 = 0.5;
 
 impl Scenario {
     pub fn builtin(name: &str) -> Option<Self> {
+        if let Some(mono) = name.strip_suffix("-stereo") {
+            // The mono scenario (same seed, same motion, same cam0) with the pair's second camera:
+            // the VI-Sensor's own, a 12 cm bar on the robot, KAIST's 47 cm pair on the car.
+            let mut s = Self::builtin(mono)?;
+            let cam0 = s.camera.as_ref()?;
+            s.camera1 = Some(match mono {
+                "euroc" => Camera1Spec::vi_sensor(),
+                "robot" => Camera1Spec::beside(cam0, 0.12),
+                "urban" => Camera1Spec::beside(cam0, 0.47),
+                _ => return None,
+            });
+            return Some(s);
+        }
         let text = match name {
             "urban" => include_str!("scenarios/urban.yaml"),
             "robot" => include_str!("scenarios/robot.yaml"),
@@ -177,7 +235,7 @@ impl Scenario {
         Self::from_yaml(text).ok()
     }
 
-    pub const BUILTINS: [&'static str; 4] = ["urban", "robot", "robot-hard", "euroc"];
+    pub const BUILTINS: [&'static str; 7] = ["urban", "robot", "robot-hard", "euroc", "euroc-stereo", "robot-stereo", "urban-stereo"];
 
     pub fn from_yaml(text: &str) -> Result<Self, SimError> {
         let s: Scenario = serde_yaml::from_str(text).map_err(|e| e.to_string().replace('\n', " "))?;
@@ -206,6 +264,15 @@ impl Scenario {
             };
             if bad {
                 return Err(format!("segment {s:?} has a negative or zero length, time or radius").into());
+            }
+        }
+        if let Some(c1) = &self.camera1 {
+            if self.camera.is_none() {
+                return Err(SimError::Spec("field `camera1` needs a `camera` (the pair's first camera)".into()));
+            }
+            let q = c1.q_b_c.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if !((q - 1.0).abs() <= 1e-3) || !c1.t_b_c.iter().chain(&c1.intrinsic).chain(&c1.distortion).all(|v| v.is_finite()) {
+                return Err(format!("field `camera1` must have a unit `q_b_c` (norm {q:.4}) and finite numbers").into());
             }
         }
         let e = &self.calibration_error;

@@ -1,5 +1,5 @@
 //! A simulated sequence on disk: `sequence.bag` (sensor_msgs/Imu on /imu0, sensor_msgs/NavSatFix on
-//! /gnss0; camera images come with the renderer), `groundtruth.tum` (the IMU pose at IMU rate in the
+//! /gnss0; camera images on /cam0, and /cam1 for a stereo pair, come with the renderer), `groundtruth.tum` (the IMU pose at IMU rate in the
 //! world frame the estimator will use: local NED at the first fix) and `config.yaml` (the estimator's
 //! configuration, IC-GVINS field names, nothing from the truth: the calibration carries a user's errors).
 use super::camera_sim::CameraSim;
@@ -53,6 +53,7 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
         None => None,
     };
     let cam_conn = cam.as_ref().map(|_| bag.connection("/cam0", &ros_msgs::IMAGE));
+    let cam1_conn = cam.as_ref().filter(|c| c.second.is_some()).map(|_| bag.connection("/cam1", &ros_msgs::IMAGE));
     let mut frames = 0usize;
     let gt_path = out.join("groundtruth.tum");
     let mut gt = std::io::BufWriter::new(std::fs::File::create(&gt_path).map_err(|e| IoError::create(&gt_path, e))?);
@@ -98,6 +99,11 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
                 let (w, h) = (c.camera.width, c.camera.height);
                 let msg = Image::mono8(frames as u32, stamp(t_cam), "cam0", w, h, data);
                 bag.write(conn, stamp(t_cam), &msg.serialize())?;
+                // The pair's second image carries the same stamp (one trigger).
+                if let (Some(data), Some(conn1)) = (c.image1(motion.as_ref(), t_cam), cam1_conn) {
+                    let msg = Image::mono8(frames as u32, stamp(t_cam), "cam1", w, h, data);
+                    bag.write(conn1, stamp(t_cam), &msg.serialize())?;
+                }
                 frames += 1;
             }
         }
@@ -151,6 +157,8 @@ struct Calibration {
     /// `[fx, fy, cx, cy]` and the distortion coefficients.
     intrinsic: Vec<f64>,
     distortion: Vec<f64>,
+    /// The second camera's, likewise (its own draws).
+    cam1: Option<CameraConfig>,
 }
 
 impl Calibration {
@@ -180,7 +188,29 @@ impl Calibration {
             }
             None => (Vec::new(), Vec::new()),
         };
-        Self { lever_arm: [lever.x, lever.y, lever.z], q_b_c, t_b_c, intrinsic, distortion }
+        // The second camera from a stream of its own, so that a stereo scenario's cam0 calibration
+        // is the mono scenario's.
+        let cam1 = match (&s.camera, &s.camera1) {
+            (Some(c0), Some(c1)) => {
+                let mut noise = super::noise::Noise::new(seed ^ 0x00ca_11b4_a7e5_0001_u64);
+                let q = crate::geometry::quat_from_xyzw(&c1.q_b_c)
+                    * crate::geometry::Quat::from_scaled_axis(noise.gauss3(err.extrinsic_deg.to_radians()));
+                let t = Vec3::from(c1.t_b_c) + noise.gauss3(err.extrinsic_m);
+                let k: Vec<f64> = c1.intrinsic.iter().map(|v| v + noise.gauss() * err.intrinsic_px).collect();
+                let d: Vec<f64> =
+                    c1.distortion.iter().enumerate().map(|(i, v)| if i < 2 { v + noise.gauss() * err.distortion } else { *v }).collect();
+                Some(CameraConfig {
+                    intrinsic: k,
+                    distortion: d,
+                    resolution: c0.resolution,
+                    q_b_c: [q.i, q.j, q.k, q.w],
+                    t_b_c: [t.x, t.y, t.z],
+                    td_b_c: 0.0,
+                })
+            }
+            _ => None,
+        };
+        Self { lever_arm: [lever.x, lever.y, lever.z], q_b_c, t_b_c, intrinsic, distortion, cam1 }
     }
 }
 
@@ -245,6 +275,7 @@ fn estimator_config(
             t_b_c: calib.t_b_c,
             td_b_c: 0.0,
         });
+        cfg.cam1 = calib.cam1.clone();
     }
     let header = "# Estimator configuration for this simulated sequence (IC-GVINS field names, every field\n\
                   # written). The IMU figures are the profile's datasheet values a user would configure\n\

@@ -1,0 +1,139 @@
+//! The simulator's stereo pairs (issue 20): the second camera renders the same world at the same
+//! instant, so the stereo matcher on a rendered pair, with the true calibration, must find the depth
+//! the ray cast gives; a stereo sequence carries /cam1 beside an unchanged /cam0, and its config a
+//! `cam1` with a user's calibration error.
+use icgvins::frontend::stereo::{match_pair, StereoOptions, StereoRig};
+use icgvins::geometry::{quat_from_xyzw, Extrinsic, Vec3};
+use icgvins::sim::camera_sim::CameraSim;
+use icgvins::sim::scenario::Scenario;
+use icgvins::vision::ops::{CellRequest, ImageOps};
+use icgvins::vision::{GrayImage, OpenCvOps};
+use std::process::Command;
+
+mod common;
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Matched share, epipolar distance (median) and the depth's error against the ray-cast truth as
+/// the disparity error it amounts to (`f b |1/d - 1/d_true|`, px: independent of the depth;
+/// median, 90th percentile) over the pairs at `times`; and the median relative depth error.
+fn match_rendered(name: &str, times: &[f64], opts: &StereoOptions) -> (f64, f64, f64, f64, usize) {
+    let fb = |rig: &StereoRig| rig.cam0.fx * rig.baseline_m();
+    let s = Scenario::builtin(name).unwrap();
+    let motion = s.motion(Some(60.0)).unwrap();
+    let spec = s.camera.clone().unwrap();
+    let c1 = s.camera1.clone().unwrap();
+    let mut cam = CameraSim::new(&s, &spec, motion.as_ref(), 1).unwrap();
+    let second = cam.second.as_ref().unwrap();
+    let ex = |q: &[f64; 4], t: &[f64; 3]| Extrinsic { q_bc: quat_from_xyzw(q), t_bc: Vec3::from(*t) };
+    let rig = StereoRig::new(cam.camera.clone(), &ex(&spec.q_b_c, &spec.t_b_c), second.camera.clone(), &ex(&c1.q_b_c, &c1.t_b_c));
+    let ops = OpenCvOps::default();
+    let (w, h) = (cam.camera.width as usize, cam.camera.height as usize);
+    let cell = CellRequest { x: 0, y: 0, w, h, count: 200 };
+    let (mut shares, mut epipolar, mut depth_err, mut disparity_err) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for &t in times {
+        let t = motion.start() + t;
+        let img0 = GrayImage::new(w, h, cam.image(motion.as_ref(), t)).unwrap();
+        let img1 = GrayImage::new(w, h, cam.image1(motion.as_ref(), t).unwrap()).unwrap();
+        let (p0, p1) = (ops.prepare(&img0).unwrap(), ops.prepare(&img1).unwrap());
+        let corners = ops.detect(&p0, &[cell], &[], 20.0).remove(0);
+        let (m, c) = match_pair(&ops, &p0, &p1, &corners, &rig, opts);
+        assert_eq!(c.not_tracked + c.backward_failed + c.off_epipolar + c.matched, c.points);
+        shares.push(m.len() as f64 / corners.len().max(1) as f64);
+        epipolar.extend(m.iter().map(|x| x.epipolar_px));
+        for x in &m {
+            let (Some(d), Some(r)) = (x.depth0, cam.camera.ray(&corners[x.index])) else { continue };
+            let Some(truth) = cam.depth(motion.as_ref(), t, (r.x / r.z, r.y / r.z)) else { continue };
+            depth_err.push((d - truth).abs() / truth);
+            disparity_err.push(fb(&rig) * (1.0 / d - 1.0 / truth).abs());
+        }
+    }
+    let n = depth_err.len();
+    let share = median(&mut shares);
+    let epi = median(&mut epipolar);
+    let rel50 = median(&mut depth_err);
+    let d50 = median(&mut disparity_err);
+    let d90 = disparity_err[n * 9 / 10];
+    println!(
+        "{name}: baseline {:.3} m, median {:.0} % of the corners matched, epipolar median {epi:.3} px, {n} depths: disparity error median {d50:.3} px, p90 {d90:.3} px (depth {:.2} % median)",
+        rig.baseline_m(),
+        100.0 * share,
+        100.0 * rel50
+    );
+    (share, epi, d50, d90, n)
+}
+
+#[test]
+fn rendered_pairs_give_the_true_depth() {
+    if common::data_file("euroc_v101/mav0/cam0/data").is_none() {
+        return;
+    }
+    // Measured (seed 1, deterministic): robot 88 % matched, epipolar 0.074 px, disparity error
+    // median 0.114 px, p90 1.21 px over 677 depths; urban 77 %, 0.114, 0.210, 1.17 over 559; euroc
+    // 98 %, 0.038, 0.060, 0.201 over 391. The routes have a tail the room has not (a candidate,
+    // not checked: poles' and facades' edges, where the two cameras see different backgrounds). KAIST's 47 cm bar needs a
+    // guess near its 9-20 m facades: from the default 5 m the disparity guess is 35-58 px off and
+    // only 34 % matched (the front end will guess from the map's depths).
+    let default = StereoOptions::default();
+    let far = StereoOptions { guess_depth_m: 15.0, ..StereoOptions::default() };
+    for (name, times, opts, min_share, max_epi, max_d50, max_d90, min_n) in [
+        ("robot-stereo", [14.0, 20.0, 28.0, 52.0], &default, 0.85, 0.08, 0.12, 1.3, 650),
+        ("urban-stereo", [14.0, 22.0, 30.0, 45.0], &far, 0.75, 0.12, 0.22, 1.25, 530),
+    ] {
+        let (share, epi, d50, d90, n) = match_rendered(name, &times, opts);
+        assert!(share >= min_share, "{name}: median share matched {share}");
+        assert!(epi <= max_epi, "{name}: epipolar median {epi} px");
+        assert!(d50 <= max_d50 && d90 <= max_d90 && n >= min_n, "{name}: disparity error median {d50} px, p90 {d90} px over {n}");
+    }
+    if common::data_file("euroc_v101/groundtruth.tum").is_some() {
+        let (share, epi, d50, d90, n) = match_rendered("euroc-stereo", &[5.0, 20.0, 40.0], &default);
+        assert!(share >= 0.95 && epi <= 0.045 && d50 <= 0.07 && d90 <= 0.22 && n >= 370, "euroc-stereo: {share} {epi} {d50} {d90} {n}");
+    }
+}
+
+#[test]
+fn a_stereo_sequence_is_the_mono_one_plus_cam1() {
+    let run = |scenario: &str, out: &std::path::Path| {
+        let o = Command::new(common::bin())
+            .args(["sim", "--scenario", scenario, "--duration", "1.5", "--seed", "3", "--out"])
+            .arg(out)
+            .env("ICGVINS_DATA", common::data_dir())
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let (mono, stereo) = (common::out_dir("sim_stereo_mono"), common::out_dir("sim_stereo_pair"));
+    run("robot", &mono);
+    run("robot-stereo", &stereo);
+    let read = |dir: &std::path::Path, topic: &str| icgvins::io::bag::BagReader::read(&dir.join("sequence.bag"), &[topic]).unwrap().0;
+    let (m0, s0, s1) = (read(&mono, "/cam0"), read(&stereo, "/cam0"), read(&stereo, "/cam1"));
+    assert_eq!(read(&mono, "/cam1").len(), 0, "mono has no /cam1");
+    assert_eq!((m0.len(), s0.len(), s1.len()), (31, 31, 31), "20 Hz for 1.5 s on each camera");
+    for ((a, b), c) in m0.iter().zip(&s0).zip(&s1) {
+        assert!(a.data == b.data, "cam0 of the stereo scenario is the mono scenario's, to the byte");
+        assert_eq!(b.time, c.time, "one trigger: the pair shares its stamp");
+        let (i0, i1) =
+            (icgvins::io::ros_msgs::Image::deserialize(&b.data).unwrap(), icgvins::io::ros_msgs::Image::deserialize(&c.data).unwrap());
+        assert_eq!((i1.width, i1.height, i1.header.stamp), (i0.width, i0.height, i0.header.stamp));
+        assert!(i0.data != i1.data, "the second camera sees from elsewhere");
+    }
+    let (cm, cs) = (
+        icgvins::config::Config::load(&mono.join("config.yaml")).unwrap(),
+        icgvins::config::Config::load(&stereo.join("config.yaml")).unwrap(),
+    );
+    assert!(cm.cam1.is_none());
+    assert_eq!(format!("{:?}", cm.cam0), format!("{:?}", cs.cam0), "the same cam0 calibration");
+    let (cam1, ex1) = cs.camera1().unwrap().expect("config.yaml has cam1");
+    let (_, ex0) = cs.camera().unwrap();
+    // A user's calibration of the pair: the 12 cm bar to within the scenario's 5 mm per axis (two
+    // cameras' errors), not exact.
+    let spec1 = Scenario::builtin("robot-stereo").unwrap().camera1.unwrap();
+    let dt = (ex1.t_bc - Vec3::from(spec1.t_b_c)).abs().max();
+    let baseline = (ex1.t_bc - ex0.t_bc).norm();
+    println!("cam1 in config.yaml: {:.1} mm off the truth, baseline {baseline:.4} m, fx {:.2}", dt * 1e3, cam1.fx);
+    assert!(dt > 1e-4 && dt < 0.02 && (baseline - 0.12).abs() < 0.03, "{dt} m, baseline {baseline} m");
+    assert_eq!(cs.image1_topic, "/cam1");
+}
