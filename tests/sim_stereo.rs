@@ -128,12 +128,22 @@ fn a_stereo_sequence_is_the_mono_one_plus_cam1() {
     assert_eq!(format!("{:?}", cm.cam0), format!("{:?}", cs.cam0), "the same cam0 calibration");
     let (cam1, ex1) = cs.camera1().unwrap().expect("config.yaml has cam1");
     let (_, ex0) = cs.camera().unwrap();
-    // A user's calibration of the pair: the 12 cm bar to within the scenario's 5 mm per axis (two
-    // cameras' errors), not exact.
-    let spec1 = Scenario::builtin("robot-stereo").unwrap().camera1.unwrap();
-    let dt = (ex1.t_bc - Vec3::from(spec1.t_b_c)).abs().max();
-    let baseline = (ex1.t_bc - ex0.t_bc).norm();
-    println!("cam1 in config.yaml: {:.1} mm off the truth, baseline {baseline:.4} m, fx {:.2}", dt * 1e3, cam1.fx);
-    assert!(dt > 1e-4 && dt < 0.02 && (baseline - 0.12).abs() < 0.03, "{dt} m, baseline {baseline} m");
+    // A user's calibration of the pair: cam1 on the IMU carries cam0's 5 mm / 0.1 deg, the bar
+    // between them a stereo calibration's 0.5 mm / 0.02 deg per axis.
+    let s = Scenario::builtin("robot-stereo").unwrap();
+    let (c0, c1) = (s.camera.unwrap(), s.camera1.unwrap());
+    let dt = (ex1.t_bc - Vec3::from(c1.t_b_c)).abs().max();
+    let bar = ex0.q_bc.inverse() * (ex1.t_bc - ex0.t_bc);
+    let bar_true = quat_from_xyzw(&c0.q_b_c).inverse() * (Vec3::from(c1.t_b_c) - Vec3::from(c0.t_b_c));
+    let rel = (ex0.q_bc.inverse() * ex1.q_bc).angle_to(&(quat_from_xyzw(&c0.q_b_c).inverse() * quat_from_xyzw(&c1.q_b_c))).to_degrees();
+    let bar_err = (bar - bar_true).abs().max();
+    println!(
+        "cam1 in config.yaml: {:.1} mm off the truth, the bar {:.2} mm and {rel:.3} deg off, fx {:.2}",
+        dt * 1e3,
+        bar_err * 1e3,
+        cam1.fx
+    );
+    assert!(dt > 1e-4 && dt < 0.02, "cam1 {dt} m off");
+    assert!(bar_err > 1e-6 && bar_err < 2e-3 && rel > 1e-4 && rel < 0.1, "the bar {bar_err} m, {rel} deg off");
     assert_eq!(cs.image1_topic, "/cam1");
 }

@@ -73,13 +73,27 @@ pub struct CalibrationError {
     pub intrinsic_px: f64,
     /// Radial distortion k1 and k2, each.
     pub distortion: f64,
+    /// A stereo pair's cam0-cam1 transform, m and deg: a stereo calibration (Kalibr) finds it far
+    /// better than either camera's pose on the IMU. The second camera's pose on the IMU is cam0's
+    /// measured pose times this measured transform.
+    pub stereo_m: f64,
+    pub stereo_deg: f64,
 }
 
 impl Default for CalibrationError {
     fn default() -> Self {
         // Intrinsics as a calibration tool reports them for a good dataset (Kalibr's 1-sigma: a few
         // tenths of a pixel, k1 / k2 to a few 1e-4): up to half a pixel at the image corners.
-        Self { extrinsic_m: 0.005, extrinsic_deg: 0.1, lever_arm_m: 0.01, intrinsic_px: 0.5, distortion: 5e-4 }
+        // The pair's relative pose as a stereo calibration gives it: half a millimetre, 0.02 deg.
+        Self {
+            extrinsic_m: 0.005,
+            extrinsic_deg: 0.1,
+            lever_arm_m: 0.01,
+            intrinsic_px: 0.5,
+            distortion: 5e-4,
+            stereo_m: 5e-4,
+            stereo_deg: 0.02,
+        }
     }
 }
 
@@ -276,7 +290,10 @@ impl Scenario {
             }
         }
         let e = &self.calibration_error;
-        if ![e.extrinsic_m, e.extrinsic_deg, e.lever_arm_m, e.intrinsic_px, e.distortion].iter().all(|v| v.is_finite() && *v >= 0.0) {
+        if ![e.extrinsic_m, e.extrinsic_deg, e.lever_arm_m, e.intrinsic_px, e.distortion, e.stereo_m, e.stereo_deg]
+            .iter()
+            .all(|v| v.is_finite() && *v >= 0.0)
+        {
             return Err(format!("field `calibration_error` must hold finite non-negative std devs, got {e:?}").into());
         }
         Ok(())

@@ -192,10 +192,16 @@ impl Calibration {
         // is the mono scenario's.
         let cam1 = match (&s.camera, &s.camera1) {
             (Some(c0), Some(c1)) => {
+                use crate::geometry::{quat_from_xyzw, Quat};
                 let mut noise = super::noise::Noise::new(seed ^ 0x00ca_11b4_a7e5_0001_u64);
-                let q = crate::geometry::quat_from_xyzw(&c1.q_b_c)
-                    * crate::geometry::Quat::from_scaled_axis(noise.gauss3(err.extrinsic_deg.to_radians()));
-                let t = Vec3::from(c1.t_b_c) + noise.gauss3(err.extrinsic_m);
+                // The true cam0-cam1 transform, measured with the stereo calibration's error, on
+                // top of cam0's measured pose.
+                let (q_bc0, q_bc1) = (quat_from_xyzw(&c0.q_b_c), quat_from_xyzw(&c1.q_b_c));
+                let q_01 = q_bc0.inverse() * q_bc1 * Quat::from_scaled_axis(noise.gauss3(err.stereo_deg.to_radians()));
+                let t_01 = q_bc0.inverse() * (Vec3::from(c1.t_b_c) - Vec3::from(c0.t_b_c)) + noise.gauss3(err.stereo_m);
+                let q_bc0_m = quat_from_xyzw(&q_b_c);
+                let q = q_bc0_m * q_01;
+                let t = Vec3::from(t_b_c) + q_bc0_m * t_01;
                 let k: Vec<f64> = c1.intrinsic.iter().map(|v| v + noise.gauss() * err.intrinsic_px).collect();
                 let d: Vec<f64> =
                     c1.distortion.iter().enumerate().map(|(i, v)| if i < 2 { v + noise.gauss() * err.distortion } else { *v }).collect();
