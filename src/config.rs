@@ -567,7 +567,16 @@ impl Config {
             estimate_td: self.optimize_estimate_td,
             extrinsic_std: (self.calibration_std.extrinsic_m, self.calibration_std.extrinsic_deg.to_radians()),
             td_std: self.calibration_std.td_s,
+            cam1: self.stereo_transform(),
         }
+    }
+
+    /// cam0 in cam1 (`x_c1 = r_10 x_c0 + t_10`) from the two cameras' extrinsics, with a `cam1`.
+    fn stereo_transform(&self) -> Option<(crate::geometry::Mat3, Vec3)> {
+        let (_, ex0) = self.camera().ok()?;
+        let (_, ex1) = self.camera1().ok()??;
+        let (r_b0, r_b1) = (ex0.q_bc.to_rotation_matrix().into_inner(), ex1.q_bc.to_rotation_matrix().into_inner());
+        Some((r_b1.transpose() * r_b0, r_b1.transpose() * (ex0.t_bc - ex1.t_bc)))
     }
 
     /// Everything the estimator needs for a run in `mode`; `live` for input at the data's pace.

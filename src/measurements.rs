@@ -47,6 +47,8 @@ pub struct Observation {
     pub px: Vec2,
     pub uv: Vec2,
     pub velocity: Vec2,
+    /// cam1's normalized coordinates of the feature in the same exposure (a stereo match).
+    pub uv1: Option<Vec2>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]

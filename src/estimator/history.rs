@@ -334,6 +334,18 @@ pub fn relative_constraint(
     }
     landmarks.sort_unstable();
     landmarks.dedup();
+    // A stereo pair's own-frame factor (keys `[landmark, time offset]`) holds the depth the
+    // observers' constraint rests on: it goes in with the time offset fixed.
+    for f in factors {
+        if let ([Key::Landmark(l), Key::TimeOffset], Some(j)) = (f.keys.as_slice(), f.lin.jacobians.first()) {
+            if landmarks.binary_search(&Key::Landmark(*l)).is_ok() {
+                lin.push(LinearizedFactor {
+                    keys: vec![Key::Landmark(*l)],
+                    lin: Linearization { residuals: f.lin.residuals.clone(), jacobians: vec![j.clone()] },
+                });
+            }
+        }
+    }
     let m = marginalize(&lin, &landmarks, &value)?;
     let kept: Vec<NodeId> = m.keys.iter().filter_map(|k| k.node()).collect();
     if kept.len() != m.keys.len() || kept.is_empty() {

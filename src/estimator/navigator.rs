@@ -361,7 +361,7 @@ impl Navigator {
         };
         let frame = VisualFrame {
             keyframe,
-            obs: out.observations.iter().map(|o| (o.id, FeatureObs { uv: o.uv, velocity: o.velocity, td: td_obs })).collect(),
+            obs: out.observations.iter().map(|o| (o.id, FeatureObs { uv: o.uv, velocity: o.velocity, td: td_obs, uv1: o.uv1 })).collect(),
         };
         let input = VisualInput { frame, landmarks: out.new_landmarks.clone() };
         if matches!(place, FramePlace::JoinNewest { .. }) {
@@ -406,7 +406,7 @@ impl Navigator {
         if obs.is_empty() {
             return;
         }
-        let obs = obs.iter().map(|o| (o.id, FeatureObs { uv: o.uv, velocity: o.velocity, td })).collect();
+        let obs = obs.iter().map(|o| (o.id, FeatureObs { uv: o.uv, velocity: o.velocity, td, uv1: o.uv1 })).collect();
         // No outcome comes back (the job is not in flight); live it goes behind the jobs queued,
         // its keyframe's among them.
         let sent = self.run_mut().and_then(|r| r.optimizer.as_mut()).map(|o| o.submit(Job::LateObservations(obs)).is_ok());

@@ -1,10 +1,15 @@
 //! The window's landmark map (seed III.D): landmarks as inverse depth in their first observing
 //! keyframe still in the window, the camera-IMU extrinsic and time offset, the reprojection factors
 //! they give, and the strict outlier culling of III.D.5 (depth 1-100 m and <= 4.5 px per observation,
-//! a landmark removed when its mean error exceeds 1.5 px).
-use super::factors::{FeatureObs, LinearPrior, ReprojectionFactor};
-use super::state::{Node, NodeId};
+//! a landmark removed when its mean error exceeds 1.5 px). With a stereo pair (`VisualConfig::cam1`)
+//! an observation that carries cam1's coordinates adds cam1's factor beside cam0's: in another
+//! keyframe `ReprojectionFactor::new_stereo`, in the anchor itself `SameFrameStereoFactor` (the depth
+//! at first sight); the culling treats both cameras' errors alike and an outlier in either ends the
+//! landmark's use of that keyframe.
+use super::factors::{FeatureObs, LinearPrior, ReprojectionFactor, SameFrameStereoFactor};
+use super::state::{Key, Node, NodeId};
 use crate::geometry::Extrinsic;
+use crate::geometry::Mat3;
 use crate::geometry::{quat_from_xyzw, quat_to_xyzw, vec3, Quat, Vec3};
 use crate::solver::{BlockKind, Factor};
 use nalgebra::{DMatrix, DVector};
@@ -32,6 +37,8 @@ pub struct VisualConfig {
     /// and the landmarks can shift together), so the calibration a user gives is a prior.
     pub extrinsic_std: (f64, f64),
     pub td_std: f64,
+    /// A stereo pair's second camera, fixed to the first: `x_c1 = r_10 x_c0 + t_10`.
+    pub cam1: Option<(Mat3, Vec3)>,
 }
 
 #[derive(Clone, Debug)]
@@ -42,12 +49,48 @@ pub struct Landmark {
     pub outliers: BTreeSet<NodeId>,
 }
 
+/// Which camera saw the landmark where.
+#[derive(Clone, Debug)]
+pub enum VisualTerm {
+    /// cam0 in keyframe `node`.
+    Mono(ReprojectionFactor),
+    /// cam1 in keyframe `node` (another than the anchor).
+    Stereo(ReprojectionFactor),
+    /// cam1 in the anchor keyframe: blocks `[rho, td]` only.
+    SameFrame(SameFrameStereoFactor),
+}
+
 /// A reprojection factor of the window and what it joins.
 pub struct VisualFactor {
     pub id: u64,
     pub anchor: NodeId,
+    /// The observing keyframe (the anchor for `SameFrame`).
     pub node: NodeId,
-    pub factor: ReprojectionFactor,
+    pub term: VisualTerm,
+}
+
+impl VisualFactor {
+    /// The window's blocks the factor takes, in its order.
+    pub fn keys(&self) -> Vec<Key> {
+        match self.term {
+            VisualTerm::SameFrame(_) => vec![Key::Landmark(self.id), Key::TimeOffset],
+            _ => vec![Key::Pose(self.anchor), Key::Pose(self.node), Key::Extrinsic, Key::Landmark(self.id), Key::TimeOffset],
+        }
+    }
+
+    pub fn factor(&self) -> &dyn Factor {
+        match &self.term {
+            VisualTerm::Mono(f) | VisualTerm::Stereo(f) => f,
+            VisualTerm::SameFrame(f) => f,
+        }
+    }
+
+    pub fn into_factor(self) -> Box<dyn Factor> {
+        match self.term {
+            VisualTerm::Mono(f) | VisualTerm::Stereo(f) => Box::new(f),
+            VisualTerm::SameFrame(f) => Box::new(f),
+        }
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -113,17 +156,23 @@ impl VisualMap {
 
     /// Every usable reprojection factor of the window.
     pub fn factors(&self, nodes: &VecDeque<Node>) -> Vec<VisualFactor> {
+        let (f, sigma) = (self.cfg.focal_px, self.cfg.sigma_px);
+        // cam1's coordinates with the observation's own velocity and offset (one exposure).
+        let in_cam1 = |o: &FeatureObs| o.uv1.map(|uv| FeatureObs { uv, ..*o });
         let mut out = Vec::new();
         for (&id, l) in &self.landmarks {
             let Some(i) = node_of(nodes, l.anchor).and_then(|n| obs_of(n, id)) else { continue };
-            for n in nodes.iter().filter(|n| n.id != l.anchor && !l.outliers.contains(&n.id)) {
-                if let Some(j) = obs_of(n, id) {
-                    out.push(VisualFactor {
-                        id,
-                        anchor: l.anchor,
-                        node: n.id,
-                        factor: ReprojectionFactor::new(i, j, self.cfg.focal_px, self.cfg.sigma_px),
-                    });
+            let anchor = l.anchor;
+            if let (Some((r_10, t_10)), Some(j), false) = (self.cfg.cam1, in_cam1(&i), l.outliers.contains(&anchor)) {
+                let term = VisualTerm::SameFrame(SameFrameStereoFactor::new(i, j, f, sigma, r_10, t_10));
+                out.push(VisualFactor { id, anchor, node: anchor, term });
+            }
+            for n in nodes.iter().filter(|n| n.id != anchor && !l.outliers.contains(&n.id)) {
+                let Some(j) = obs_of(n, id) else { continue };
+                out.push(VisualFactor { id, anchor, node: n.id, term: VisualTerm::Mono(ReprojectionFactor::new(i, j, f, sigma)) });
+                if let (Some((r_10, t_10)), Some(j1)) = (self.cfg.cam1, in_cam1(&j)) {
+                    let term = VisualTerm::Stereo(ReprojectionFactor::new_stereo(i, j1, f, sigma, r_10, t_10));
+                    out.push(VisualFactor { id, anchor, node: n.id, term });
                 }
             }
         }
@@ -157,10 +206,15 @@ impl VisualMap {
                 continue;
             };
             let rho = [l.rho];
-            let params: [&[f64]; 5] = [&a.pose, &b.pose, &self.extrinsic, &rho, &td];
-            let depth = f.factor.point_in_j(&params).z;
             let mut r = [0.0; 2];
-            let ok = f.factor.evaluate(&params, &mut r, &mut [None, None, None, None, None]);
+            let (ok, depth) = match &f.term {
+                VisualTerm::Mono(rf) | VisualTerm::Stereo(rf) => {
+                    let params: [&[f64]; 5] = [&a.pose, &b.pose, &self.extrinsic, &rho, &td];
+                    (rf.evaluate(&params, &mut r, &mut [None, None, None, None, None]), rf.point_in_j(&params).z)
+                }
+                // In its own frame the depth is the anchor's, checked below.
+                VisualTerm::SameFrame(sf) => (sf.evaluate(&[&rho, &td], &mut r, &mut [None, None]), 1.0 / l.rho),
+            };
             let px = (r[0].hypot(r[1])) * self.cfg.sigma_px;
             if self.cfg.strict_culling {
                 if !ok || depth < lo || depth > hi || px > self.cfg.max_obs_err_px {
@@ -203,5 +257,161 @@ impl VisualMap {
         for l in self.landmarks.values_mut() {
             l.outliers.remove(&node);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimator::state::VisualFrame;
+    use crate::geometry::Vec2;
+    use crate::imu::NavState;
+    use crate::solver::{Loss, Problem, SolverOptions};
+
+    /// A 12 cm pair, cam1 to the right of cam0 and toed in by half a degree; cam0 = body.
+    fn pair() -> (Mat3, Vec3) {
+        let r_10 = Quat::from_scaled_axis(Vec3::new(0.0, 0.5f64.to_radians(), 0.0)).to_rotation_matrix().into_inner();
+        (r_10, Vec3::new(-0.12, 0.0, 0.0))
+    }
+
+    fn cfg(stereo: bool) -> VisualConfig {
+        VisualConfig {
+            focal_px: 800.0,
+            sigma_px: 1.0,
+            depth_range: (1.0, 100.0),
+            strict_culling: true,
+            chi2: 5.991,
+            max_obs_err_px: 4.5,
+            max_mean_err_px: 1.5,
+            huber: 1.0,
+            estimate_extrinsic: false,
+            estimate_td: false,
+            extrinsic_std: (0.01, 0.01),
+            td_std: 0.01,
+            cam1: stereo.then(pair),
+        }
+    }
+
+    fn points() -> Vec<Vec3> {
+        (0..12).map(|k| Vec3::new(-2.0 + 0.35 * k as f64, 1.0 - 0.2 * k as f64, 3.0 + 1.5 * k as f64)).collect()
+    }
+
+    /// Keyframe nodes at `xs` along x, identity attitude, each seeing every point in both cameras.
+    fn scene(xs: &[f64]) -> VecDeque<Node> {
+        let (r_10, t_10) = pair();
+        xs.iter()
+            .enumerate()
+            .map(|(k, x)| {
+                let s = NavState {
+                    t: k as f64,
+                    p_wb: Vec3::new(*x, 0.0, 0.0),
+                    q_wb: Quat::identity(),
+                    v_wb: Vec3::zeros(),
+                    bg: Vec3::zeros(),
+                    ba: Vec3::zeros(),
+                };
+                let mut n = Node::from_nav(k as u64, &s);
+                let obs = points()
+                    .iter()
+                    .enumerate()
+                    .map(|(id, p)| {
+                        let c0 = p - s.p_wb;
+                        let c1 = r_10 * c0 + t_10;
+                        let uv1 = Some(Vec2::new(c1.x / c1.z, c1.y / c1.z));
+                        (id as u64, FeatureObs { uv: Vec2::new(c0.x / c0.z, c0.y / c0.z), velocity: Vec2::zeros(), td: 0.0, uv1 })
+                    })
+                    .collect();
+                n.visual = Some(VisualFrame { keyframe: true, obs });
+                n
+            })
+            .collect()
+    }
+
+    fn map(stereo: bool, nodes: &VecDeque<Node>) -> VisualMap {
+        let mut m = VisualMap::new(cfg(stereo), &Extrinsic { q_bc: Quat::identity(), t_bc: Vec3::zeros() }, 0.0);
+        for (id, p) in points().iter().enumerate() {
+            assert!(m.add(id as u64, p, nodes));
+        }
+        m
+    }
+
+    fn residual(f: &VisualFactor, m: &VisualMap, nodes: &VecDeque<Node>) -> f64 {
+        let rho = [m.landmarks[&f.id].rho];
+        let (a, b) = (node_of(nodes, f.anchor).unwrap(), node_of(nodes, f.node).unwrap());
+        let mut r = [0.0; 2];
+        let params: Vec<&[f64]> = match f.term {
+            VisualTerm::SameFrame(_) => vec![&rho, &[0.0]],
+            _ => vec![&a.pose, &b.pose, &m.extrinsic, &rho, &[0.0]],
+        };
+        let mut none: Vec<Option<&mut [f64]>> = params.iter().map(|_| None).collect();
+        assert!(f.factor().evaluate(&params, &mut r, &mut none));
+        r[0].hypot(r[1])
+    }
+
+    #[test]
+    fn stereo_observations_add_cam1_factors_exact_at_the_truth() {
+        let nodes = scene(&[0.0, 0.4]);
+        let mono = map(false, &nodes).factors(&nodes);
+        assert_eq!(mono.len(), 12);
+        assert!(mono.iter().all(|f| matches!(f.term, VisualTerm::Mono(_))));
+        let m = map(true, &nodes);
+        let f = m.factors(&nodes);
+        // Per landmark: cam1 in its anchor, cam0 and cam1 in the other keyframe.
+        let count = |pred: fn(&VisualTerm) -> bool| f.iter().filter(|x| pred(&x.term)).count();
+        assert_eq!(
+            (
+                count(|t| matches!(t, VisualTerm::SameFrame(_))),
+                count(|t| matches!(t, VisualTerm::Mono(_))),
+                count(|t| matches!(t, VisualTerm::Stereo(_)))
+            ),
+            (12, 12, 12)
+        );
+        for x in &f {
+            assert!(residual(x, &m, &nodes) < 1e-9, "{:?}", x.keys());
+            assert_eq!(x.keys().len(), if matches!(x.term, VisualTerm::SameFrame(_)) { 2 } else { 5 });
+        }
+    }
+
+    /// The point of a pair: one keyframe alone gives each landmark its depth.
+    #[test]
+    fn one_keyframe_of_a_pair_gives_the_depth() {
+        let nodes = scene(&[0.0]);
+        assert!(map(false, &nodes).factors(&nodes).is_empty(), "mono: no factor from one keyframe");
+        let mut m = map(true, &nodes);
+        let truth: Vec<f64> = m.landmarks.values().map(|l| l.rho).collect();
+        for l in m.landmarks.values_mut() {
+            l.rho *= 1.3;
+        }
+        let mut pb = Problem::new();
+        let td = pb.add_block(BlockKind::Vector(1), &[0.0]);
+        pb.set_constant(td);
+        let blocks: Vec<_> = m.landmarks.values().map(|l| pb.add_block(BlockKind::Vector(1), &[l.rho])).collect();
+        for f in m.factors(&nodes) {
+            let id = f.id as usize;
+            pb.add_residual(f.into_factor(), &[blocks[id], td], Loss::None);
+        }
+        pb.solve(&SolverOptions::default());
+        for (k, b) in blocks.iter().enumerate() {
+            let depth = 1.0 / pb.value(*b)[0];
+            assert!((depth * truth[k] - 1.0).abs() < 1e-6, "landmark {k}: depth {depth} against {}", 1.0 / truth[k]);
+        }
+    }
+
+    /// A cam1 observation 10 px off in the second keyframe: that keyframe's use of the landmark
+    /// ends (both cameras), its own-frame pair stays.
+    #[test]
+    fn a_bad_cam1_observation_is_culled_with_its_keyframe() {
+        let mut nodes = scene(&[0.0, 0.4]);
+        if let Some(o) = nodes[1].visual.as_mut().and_then(|v| v.obs.get_mut(&3)) {
+            o.uv1 = o.uv1.map(|uv| uv + Vec2::new(10.0 / 800.0, 0.0));
+        }
+        let mut m = map(true, &nodes);
+        let removed = m.cull(&nodes);
+        assert!(removed.is_empty(), "one bad observation does not end the landmark: {removed:?}");
+        assert_eq!(m.landmarks[&3].outliers.iter().copied().collect::<Vec<_>>(), vec![1]);
+        let left: Vec<_> = m.factors(&nodes).into_iter().filter(|f| f.id == 3).collect();
+        assert_eq!(left.len(), 1);
+        assert!(matches!(left[0].term, VisualTerm::SameFrame(_)));
+        assert!(m.landmarks.iter().filter(|(id, _)| **id != 3).all(|(_, l)| l.outliers.is_empty()));
     }
 }

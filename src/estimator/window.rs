@@ -311,15 +311,10 @@ impl SlidingWindow {
         let mut visual = Vec::new();
         let huber = self.visual.as_ref().map(|v| v.cfg.huber).unwrap_or(1.0);
         for f in factors {
-            let ids = [
-                blocks[&Key::Pose(f.anchor)],
-                blocks[&Key::Pose(f.node)],
-                blocks[&Key::Extrinsic],
-                blocks[&Key::Landmark(f.id)],
-                blocks[&Key::TimeOffset],
-            ];
-            let rid = problem.add_residual(Box::new(f.factor), &ids, Loss::Huber(huber));
-            visual.push((f.id, f.node, rid));
+            let ids: Vec<BlockId> = f.keys().iter().map(|k| blocks[k]).collect();
+            let (id, node) = (f.id, f.node);
+            let rid = problem.add_residual(f.into_factor(), &ids, Loss::Huber(huber));
+            visual.push((id, node, rid));
         }
         Built { problem, blocks, gnss, visual, bad_imu }
     }
@@ -474,8 +469,7 @@ impl SlidingWindow {
             let once: BTreeSet<NodeId> =
                 self.nodes.iter().filter(|n| n.visual.as_ref().map(|v| !v.keyframe).unwrap_or(false)).map(|n| n.id).collect();
             for f in v.factors(&self.nodes).into_iter().filter(|f| anchored.contains(&f.id) && !once.contains(&f.node)) {
-                let keys = vec![Key::Pose(f.anchor), Key::Pose(f.node), Key::Extrinsic, Key::Landmark(f.id), Key::TimeOffset];
-                push(&f.factor, keys, Loss::Huber(v.cfg.huber), self, &mut visual_factors);
+                push(f.factor(), f.keys(), Loss::Huber(v.cfg.huber), self, &mut visual_factors);
             }
             marg.extend(anchored.iter().map(|&id| Key::Landmark(id)));
             self.retired_points.extend(anchored.iter().filter_map(|&id| v.point_w(id, &self.nodes).map(|p| (id, p))));

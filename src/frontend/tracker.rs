@@ -133,7 +133,7 @@ impl<O: ImageOps> Frontend<O> {
 
     /// The features tracked now.
     pub fn features(&self) -> Vec<Observation> {
-        self.features.iter().map(|f| Observation { id: f.id, px: f.px, uv: f.uv, velocity: f.velocity }).collect()
+        self.features.iter().map(|f| Observation { id: f.id, px: f.px, uv: f.uv, velocity: f.velocity, uv1: None }).collect()
     }
 
     fn uv_of(&self, px: &Vec2) -> Option<Vec2> {
@@ -383,7 +383,7 @@ impl<O: ImageOps> Frontend<O> {
             .features
             .iter()
             .filter(|f| f.id >= first_new)
-            .map(|f| Observation { id: f.id, px: f.px, uv: f.uv, velocity: f.velocity })
+            .map(|f| Observation { id: f.id, px: f.px, uv: f.uv, velocity: f.velocity, uv1: None })
             .collect();
         Some(LateDetection {
             keyframe: keyframe.is_some(),

@@ -18,12 +18,14 @@ use crate::vision::Vec2;
 use nalgebra::{SMatrix, Vector2};
 
 /// A feature in a keyframe: normalized undistorted coordinates, their velocity (1/s) and the time
-/// offset of the node it belongs to.
+/// offset of the node it belongs to; with a stereo pair, cam1's normalized coordinates of the same
+/// feature in the same exposure (the factors take one camera's `uv` each).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FeatureObs {
     pub uv: Vec2,
     pub velocity: Vec2,
     pub td: f64,
+    pub uv1: Option<Vec2>,
 }
 
 #[derive(Clone, Debug)]
@@ -254,6 +256,7 @@ mod tests {
             uv: Vec2::new(rng.gen_range(-0.6..0.6), rng.gen_range(-0.4..0.4)),
             velocity: Vec2::new(rng.gen_range(-0.5..0.5), rng.gen_range(-0.5..0.5)),
             td: rng.gen_range(-0.01..0.01),
+            uv1: None,
         }
     }
 
@@ -284,8 +287,8 @@ mod tests {
         let p_cj = q_bc.inverse() * (q_j.inverse() * (p_w - p_j) - t_bc);
         let uv_j = Vec2::new(p_cj.x / p_cj.z, p_cj.y / p_cj.z);
         let f = ReprojectionFactor::new(
-            FeatureObs { uv: uv_i, velocity: Vec2::zeros(), td: 0.0 },
-            FeatureObs { uv: uv_j, velocity: Vec2::zeros(), td: 0.0 },
+            FeatureObs { uv: uv_i, velocity: Vec2::zeros(), td: 0.0, uv1: None },
+            FeatureObs { uv: uv_j, velocity: Vec2::zeros(), td: 0.0, uv1: None },
             800.0,
             1.5,
         );
@@ -334,9 +337,9 @@ mod tests {
         let p_w = q_i * (q_bc * p_ci + t_bc) + p_i;
         let in_cam1 = |p_c0: Vec3| {
             let p = r_10 * p_c0 + t_10;
-            FeatureObs { uv: Vec2::new(p.x / p.z, p.y / p.z), velocity: Vec2::zeros(), td: 0.0 }
+            FeatureObs { uv: Vec2::new(p.x / p.z, p.y / p.z), velocity: Vec2::zeros(), td: 0.0, uv1: None }
         };
-        let obs_i = FeatureObs { uv: uv_i, velocity: Vec2::zeros(), td: 0.0 };
+        let obs_i = FeatureObs { uv: uv_i, velocity: Vec2::zeros(), td: 0.0, uv1: None };
         let f =
             ReprojectionFactor::new_stereo(obs_i, in_cam1(q_bc.inverse() * (q_j.inverse() * (p_w - p_j) - t_bc)), 800.0, 1.5, r_10, t_10);
         let (xi, xj, ex) = (pose(&p_i, &q_i), pose(&p_j, &q_j), pose(&t_bc, &q_bc));
