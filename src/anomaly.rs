@@ -57,6 +57,9 @@ kinds! {
     GnssAfterImuEnd = "gnss_after_imu_end",
     ImageBadStamp = "image_bad_stamp",
     ImageUndecodable = "image_undecodable",
+    /// With `cam1`: an image without its pair's partner at the same stamp (used mono, or dropped
+    /// when it is cam1's).
+    StereoUnpaired = "stereo_unpaired",
     ImageUnusable = "image_unusable",
     ImageTimeBackwards = "image_time_backwards",
     ImageTimeJump = "image_time_jump",

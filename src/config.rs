@@ -127,8 +127,9 @@ pub struct Config {
     #[serde(default)]
     pub cam0: Option<CameraConfig>,
     /// The second camera of a stereo pair (the same fields as `cam0`; its `td_b_c` is cam0's: a
-    /// stereo pair is exposed together). Checked and written to every simulated sequence's config;
-    /// the front end tracks `cam0` only until the stereo front end lands.
+    /// stereo pair is exposed together). Its images on `image1_topic` are paired with cam0's by
+    /// stamp; each keyframe's features are matched into it and the window gets cam1's factors, the
+    /// cam0-cam1 transform fixed at this calibration.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cam1: Option<CameraConfig>,
 

@@ -147,3 +147,64 @@ fn a_stereo_sequence_is_the_mono_one_plus_cam1() {
     assert!(bar_err > 1e-6 && bar_err < 2e-3 && rel > 1e-4 && rel < 0.1, "the bar {bar_err} m, {rel} deg off");
     assert_eq!(cs.image1_topic, "/cam1");
 }
+
+/// `robot-stereo` replayed with its `cam1` and without (the same bag: mono ignores /cam1): the pair
+/// is matched in every keyframe, nothing goes unpaired, and vins (the camera and IMU alone after the
+/// start) is no worse with it.
+#[test]
+fn a_stereo_run_uses_cam1_and_mono_ignores_it() {
+    if common::data_file("euroc_v101/mav0/cam0/data").is_none() {
+        return;
+    }
+    let dir = common::out_dir("sim_stereo_run");
+    let o = Command::new(common::bin())
+        .args(["sim", "--scenario", "robot-stereo", "--duration", "40", "--seed", "2", "--out"])
+        .arg(&*dir)
+        .env("ICGVINS_DATA", common::data_dir())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(dir.join("config.yaml")).unwrap();
+    let mut mono: serde_yaml::Value = serde_yaml::from_str(&text).unwrap();
+    mono.as_mapping_mut().unwrap().remove("cam1");
+    std::fs::write(dir.join("mono.yaml"), serde_yaml::to_string(&mono).unwrap()).unwrap();
+    let run = |config: &str, out: &str| {
+        let o = Command::new(common::bin())
+            .args(["run", "--mode", "vins", "--config"])
+            .arg(dir.join(config))
+            .arg("--bag")
+            .arg(dir.join("sequence.bag"))
+            .arg("--out")
+            .arg(dir.join(out))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let e = Command::new(common::bin())
+            .args(["eval", "--align", "se3", "--gt"])
+            .arg(dir.join("groundtruth.tum"))
+            .arg("--est")
+            .arg(dir.join(out).join("trajectory.tum"))
+            .output()
+            .unwrap();
+        let line = String::from_utf8_lossy(&e.stdout).to_string();
+        let ate: f64 = line.split_whitespace().nth(1).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN);
+        let csv = std::fs::read_to_string(dir.join(out).join("frontend.csv")).unwrap();
+        let keyframes: Vec<Vec<String>> =
+            csv.lines().skip(1).map(|l| l.split(',').map(String::from).collect()).filter(|r: &Vec<String>| r[1] == "keyframe").collect();
+        let stereo = keyframes.iter().map(|r| r[11].parse::<f64>().unwrap()).sum::<f64>() / keyframes.len().max(1) as f64;
+        let features = keyframes.iter().map(|r| r[2].parse::<f64>().unwrap()).sum::<f64>() / keyframes.len().max(1) as f64;
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join(out).join("summary.json")).unwrap()).unwrap();
+        println!(
+            "{config}: ATE {ate:.3} m (se3), {stereo:.1} of {features:.1} features per keyframe matched in cam1, anomalies {}",
+            summary["anomalies"]
+        );
+        (ate, stereo, summary["anomalies"].clone())
+    };
+    let (ate_stereo, matched, anomalies) = run("config.yaml", "stereo");
+    let (ate_mono, none, _) = run("mono.yaml", "mono");
+    assert_eq!(none, 0.0);
+    assert!(anomalies.get("stereo_unpaired").is_none(), "{anomalies}");
+    assert!(matched >= 40.0, "{matched} features per keyframe matched in cam1");
+    assert!(ate_stereo <= ate_mono, "stereo {ate_stereo} m against mono {ate_mono} m");
+}

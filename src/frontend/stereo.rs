@@ -106,7 +106,22 @@ pub fn match_pair<O: ImageOps>(
     rig: &StereoRig,
     opts: &StereoOptions,
 ) -> (Vec<StereoMatch>, StereoCounts) {
-    let guess: Vec<Vec2> = pts0.iter().map(|p| rig.guess(p, opts.guess_depth_m).unwrap_or(*p)).collect();
+    match_pair_guided(ops, img0, img1, pts0, &vec![opts.guess_depth_m; pts0.len()], rig, opts)
+}
+
+/// `match_pair` with each point's KLT started from the disparity of its own depth guess (the map's
+/// depth where it knows one: a wide bar's disparities span more than LK's reach from one guess).
+pub fn match_pair_guided<O: ImageOps>(
+    ops: &O,
+    img0: &O::Prepared,
+    img1: &O::Prepared,
+    pts0: &[Vec2],
+    depths: &[f64],
+    rig: &StereoRig,
+    opts: &StereoOptions,
+) -> (Vec<StereoMatch>, StereoCounts) {
+    let guess: Vec<Vec2> =
+        pts0.iter().enumerate().map(|(i, p)| rig.guess(p, depths.get(i).copied().unwrap_or(opts.guess_depth_m)).unwrap_or(*p)).collect();
     let fwd = ops.track(img0, img1, pts0, &guess);
     let (idx, found): (Vec<usize>, Vec<Vec2>) = fwd.iter().enumerate().filter_map(|(i, p)| p.map(|p| (i, p))).unzip();
     let starts: Vec<Vec2> = idx.iter().map(|&i| pts0[i]).collect();

@@ -2,10 +2,15 @@
 //! tracked from the previous one by pyramidal LK started at the flow the INS predicts (the landmark
 //! projected where its depth is known, the ray rotated otherwise), checked backwards and by RANSAC;
 //! then a keyframe decision, triangulation from the INS poses at keyframes, and new corners in the grid
-//! cells that lack them.
+//! cells that lack them. With a stereo pair (`with_stereo`), the features of every keyframe and
+//! observation frame are matched into cam1 (`stereo::match_pair`, each from the disparity of its
+//! known depth): cam1's coordinates go with the observation, and a feature whose first keyframe gave
+//! it a stereo depth inside `min_depth`..`max_depth` becomes a landmark at the next keyframe without
+//! waiting for parallax.
 use super::config::FrontendOptions;
 use super::grid::{select, Grid};
 use super::keyframe::{parallax_px, rotate_uv, KeyframePolicy};
+use super::stereo::{match_pair_guided, StereoOptions, StereoRig};
 use super::triangulation::{triangulate, Triangulated};
 use crate::geometry::{CameraPose, Extrinsic};
 use crate::geometry::{Quat, Vec3};
@@ -21,6 +26,8 @@ struct FirstSight {
     keyframe: u64,
     uv: Vec2,
     pose: Option<CameraPose>,
+    /// cam0 depth from the stereo pair in that keyframe.
+    depth: Option<f64>,
 }
 
 #[derive(Clone, Debug)]
@@ -37,6 +44,8 @@ struct Feature {
     /// Triangulated and handed to the window under this id.
     landmark: bool,
     frames: usize,
+    /// cam1's normalized coordinates in the current frame and the stereo depth (matched frames only).
+    stereo: Option<(Vec2, Option<f64>)>,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
@@ -50,6 +59,8 @@ pub struct FrameStats {
     pub track_ms: f64,
     pub detect_ms: f64,
     pub total_ms: f64,
+    /// Features matched into cam1 (stereo; 0 mono or when the frame came without its pair).
+    pub stereo: usize,
 }
 
 #[derive(Clone, Debug)]
@@ -100,6 +111,14 @@ pub struct Frontend<O: ImageOps> {
     /// A detection `process_deferred` left for `detect_pending`: whether it is a keyframe's (its
     /// number and pose).
     pending: Option<Option<(u64, Option<CameraPose>)>>,
+    stereo: Option<Stereo<O::Prepared>>,
+}
+
+/// The pair's calibration and the cam1 image of the last frame (for its late detection's corners).
+struct Stereo<P> {
+    rig: StereoRig,
+    opts: StereoOptions,
+    last: Option<P>,
 }
 
 impl<O: ImageOps> Frontend<O> {
@@ -124,16 +143,44 @@ impl<O: ImageOps> Frontend<O> {
             last_keyframe: None,
             last_inserted: None,
             pending: None,
+            stereo: None,
         }
     }
 
+    /// A stereo pair: `process_pair`'s second images are matched with this calibration.
+    pub fn with_stereo(mut self, rig: StereoRig, opts: StereoOptions) -> Self {
+        self.stereo = Some(Stereo { rig, opts, last: None });
+        self
+    }
+
+    /// Matches the features `idx` (current pixels) into cam1's `img1`; each starts from the disparity
+    /// of its depth where the map knows it (else the frame's median known depth, else the option's).
+    fn match_stereo(&mut self, img0: &O::Prepared, idx: &[usize], pose: Option<&CameraPose>) -> usize {
+        let Some(st) = self.stereo.as_ref() else { return 0 };
+        let Some(img1) = st.last.as_ref() else { return 0 };
+        let depth_of = |f: &Feature| f.p_w.zip(pose).map(|(p, c)| c.to_camera(&p).z).filter(|z| *z > 0.0);
+        let mut known: Vec<f64> = idx.iter().filter_map(|&i| depth_of(&self.features[i])).collect();
+        known.sort_by(f64::total_cmp);
+        let typical = known.get(known.len() / 2).copied().unwrap_or(st.opts.guess_depth_m);
+        let pts: Vec<Vec2> = idx.iter().map(|&i| self.features[i].px).collect();
+        let depths: Vec<f64> = idx.iter().map(|&i| depth_of(&self.features[i]).unwrap_or(typical)).collect();
+        let (matches, counts) = match_pair_guided(&self.ops, img0, img1, &pts, &depths, &st.rig, &st.opts);
+        for m in matches {
+            let Some(r) = st.rig.cam1.ray(&m.px1) else { continue };
+            self.features[idx[m.index]].stereo = Some((Vec2::new(r.x / r.z, r.y / r.z), m.depth0));
+        }
+        counts.matched
+    }
     pub fn grid(&self) -> &Grid {
         &self.grid
     }
 
     /// The features tracked now.
     pub fn features(&self) -> Vec<Observation> {
-        self.features.iter().map(|f| Observation { id: f.id, px: f.px, uv: f.uv, velocity: f.velocity, uv1: None }).collect()
+        self.features
+            .iter()
+            .map(|f| Observation { id: f.id, px: f.px, uv: f.uv, velocity: f.velocity, uv1: f.stereo.map(|s| s.0) })
+            .collect()
     }
 
     fn uv_of(&self, px: &Vec2) -> Option<Vec2> {
@@ -224,6 +271,14 @@ impl<O: ImageOps> Frontend<O> {
         for f in self.features.iter_mut().filter(|f| !f.landmark) {
             let Some(first) = f.first else { continue };
             let Some(first_pose) = first.pose else { continue };
+            // The pair saw its depth at first sight: no waiting for parallax.
+            if let Some(depth) = first.depth.filter(|d| *d >= range.0 && *d <= range.1) {
+                let p_w = first_pose.q_wc * (Vec3::new(first.uv.x, first.uv.y, 1.0) * depth) + first_pose.p_wc;
+                f.p_w = Some(p_w);
+                f.landmark = true;
+                out.push(NewLandmark { id: f.id, p_w, anchor: first.keyframe, anchor_uv: first.uv, depth });
+                continue;
+            }
             let parallax = parallax_px(&first.uv, &f.uv, Some((&first_pose, pose)), self.camera.fx);
             if parallax < cfg.triangulation_parallax {
                 continue;
@@ -264,7 +319,7 @@ impl<O: ImageOps> Frontend<O> {
                 continue;
             }
             let Some(uv) = self.uv_of(&px) else { continue };
-            let first = keyframe.map(|(k, pose)| FirstSight { keyframe: k, uv, pose });
+            let first = keyframe.map(|(k, pose)| FirstSight { keyframe: k, uv, pose, depth: None });
             self.features.push(Feature {
                 id: self.next_id,
                 px,
@@ -275,6 +330,7 @@ impl<O: ImageOps> Frontend<O> {
                 p_w: None,
                 landmark: false,
                 frames: 1,
+                stereo: None,
             });
             self.next_id += 1;
             added += 1;
@@ -301,10 +357,27 @@ impl<O: ImageOps> Frontend<O> {
     /// optimize a keyframe while its new corners are found (they have no landmark yet, so its
     /// optimization does not need them; the next frame is tracked after them).
     pub fn process_deferred(&mut self, t: f64, img: &GrayImage, prior: Option<(Quat, Vec3)>) -> Result<FrameOutput, ImageError> {
+        self.process_deferred_pair(t, img, None, prior)
+    }
+
+    /// `process_deferred` with the stereo pair's second image (`img1`; None: this frame mono).
+    pub fn process_deferred_pair(
+        &mut self,
+        t: f64,
+        img: &GrayImage,
+        img1: Option<&GrayImage>,
+        prior: Option<(Quat, Vec3)>,
+    ) -> Result<FrameOutput, ImageError> {
         let t0 = Instant::now();
         self.pending = None;
         img.check_usable((self.camera.width as usize, self.camera.height as usize))?;
         let cur = self.ops.prepare(img)?;
+        if let Some(st) = self.stereo.as_mut() {
+            // A second image that cannot be used leaves the frame mono (the runner checked and
+            // counted it before).
+            let size = (st.rig.cam1.width as usize, st.rig.cam1.height as usize);
+            st.last = img1.filter(|i| i.check_usable(size).is_ok()).and_then(|i| self.ops.prepare(i).ok());
+        }
         let pose = prior.map(|(q, p)| CameraPose::from_body(&q, &p, &self.extrinsic));
         let mean = img.data.iter().step_by(31).map(|&v| v as f64).sum::<f64>() / img.data.iter().step_by(31).count().max(1) as f64;
         if self.prev.as_ref().map(|p| t - p.t > self.params.cfg.max_track_gap).unwrap_or(false) {
@@ -323,6 +396,15 @@ impl<O: ImageOps> Frontend<O> {
         let track_ms = t0.elapsed().as_secs_f64() * 1e3;
         let parallax = self.mean_parallax(pose.as_ref());
         let kind = self.policy.decide(t, self.last_keyframe.map(|k| k.0), self.last_inserted, parallax);
+        for f in self.features.iter_mut() {
+            f.stereo = None;
+        }
+        let stereo = if kind != FrameKind::Tracking {
+            let all: Vec<usize> = (0..self.features.len()).collect();
+            self.match_stereo(&cur, &all, pose.as_ref())
+        } else {
+            0
+        };
         let t1 = Instant::now();
         let mut new_landmarks = Vec::new();
         let mut keyframe = None;
@@ -335,7 +417,7 @@ impl<O: ImageOps> Frontend<O> {
                     // Seen first before the INS had a pose (before the initialization): start
                     // again from here, where triangulation has poses to work with.
                     if f.first.map(|s| s.pose.is_none() && pose.is_some()).unwrap_or(true) {
-                        f.first = Some(FirstSight { keyframe: k, uv: f.uv, pose });
+                        f.first = Some(FirstSight { keyframe: k, uv: f.uv, pose, depth: f.stereo.and_then(|s| s.1) });
                     }
                     f.kf_uv = Some(f.uv);
                 }
@@ -366,6 +448,7 @@ impl<O: ImageOps> Frontend<O> {
             track_ms,
             detect_ms,
             total_ms: t0.elapsed().as_secs_f64() * 1e3,
+            stereo,
         };
         self.prev = Some(Previous { image: cur, t, pose, mean });
         Ok(FrameOutput { t, kind, keyframe, pose, observations, new_landmarks, stats })
@@ -378,12 +461,24 @@ impl<O: ImageOps> Frontend<O> {
         let t0 = Instant::now();
         let first_new = self.next_id;
         let new = self.detect(&prev.image, keyframe);
+        if self.stereo.is_some() && new > 0 {
+            // The new corners into that frame's cam1; in a keyframe their stereo depth is the
+            // first sight's.
+            let idx: Vec<usize> = (0..self.features.len()).filter(|&i| self.features[i].id >= first_new).collect();
+            self.match_stereo(&prev.image, &idx, prev.pose.as_ref());
+            for &i in &idx {
+                let f = &mut self.features[i];
+                if let Some(first) = f.first.as_mut() {
+                    first.depth = f.stereo.and_then(|s| s.1);
+                }
+            }
+        }
         self.prev = Some(prev);
         let observations = self
             .features
             .iter()
             .filter(|f| f.id >= first_new)
-            .map(|f| Observation { id: f.id, px: f.px, uv: f.uv, velocity: f.velocity, uv1: None })
+            .map(|f| Observation { id: f.id, px: f.px, uv: f.uv, velocity: f.velocity, uv1: f.stereo.map(|s| s.0) })
             .collect();
         Some(LateDetection {
             keyframe: keyframe.is_some(),

@@ -58,7 +58,7 @@ impl OutFile {
 impl VisualFiles {
     fn create(dir: &Path) -> Result<Self, IoError> {
         let mut frontend = OutFile::create(dir, "frontend.csv")?;
-        frontend.put(|w| writeln!(w, "t,kind,features,tracked,lost,new,landmarks,parallax_px,track_ms,detect_ms,total_ms"))?;
+        frontend.put(|w| writeln!(w, "t,kind,features,tracked,lost,new,landmarks,parallax_px,track_ms,detect_ms,total_ms,stereo"))?;
         let mut extrinsic = OutFile::create(dir, "extrinsic.txt")?;
         extrinsic.put(|w| writeln!(w, "# t tx ty tz [m] roll pitch yaw [deg] td [s]: camera in the body frame (P_b = R_bc P_c + t_bc)"))?;
         let mut landmarks = OutFile::create(dir, "landmarks.txt")?;
@@ -176,8 +176,8 @@ impl Outputs {
         v.frontend.put(|w| {
             writeln!(
                 w,
-                "{t:.6},{kind},{},{},{},{},{},{:.2},{:.3},{:.3},{:.3}",
-                s.features, s.tracked, s.lost, s.new, s.landmarks, s.parallax, s.track_ms, s.detect_ms, s.total_ms
+                "{t:.6},{kind},{},{},{},{},{},{:.2},{:.3},{:.3},{:.3},{}",
+                s.features, s.tracked, s.lost, s.new, s.landmarks, s.parallax, s.track_ms, s.detect_ms, s.total_ms, s.stereo
             )
         })
     }

@@ -116,7 +116,9 @@ pub fn run_bag(cfg: &Config, bag: &Path, out: &Path, mode: Mode, realtime: bool)
     }
     // Replay in header-stamp order: the record times of a bag are when the recorder got them.
     imu.sort_by(|a, b| a.t().total_cmp(&b.t()));
-    let camera = (mode != Mode::Gins).then(|| CameraFeed::spawn(bag.to_path_buf(), cfg.image_topic.clone(), realtime));
+    let camera = (mode != Mode::Gins).then(|| {
+        CameraFeed::spawn(bag.to_path_buf(), cfg.image_topic.clone(), cfg.cam1.as_ref().map(|_| cfg.image1_topic.clone()), realtime)
+    });
     let session = Session::new(cfg, SessionOptions { mode, live: realtime, out: out.to_path_buf() }, camera, anomalies, wall)?;
     replay(session, &imu, gnss, received, realtime)
 }

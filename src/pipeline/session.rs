@@ -90,10 +90,9 @@ impl Session {
             None => None,
         };
         if visual.is_some() {
-            // Checked here so that a broken second camera is an error now, not when stereo lands.
             if let Some((_, ex1)) = cfg.camera1()? {
                 log::info!(
-                    "cam1 configured ({:.3} m from cam0, {}): the front end tracks cam0 alone, stereo is not used yet",
+                    "stereo: cam1 {:.3} m from cam0, images on {}",
                     cfg.camera().map(|(_, ex0)| (ex1.t_bc - ex0.t_bc).norm()).unwrap_or(f64::NAN),
                     cfg.image1_topic
                 );

@@ -21,6 +21,7 @@ use super::error::RunError;
 use crate::anomaly::AnomalyKind;
 use crate::config::Config;
 use crate::estimator::navigator::{Navigator, FRAME_BACKLOG};
+use crate::frontend::stereo::{StereoOptions, StereoRig};
 use crate::frontend::{FrameOutput, FrameStats, Frontend, FrontendConfig, LateDetection};
 use crate::geometry::Extrinsic;
 use crate::geometry::{Quat, Vec3};
@@ -42,6 +43,7 @@ fn image_ops(c: &FrontendConfig) -> OpenCvOps {
 struct Job {
     t: f64,
     img: GrayImage,
+    img1: Option<GrayImage>,
     prior: Option<(Quat, Vec3)>,
     extrinsic: Option<Extrinsic>,
     feedback: Option<FrameFeedback>,
@@ -51,6 +53,7 @@ struct Job {
 struct Held {
     t: f64,
     img: GrayImage,
+    img1: Option<GrayImage>,
     prior: Option<(Quat, Vec3)>,
     extrinsic: Option<Extrinsic>,
 }
@@ -82,7 +85,7 @@ fn front_end_thread(mut fe: Frontend<OpenCvOps>, jobs: Receiver<Job>, results: S
         if let Some(ex) = job.extrinsic {
             fe.extrinsic = ex;
         }
-        let out = fe.process_deferred(job.t, &job.img, job.prior);
+        let out = fe.process_deferred_pair(job.t, &job.img, job.img1.as_ref(), job.prior);
         if results.send(JobResult { t: job.t, out, late: late.take() }).is_err() {
             return;
         }
@@ -117,6 +120,8 @@ pub struct VisualRunner {
     pub frontend_ms: Vec<f64>,
     /// Per-frame statistics not yet written to frontend.csv (`take_rows`).
     log: Vec<(f64, FrameKind, FrameStats)>,
+    /// With `cam1`: its image size.
+    stereo: Option<(usize, usize)>,
 }
 
 /// How far back the INS poses are kept for late frames (s).
@@ -128,7 +133,11 @@ impl VisualRunner {
         let (camera, ex) = cfg.camera()?;
         let td0 = cfg.cam0.as_ref().map(|c| c.td_b_c).unwrap_or(0.0);
         let ops = image_ops(&cfg.frontend);
-        let fe = Frontend::new(ops, camera, ex, cfg.frontend_options());
+        let mut fe = Frontend::new(ops, camera.clone(), ex, cfg.frontend_options());
+        let stereo = cfg.camera1()?;
+        if let Some((cam1, ex1)) = stereo.clone() {
+            fe = fe.with_stereo(StereoRig::new(camera, &ex, cam1, &ex1), StereoOptions::default());
+        }
         let (jobs, job_rx) = bounded::<Job>(1);
         let (res_tx, results) = bounded::<JobResult>(1);
         let worker = std::thread::Builder::new()
@@ -158,6 +167,7 @@ impl VisualRunner {
             dropped: 0,
             frontend_ms: Vec::new(),
             log: Vec::new(),
+            stereo: stereo.map(|(c, _)| (c.width as usize, c.height as usize)),
         })
     }
 
@@ -259,6 +269,11 @@ impl VisualRunner {
             nav.anomalies_mut().record(AnomalyKind::ImageBadStamp, || format!("image stamp {} is not a number; skipped", msg.t));
             return;
         }
+        for _ in 0..msg.lone1 {
+            nav.anomalies_mut().record(AnomalyKind::StereoUnpaired, || {
+                format!("a cam1 image before t={:.3} had no cam0 image at its stamp; dropped", msg.t)
+            });
+        }
         let img = match msg.image {
             Ok(i) => i,
             Err(e) => {
@@ -266,6 +281,26 @@ impl VisualRunner {
                 return;
             }
         };
+        let img1 = self.stereo.and_then(|size| match msg.image1 {
+            Some(Ok(i)) => match i.check_usable(size) {
+                Ok(()) => Some(i),
+                Err(e) => {
+                    nav.anomalies_mut()
+                        .record(AnomalyKind::ImageUnusable, || format!("cam1 image at t={:.3}: {e}; the frame goes mono", msg.t));
+                    None
+                }
+            },
+            Some(Err(e)) => {
+                nav.anomalies_mut()
+                    .record(AnomalyKind::ImageUndecodable, || format!("cam1 image at t={:.3}: {e}; the frame goes mono", msg.t));
+                None
+            }
+            None => {
+                nav.anomalies_mut()
+                    .record(AnomalyKind::StereoUnpaired, || format!("image at t={:.3} came without its cam1 partner; used mono", msg.t));
+                None
+            }
+        });
         if self.last_t.map(|l| t <= l).unwrap_or(false) {
             nav.anomalies_mut()
                 .record(AnomalyKind::ImageTimeBackwards, || format!("image at t={:.3} is not after the previous one; skipped", msg.t));
@@ -276,7 +311,7 @@ impl VisualRunner {
                 .record(AnomalyKind::ImageGap, || format!("no image for {:.1} s before t={t:.3}; the INS and GNSS carried it", t - l));
         }
         self.last_t = Some(t);
-        let frame = Held { t, img, prior: self.prior_at(nav, t), extrinsic: nav.camera_calibration().map(|c| c.0) };
+        let frame = Held { t, img, img1, prior: self.prior_at(nav, t), extrinsic: nav.camera_calibration().map(|c| c.0) };
         if self.realtime {
             // Live, the INS thread never waits for the front end (nor, through it, the optimizer):
             // a frame that finds the front end busy waits for it in one slot (a newer frame takes
@@ -323,7 +358,7 @@ impl VisualRunner {
             self.dropped += 1;
             return;
         }
-        let job = Job { t: f.t, img: f.img, prior: f.prior, extrinsic: f.extrinsic, feedback: nav.take_feedback() };
+        let job = Job { t: f.t, img: f.img, img1: f.img1, prior: f.prior, extrinsic: f.extrinsic, feedback: nav.take_feedback() };
         if let Some(tx) = &self.jobs {
             self.in_flight = tx.send(job).is_ok();
             self.in_flight_t = self.in_flight.then_some(f.t);

@@ -131,11 +131,11 @@ fn image_of(m: &sensor_msgs::Image) -> CameraMsg {
     let image =
         crate::vision::GrayImage::from_raw(m.width as usize, m.height as usize, m.step as usize, &m.encoding, m.is_bigendian != 0, &m.data)
             .map_err(|e| e.to_string());
-    CameraMsg { t: stamp(&m.header.stamp), image }
+    CameraMsg::mono(stamp(&m.header.stamp), image)
 }
 
 fn compressed_of(m: &sensor_msgs::CompressedImage) -> CameraMsg {
-    CameraMsg { t: stamp(&m.header.stamp), image: crate::vision::decode_compressed(&m.data).map_err(|e| e.to_string()) }
+    CameraMsg::mono(stamp(&m.header.stamp), crate::vision::decode_compressed(&m.data).map_err(|e| e.to_string()))
 }
 
 fn ros_log(level: log::Level, text: &str, file: &str, line: u32) {

@@ -78,6 +78,10 @@ pub struct CalibrationError {
     /// measured pose times this measured transform.
     pub stereo_m: f64,
     pub stereo_deg: f64,
+    /// cam1's intrinsics beyond the error it shares with cam0, px: a pair calibrated together is
+    /// consistent along its epipolar lines (the real EuRoC pair by its own calibration: 0.07 px
+    /// median), which two independent 0.5 px errors are not (1 px: most matches rejected).
+    pub stereo_px: f64,
 }
 
 impl Default for CalibrationError {
@@ -93,6 +97,7 @@ impl Default for CalibrationError {
             distortion: 5e-4,
             stereo_m: 5e-4,
             stereo_deg: 0.02,
+            stereo_px: 0.1,
         }
     }
 }
@@ -290,7 +295,7 @@ impl Scenario {
             }
         }
         let e = &self.calibration_error;
-        if ![e.extrinsic_m, e.extrinsic_deg, e.lever_arm_m, e.intrinsic_px, e.distortion, e.stereo_m, e.stereo_deg]
+        if ![e.extrinsic_m, e.extrinsic_deg, e.lever_arm_m, e.intrinsic_px, e.distortion, e.stereo_m, e.stereo_deg, e.stereo_px]
             .iter()
             .all(|v| v.is_finite() && *v >= 0.0)
         {

@@ -202,9 +202,15 @@ impl Calibration {
                 let q_bc0_m = quat_from_xyzw(&q_b_c);
                 let q = q_bc0_m * q_01;
                 let t = Vec3::from(t_b_c) + q_bc0_m * t_01;
-                let k: Vec<f64> = c1.intrinsic.iter().map(|v| v + noise.gauss() * err.intrinsic_px).collect();
+                // cam0's lens error shared (one calibration of the pair), and a little of its own.
+                let k: Vec<f64> = c1
+                    .intrinsic
+                    .iter()
+                    .zip(intrinsic.iter().zip(&c0.intrinsic))
+                    .map(|(v, (m0, t0))| v + (m0 - t0) + noise.gauss() * err.stereo_px)
+                    .collect();
                 let d: Vec<f64> =
-                    c1.distortion.iter().enumerate().map(|(i, v)| if i < 2 { v + noise.gauss() * err.distortion } else { *v }).collect();
+                    c1.distortion.iter().zip(distortion.iter().zip(&c0.distortion)).map(|(v, (m0, t0))| v + (m0 - t0)).collect();
                 Some(CameraConfig {
                     intrinsic: k,
                     distortion: d,
