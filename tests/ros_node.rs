@@ -218,6 +218,40 @@ fn live_gvins_node_tracks_the_camera_through_ros() {
     assert!(s["output_latency_ms"]["max"].as_f64().is_some(), "{s}");
 }
 
+/// A stereo pair through ROS: the node subscribes `image1_topic` beside `image_topic` and pairs the
+/// two by stamp (15 s of `robot-stereo`: 10 s standing, keyframes every half second, then moving).
+#[test]
+fn live_stereo_node_pairs_the_two_cameras() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    if !common::tool_available("roscore", "--help") || common::data_file("euroc_v101/mav0/cam0/data").is_none() {
+        return;
+    }
+    let dir = out_dir("ros_live_stereo");
+    let o = Command::new(bin())
+        .args(["sim", "--scenario", "robot-stereo", "--duration", "15", "--seed", "2", "--out"])
+        .arg(&*dir)
+        .env("ICGVINS_DATA", common::data_dir())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (cfg, bag) = (dir.join("config.yaml"), dir.join("sequence.bag"));
+    let live = dir.join("live");
+    play_live(&cfg, &bag, "vins", &live, 11940 + (std::process::id() % 40) as u16, false);
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(live.join("summary.json")).unwrap()).unwrap();
+    let csv = std::fs::read_to_string(live.join("frontend.csv")).unwrap();
+    let keyframes: Vec<Vec<String>> =
+        csv.lines().skip(1).map(|l| l.split(',').map(String::from).collect()).filter(|r: &Vec<String>| r[1] == "keyframe").collect();
+    let matched = keyframes.iter().map(|r| r[11].parse::<f64>().unwrap()).sum::<f64>() / keyframes.len().max(1) as f64;
+    println!("robot-stereo 15 s live: {} keyframes, {matched:.1} features per keyframe in cam1; summary {s}", keyframes.len());
+    // 301 pairs at 20 Hz; an image the node could not queue is counted as dropped, and its partner
+    // then goes alone (counted as unpaired), nothing else.
+    let frames = s["frames"].as_u64().unwrap() + s["dropped_frames"].as_u64().unwrap();
+    let unpaired = s["anomalies"]["stereo_unpaired"].as_u64().unwrap_or(0);
+    assert!(frames >= 290, "{s}");
+    assert!(unpaired <= 2 * s["dropped_frames"].as_u64().unwrap(), "{s}");
+    assert!(keyframes.len() >= 22 && matched >= 60.0, "{} keyframes, {matched} matched", keyframes.len());
+}
+
 #[test]
 fn roslaunch_starts_the_node_with_a_config() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());

@@ -39,9 +39,9 @@ impl CameraMsg {
 /// record time, which a driver's stamps need not follow exactly).
 const PAIR_WAIT: usize = 4;
 
-/// Pairs the two cameras' messages by stamp as they are read.
+/// Pairs the two cameras' messages by stamp as they are read (a bag's or a live node's).
 #[derive(Default)]
-struct Pairing {
+pub struct Pairing {
     /// A cam0 message waiting for its cam1 partner.
     cam0: Option<CameraMsg>,
     cam1: VecDeque<(f64, Result<GrayImage, String>)>,
@@ -50,7 +50,7 @@ struct Pairing {
 
 impl Pairing {
     /// Takes one decoded message of either camera; returns the cam0 messages now complete.
-    fn push(&mut self, second: bool, t: f64, image: Result<GrayImage, String>) -> Vec<CameraMsg> {
+    pub fn push(&mut self, second: bool, t: f64, image: Result<GrayImage, String>) -> Vec<CameraMsg> {
         let mut out = Vec::new();
         if second {
             match self.cam0.take() {
@@ -93,7 +93,7 @@ impl Pairing {
     }
 
     /// At the end: what still waits.
-    fn finish(&mut self) -> Option<CameraMsg> {
+    pub fn finish(&mut self) -> Option<CameraMsg> {
         self.lone1 += self.cam1.len();
         self.cam1.clear();
         self.cam0.take().map(|m| self.stamp_lone(m))

@@ -10,7 +10,7 @@ use crate::config::{Config, Mode};
 use crate::estimator::state::Node;
 use crate::imu::NavState;
 use crate::measurements::RawImu;
-use crate::pipeline::camera_feed::{CameraFeed, CameraMsg};
+use crate::pipeline::camera_feed::{CameraFeed, CameraMsg, Pairing};
 use crate::pipeline::error::RunError;
 use crate::pipeline::session::{Session, SessionOptions};
 use crate::pipeline::summary::Summary;
@@ -30,7 +30,8 @@ enum Input {
     /// With when the callback got it: the pose's lateness counts from then.
     Imu(RawImu, Instant),
     Gnss(crate::io::ros_msgs::NavSatFix),
-    Image(CameraMsg),
+    /// (cam1?, the image).
+    Image(bool, CameraMsg),
 }
 
 fn stamp(t: &rosrust::Time) -> f64 {
@@ -157,7 +158,8 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
     // From here on the log goes to rosout (and the terminal, as rosrust prints it).
     crate::logging::route_to(ros_log);
     let (tx, rx) = bounded::<Input>(QUEUE);
-    let (cam_tx, cam_rx) = bounded::<CameraMsg>(CAMERA_QUEUE);
+    // (cam1?, message): a stereo pair's two topics share the queue and are paired by stamp.
+    let (cam_tx, cam_rx) = bounded::<(bool, CameraMsg)>(CAMERA_QUEUE);
     let sub_err = |topic: &str| {
         let topic = topic.to_string();
         move |e: rosrust::error::Error| RunError::Ros(format!("cannot subscribe to {topic}: {e}"))
@@ -197,7 +199,7 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
         let (t1, d1) = (cam_tx.clone(), dropped.clone());
         // A full queue means the estimator is behind: the image is dropped here (real time).
         let img = rosrust::subscribe(&cfg.image_topic, 2, move |m: sensor_msgs::Image| {
-            if t1.try_send(image_of(&m)).is_err() {
+            if t1.try_send((false, image_of(&m))).is_err() {
                 d1.fetch_add(1, Ordering::Relaxed);
             }
         })
@@ -205,7 +207,7 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
         let compressed_topic = format!("{}/compressed", cfg.image_topic);
         let (t2, d2) = (cam_tx.clone(), dropped.clone());
         let cimg = rosrust::subscribe(&compressed_topic, 2, move |m: sensor_msgs::CompressedImage| {
-            if t2.try_send(compressed_of(&m)).is_err() {
+            if t2.try_send((false, compressed_of(&m))).is_err() {
                 d2.fetch_add(1, Ordering::Relaxed);
             }
         })
@@ -213,6 +215,19 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
         (Some(img), Some(cimg))
     } else {
         (None, None)
+    };
+    let _img1 = match (visual, cfg.cam1.is_some()) {
+        (true, true) => {
+            let (t3, d3) = (cam_tx.clone(), dropped.clone());
+            let sub = rosrust::subscribe(&cfg.image1_topic, 2, move |m: sensor_msgs::Image| {
+                if t3.try_send((true, image_of(&m))).is_err() {
+                    d3.fetch_add(1, Ordering::Relaxed);
+                }
+            })
+            .map_err(sub_err(&cfg.image1_topic))?;
+            Some(sub)
+        }
+        _ => None,
     };
     drop(cam_tx);
     let mut pubs = Publishers::new()?;
@@ -226,7 +241,8 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
     );
     let opts = SessionOptions { mode, live: true, out: out.to_path_buf() };
     let mut session = Session::new(cfg, opts, visual.then(CameraFeed::pushed), Anomalies::default(), wall)?;
-    estimate(&mut session, &rx, &cam_rx, &mut pubs)?;
+    let pairing = (visual && cfg.cam1.is_some()).then(Pairing::default);
+    estimate(&mut session, &rx, &cam_rx, pairing, &mut pubs)?;
     log::info!("shutting down; writing the outputs");
     session.count_dropped_frames(dropped.load(Ordering::Relaxed));
     session.finish()
@@ -234,7 +250,13 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
 
 /// The estimator loop: readings from the subscribers into the session, what it produced out to the
 /// publishers, until ROS shuts down or the subscribers are gone.
-fn estimate(session: &mut Session, rx: &Receiver<Input>, cam_rx: &Receiver<CameraMsg>, pubs: &mut Publishers) -> Result<(), RunError> {
+fn estimate(
+    session: &mut Session,
+    rx: &Receiver<Input>,
+    cam_rx: &Receiver<(bool, CameraMsg)>,
+    mut pairing: Option<Pairing>,
+    pubs: &mut Publishers,
+) -> Result<(), RunError> {
     let mut cam_rx = cam_rx.clone();
     while rosrust::is_ok() {
         let input = crossbeam_channel::select! {
@@ -243,7 +265,7 @@ fn estimate(session: &mut Session, rx: &Receiver<Input>, cam_rx: &Receiver<Camer
                 Err(_) => break,
             },
             recv(cam_rx) -> m => match m {
-                Ok(img) => Input::Image(img),
+                Ok((second, img)) => Input::Image(second, img),
                 Err(_) => {
                     // No camera (gins) or its subscribers are gone: a closed channel would be
                     // ready for ever.
@@ -262,7 +284,10 @@ fn estimate(session: &mut Session, rx: &Receiver<Input>, cam_rx: &Receiver<Camer
                 session.count_received(1, 0);
                 session.push_imu_arrived(&raw, at);
             }
-            Input::Image(img) => session.push_image(img),
+            Input::Image(second, img) => match pairing.as_mut() {
+                Some(p) => p.push(second, img.t, img.image).into_iter().for_each(|m| session.push_image(m)),
+                None => session.push_image(img),
+            },
         }
         let d = session.drain()?;
         for s in &d.states {
