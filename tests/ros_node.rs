@@ -227,13 +227,7 @@ fn live_stereo_node_pairs_the_two_cameras() {
         return;
     }
     let dir = out_dir("ros_live_stereo");
-    let o = Command::new(bin())
-        .args(["sim", "--scenario", "robot-stereo", "--duration", "15", "--seed", "2", "--out"])
-        .arg(&*dir)
-        .env("ICGVINS_DATA", common::data_dir())
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    common::simulate(&["--scenario", "robot-stereo", "--duration", "15", "--seed", "2"], &dir);
     let (cfg, bag) = (dir.join("config.yaml"), dir.join("sequence.bag"));
     let live = dir.join("live");
     play_live(&cfg, &bag, "vins", &live, 11940 + (std::process::id() % 40) as u16, false);

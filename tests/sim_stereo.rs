@@ -97,13 +97,7 @@ fn rendered_pairs_give_the_true_depth() {
 #[test]
 fn a_stereo_sequence_is_the_mono_one_plus_cam1() {
     let run = |scenario: &str, out: &std::path::Path| {
-        let o = Command::new(common::bin())
-            .args(["sim", "--scenario", scenario, "--duration", "1.5", "--seed", "3", "--out"])
-            .arg(out)
-            .env("ICGVINS_DATA", common::data_dir())
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        common::simulate(&["--scenario", scenario, "--duration", "1.5", "--seed", "3"], out);
     };
     let (mono, stereo) = (common::out_dir("sim_stereo_mono"), common::out_dir("sim_stereo_pair"));
     run("robot", &mono);
@@ -157,27 +151,13 @@ fn a_stereo_run_uses_cam1_and_mono_ignores_it() {
         return;
     }
     let dir = common::out_dir("sim_stereo_run");
-    let o = Command::new(common::bin())
-        .args(["sim", "--scenario", "robot-stereo", "--duration", "40", "--seed", "2", "--out"])
-        .arg(&*dir)
-        .env("ICGVINS_DATA", common::data_dir())
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    common::simulate(&["--scenario", "robot-stereo", "--duration", "40", "--seed", "2"], &dir);
     let text = std::fs::read_to_string(dir.join("config.yaml")).unwrap();
     let mut mono: serde_yaml::Value = serde_yaml::from_str(&text).unwrap();
     mono.as_mapping_mut().unwrap().remove("cam1");
     std::fs::write(dir.join("mono.yaml"), serde_yaml::to_string(&mono).unwrap()).unwrap();
     let run = |config: &str, out: &str| {
-        let o = Command::new(common::bin())
-            .args(["run", "--mode", "vins", "--config"])
-            .arg(dir.join(config))
-            .arg("--bag")
-            .arg(dir.join("sequence.bag"))
-            .arg("--out")
-            .arg(dir.join(out))
-            .output()
-            .unwrap();
+        let o = common::run_mode("vins", &dir.join(config), &dir.join("sequence.bag"), &dir.join(out));
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let e = Command::new(common::bin())
             .args(["eval", "--align", "se3", "--gt"])

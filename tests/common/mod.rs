@@ -26,8 +26,13 @@ pub fn bin() -> PathBuf {
 
 /// `icgvins run --mode gvins` on a config and a bag into `out`.
 pub fn run_gvins(config: &Path, bag: &Path, out: &Path) -> std::process::Output {
+    run_mode("gvins", config, bag, out)
+}
+
+/// `icgvins run --mode MODE` of a bag.
+pub fn run_mode(mode: &str, config: &Path, bag: &Path, out: &Path) -> std::process::Output {
     std::process::Command::new(bin())
-        .args(["run", "--mode", "gvins", "--config"])
+        .args(["run", "--mode", mode, "--config"])
         .arg(config)
         .arg("--bag")
         .arg(bag)
@@ -35,6 +40,19 @@ pub fn run_gvins(config: &Path, bag: &Path, out: &Path) -> std::process::Output 
         .arg(out)
         .output()
         .expect("icgvins runs")
+}
+
+/// `icgvins sim ARGS --out OUT` with the test data, which must succeed.
+pub fn simulate(args: &[&str], out: &Path) {
+    let o = std::process::Command::new(bin())
+        .arg("sim")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .env("ICGVINS_DATA", data_dir())
+        .output()
+        .expect("icgvins runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 /// A fresh output directory for one test. Its bags (a rendered minute is 1.5 GB) are deleted when the
