@@ -127,7 +127,7 @@ pub struct Config {
     #[serde(default)]
     pub cam0: Option<CameraConfig>,
     /// The second camera of a stereo pair (the same fields as `cam0`; its `td_b_c` is cam0's: a
-    /// stereo pair is exposed together). Its images on `image1_topic` are paired with cam0's by
+    /// stereo pair is exposed together: another value is an error). Its images on `image1_topic` are paired with cam0's by
     /// stamp; each keyframe's features are matched into it and the window gets cam1's factors, the
     /// cam0-cam1 transform fixed at this calibration.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -505,6 +505,10 @@ impl Config {
                 return Err(field("cam1", "needs a `cam0` (the pair's first camera)"));
             }
             check_camera("cam1", cam)?;
+            // One exposure: a second offset would be silently unused.
+            if self.cam0.as_ref().is_some_and(|c0| c0.td_b_c != cam.td_b_c) {
+                return Err(field("cam1.td_b_c", "must be cam0's (a stereo pair is exposed together)"));
+            }
         }
         let r = nalgebra::Matrix3::from_row_slice(&self.imu_to_body);
         if ((r.transpose() * r) - nalgebra::Matrix3::identity()).amax() > 1e-6 || (r.determinant() - 1.0).abs() > 1e-6 {
@@ -576,8 +580,7 @@ impl Config {
     fn stereo_transform(&self) -> Option<(crate::geometry::Mat3, Vec3)> {
         let (_, ex0) = self.camera().ok()?;
         let (_, ex1) = self.camera1().ok()??;
-        let (r_b0, r_b1) = (ex0.q_bc.to_rotation_matrix().into_inner(), ex1.q_bc.to_rotation_matrix().into_inner());
-        Some((r_b1.transpose() * r_b0, r_b1.transpose() * (ex0.t_bc - ex1.t_bc)))
+        Some(ex0.in_camera(&ex1))
     }
 
     /// Everything the estimator needs for a run in `mode`; `live` for input at the data's pace.
@@ -752,6 +755,7 @@ mod tests {
             ("cam1: {intrinsic: [0, 1, 1, 1], distortion: [0, 0, 0, 0], resolution: [752, 480], q_b_c: [0, 0, 0, 1], t_b_c: [0, 0, 0]}\n", "cam1.intrinsic"),
             ("cam1: {intrinsic: [1, 1, 1, 1], distortion: [.nan, 0, 0, 0], resolution: [752, 480], q_b_c: [0, 0, 0, 1], t_b_c: [0, 0, 0]}\n", "cam1.distortion"),
             ("cam1: {intrinsic: [1, 1, 1, 1], distortion: [0, 0, 0, 0], resolution: [752, 480], q_b_c: [0, 0, 0, 1], t_b_c: [0, 0, 0], tdd: 0}\n", "tdd"),
+            ("cam1: {intrinsic: [1, 1, 1, 1], distortion: [0, 0, 0, 0], resolution: [752, 480], q_b_c: [0, 0, 0, 1], t_b_c: [0, 0, 0], td_b_c: 0.01}\n", "cam1.td_b_c"),
         ] {
             let e = Config::from_yaml(&format!("{IC_GVINS}{extra}")).unwrap_err().to_string();
             assert!(e.contains(name) && !e.contains('\n'), "{extra}: {e}");

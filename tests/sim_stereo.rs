@@ -185,6 +185,8 @@ fn a_stereo_run_uses_cam1_and_mono_ignores_it() {
     let (ate_mono, none, _) = run("mono.yaml", "mono");
     assert_eq!(none, 0.0);
     assert!(anomalies.get("stereo_unpaired").is_none(), "{anomalies}");
-    assert!(matched >= 40.0, "{matched} features per keyframe matched in cam1");
-    assert!(ate_stereo <= ate_mono, "stereo {ate_stereo} m against mono {ate_mono} m");
+    // Measured (seed 2, deterministic): 68.4 features per keyframe matched, ATE 0.155 m against
+    // 0.241 m mono (0.64x).
+    assert!(matched >= 60.0, "{matched} features per keyframe matched in cam1");
+    assert!(ate_stereo <= 0.75 * ate_mono, "stereo {ate_stereo} m against mono {ate_mono} m");
 }

@@ -414,4 +414,48 @@ mod tests {
         assert!(matches!(left[0].term, VisualTerm::SameFrame(_)));
         assert!(m.landmarks.iter().filter(|(id, _)| **id != 3).all(|(_, l)| l.outliers.is_empty()));
     }
+
+    /// The history's relative constraint a departing stereo keyframe leaves: its own-frame pair
+    /// fixes the landmarks' depths, so the observer's distance along the baseline (x) is held; from
+    /// cam0 alone it is the monocular scale, free.
+    #[test]
+    fn the_history_keeps_the_scale_the_pair_gives() {
+        use crate::estimator::history::relative_constraint;
+        use crate::estimator::marginalization::LinearizedFactor;
+        let nodes = scene(&[0.0, 0.4]);
+        let info_x = |stereo: bool| {
+            let m = map(stereo, &nodes);
+            let value = |k: Key| -> Vec<f64> {
+                match k {
+                    Key::Pose(n) => node_of(&nodes, n).map(|n| n.pose.to_vec()).unwrap_or_default(),
+                    Key::Landmark(id) => vec![m.landmarks[&id].rho],
+                    Key::Extrinsic => m.extrinsic.to_vec(),
+                    _ => vec![0.0],
+                }
+            };
+            let lin: Vec<LinearizedFactor> = m
+                .factors(&nodes)
+                .iter()
+                .filter_map(|f| {
+                    let keys = f.keys();
+                    let vals: Vec<Vec<f64>> = keys.iter().map(|k| value(*k)).collect();
+                    let refs: Vec<&[f64]> = vals.iter().map(|v| v.as_slice()).collect();
+                    crate::solver::linearize(f.factor(), &refs).map(|lin| LinearizedFactor { keys, lin })
+                })
+                .collect();
+            let (kept, f) = relative_constraint(&lin, 0, value).expect("a constraint to the observer");
+            assert_eq!(kept, vec![1]);
+            let x_a = nodes[0].pose;
+            let x_b = nodes[1].pose;
+            let l = crate::solver::linearize(&f, &[&x_a, &x_b]).expect("evaluates");
+            let j = &l.jacobians[1];
+            (j.transpose() * j)[(0, 0)]
+        };
+        let (mono, stereo) = (info_x(false), info_x(true));
+        // Measured: 1.05e4 (sigma 1 px, f 800 px, 12 landmarks); 3.4e3 with the own-frame terms left
+        // out of the constraint, 0 mono.
+        println!("information along x: mono {mono}, stereo {stereo}");
+        assert!(stereo > 1e4, "stereo information along x {stereo}");
+        assert!(mono < 1e-3 * stereo, "mono information along x {mono} against stereo {stereo}");
+    }
 }

@@ -61,8 +61,8 @@ impl Default for StereoOptions {
 impl StereoRig {
     /// From both cameras' body extrinsics (`P_b = R_bc P_c + t_bc`).
     pub fn new(cam0: Camera, ex0: &Extrinsic, cam1: Camera, ex1: &Extrinsic) -> Self {
-        let (r_b0, r_b1) = (ex0.q_bc.to_rotation_matrix().into_inner(), ex1.q_bc.to_rotation_matrix().into_inner());
-        Self { cam0, cam1, r_10: r_b1.transpose() * r_b0, t_10: r_b1.transpose() * (ex0.t_bc - ex1.t_bc) }
+        let (r_10, t_10) = ex0.in_camera(ex1);
+        Self { cam0, cam1, r_10, t_10 }
     }
 
     pub fn baseline_m(&self) -> f64 {

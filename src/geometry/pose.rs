@@ -8,6 +8,15 @@ pub struct Extrinsic {
     pub t_bc: Vec3,
 }
 
+impl Extrinsic {
+    /// This camera's frame in `other`'s, `x_other = r x_this + t`, from both body extrinsics (a
+    /// stereo pair's cam0 in cam1).
+    pub fn in_camera(&self, other: &Extrinsic) -> (crate::geometry::Mat3, Vec3) {
+        let (r_b0, r_b1) = (self.q_bc.to_rotation_matrix().into_inner(), other.q_bc.to_rotation_matrix().into_inner());
+        (r_b1.transpose() * r_b0, r_b1.transpose() * (self.t_bc - other.t_bc))
+    }
+}
+
 /// `q_wc`, `p_wc`: the camera frame (z forward, x right, y down) in the world.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CameraPose {
