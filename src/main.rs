@@ -127,7 +127,8 @@ struct RunArgs {
 
 #[derive(Args)]
 struct SimArgs {
-    /// A built-in scenario: urban or robot.
+    /// A built-in scenario: urban, robot, robot-hard, euroc, or one of the first three with
+    /// `-stereo` (the same plus a second camera). The sequence's scenario.yaml is its spec.
     #[arg(long, conflicts_with = "spec", required_unless_present = "spec")]
     scenario: Option<String>,
     /// A scenario spec in YAML.

@@ -256,6 +256,12 @@ impl Scenario {
 
     pub const BUILTINS: [&'static str; 7] = ["urban", "robot", "robot-hard", "euroc", "euroc-stereo", "robot-stereo", "urban-stereo"];
 
+    /// The spec as `--spec` reads it back (the sequence's `scenario.yaml`): a built-in scenario made
+    /// editable, e.g. to hold one calibration error at zero on the same sensor data.
+    pub fn to_yaml(&self) -> Result<String, SimError> {
+        Ok(serde_yaml::to_string(self).map_err(|e| e.to_string())?)
+    }
+
     pub fn from_yaml(text: &str) -> Result<Self, SimError> {
         let s: Scenario = serde_yaml::from_str(text).map_err(|e| e.to_string().replace('\n', " "))?;
         s.validate()?;
@@ -447,6 +453,15 @@ mod tests {
             s.validate().unwrap();
             let m = s.motion(Some(60.0)).unwrap();
             assert!(m.end() - m.start() >= 60.0, "{name}: {}", m.end());
+        }
+    }
+
+    #[test]
+    fn every_builtin_reads_back_from_its_own_yaml() {
+        for name in Scenario::BUILTINS {
+            let s = Scenario::builtin(name).unwrap_or_else(|| panic!("{name} parses"));
+            let text = s.to_yaml().unwrap();
+            assert_eq!(Scenario::from_yaml(&text).unwrap_or_else(|e| panic!("{name}: {e}\n{text}")), s, "{name}");
         }
     }
 

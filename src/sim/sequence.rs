@@ -1,4 +1,5 @@
-//! A simulated sequence on disk: `sequence.bag` (sensor_msgs/Imu on /imu0, sensor_msgs/NavSatFix on
+//! A simulated sequence on disk: `scenario.yaml` (the spec it was made from, `--spec` reads it),
+//! `sequence.bag` (sensor_msgs/Imu on /imu0, sensor_msgs/NavSatFix on
 //! /gnss0; camera images on /cam0, and /cam1 for a stereo pair, come with the renderer), `groundtruth.tum` (the IMU pose at IMU rate in the
 //! world frame the estimator will use: local NED at the first fix) and `config.yaml` (the estimator's
 //! configuration, IC-GVINS field names, nothing from the truth: the calibration carries a user's errors).
@@ -27,6 +28,9 @@ pub struct SimReport {
 
 pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path) -> Result<SimReport, SimError> {
     std::fs::create_dir_all(out).map_err(|e| IoError::create(out, e))?;
+    // The spec as simulated, for `--spec`: a built-in scenario made editable.
+    let spec_path = out.join("scenario.yaml");
+    std::fs::write(&spec_path, s.to_yaml()?).map_err(|e| IoError::write(&spec_path, e))?;
     let motion = s.motion(duration)?;
     let origin = Geodetic::from_degrees(s.origin[0], s.origin[1], s.origin[2]);
     let sim_frame = LocalFrame::new(origin);
