@@ -124,6 +124,10 @@ pub struct Config {
     pub optimize_estimate_extrinsic: bool,
     #[serde(default = "d_true")]
     pub optimize_estimate_td: bool,
+    /// A stereo pair's cam0-cam1 transform estimated in the window under its calibration prior
+    /// (`calibration_std.stereo_m` / `stereo_deg`); false holds it as configured.
+    #[serde(default = "d_true")]
+    pub optimize_estimate_stereo: bool,
     #[serde(default)]
     pub cam0: Option<CameraConfig>,
     /// The second camera of a stereo pair (the same fields as `cam0`; its `td_b_c` is cam0's: a
@@ -240,6 +244,9 @@ pub struct CalibrationStd {
     pub extrinsic_m: f64,
     pub extrinsic_deg: f64,
     pub td_s: f64,
+    /// A stereo pair's cam0-cam1 transform, m and deg.
+    pub stereo_m: f64,
+    pub stereo_deg: f64,
 }
 
 impl Default for CalibrationStd {
@@ -247,8 +254,10 @@ impl Default for CalibrationStd {
     /// degree; the time offset a few ms. (5 cm / 1 deg let a converged window move the translation of
     /// a planar vehicle's camera, which its motion hardly observes, by 3-4 cm: `robot` 0.29 / 0.42 m
     /// against 0.09 / 0.24 m on seeds 1 / 2.)
+    /// A stereo calibration (Kalibr on a good dataset) finds the pair's own transform to a fraction
+    /// of a millimetre and a few hundredths of a degree: twice that as its prior.
     fn default() -> Self {
-        Self { extrinsic_m: 0.01, extrinsic_deg: 0.2, td_s: 0.01 }
+        Self { extrinsic_m: 0.01, extrinsic_deg: 0.2, td_s: 0.01, stereo_m: 0.001, stereo_deg: 0.05 }
     }
 }
 
@@ -494,6 +503,8 @@ impl Config {
             ("calibration_std.extrinsic_m", c.extrinsic_m),
             ("calibration_std.extrinsic_deg", c.extrinsic_deg),
             ("calibration_std.td_s", c.td_s),
+            ("calibration_std.stereo_m", c.stereo_m),
+            ("calibration_std.stereo_deg", c.stereo_deg),
         ] {
             positive(name, v)?;
         }
@@ -573,6 +584,8 @@ impl Config {
             extrinsic_std: (self.calibration_std.extrinsic_m, self.calibration_std.extrinsic_deg.to_radians()),
             td_std: self.calibration_std.td_s,
             cam1: self.stereo_transform(),
+            estimate_stereo: self.optimize_estimate_stereo,
+            stereo_std: (self.calibration_std.stereo_m, self.calibration_std.stereo_deg.to_radians()),
         }
     }
 

@@ -143,8 +143,8 @@ fn a_stereo_sequence_is_the_mono_one_plus_cam1() {
 }
 
 /// `robot-stereo` replayed with its `cam1` and without (the same bag: mono ignores /cam1): the pair
-/// is matched in every keyframe, nothing goes unpaired, and vins (the camera and IMU alone after the
-/// start) is no worse with it.
+/// is matched in every keyframe, nothing goes unpaired, vins (the camera and IMU alone after the
+/// start) is far better with it, and the window takes the pair's transform closer to the truth.
 #[test]
 fn a_stereo_run_uses_cam1_and_mono_ignores_it() {
     if common::data_file("euroc_v101/mav0/cam0/data").is_none() {
@@ -183,10 +183,29 @@ fn a_stereo_run_uses_cam1_and_mono_ignores_it() {
     };
     let (ate_stereo, matched, anomalies) = run("config.yaml", "stereo");
     let (ate_mono, none, _) = run("mono.yaml", "mono");
+    // The pair's transform as estimated (the last line of extrinsic.txt) and as configured,
+    // against the simulator's truth.
+    let truth_of = |q: &[f64; 4], t: &[f64; 3]| Extrinsic { q_bc: quat_from_xyzw(q), t_bc: Vec3::from(*t) };
+    let s = Scenario::builtin("robot-stereo").unwrap();
+    let (c0, c1) = (s.camera.unwrap(), s.camera1.unwrap());
+    let (r_true, t_true) = truth_of(&c0.q_b_c, &c0.t_b_c).in_camera(&truth_of(&c1.q_b_c, &c1.t_b_c));
+    let cfg = icgvins::config::Config::load(&dir.join("config.yaml")).unwrap();
+    let (r_cfg, t_cfg) = cfg.camera().unwrap().1.in_camera(&cfg.camera1().unwrap().unwrap().1);
+    let last = std::fs::read_to_string(dir.join("stereo/extrinsic.txt")).unwrap().lines().last().unwrap().to_string();
+    let v: Vec<f64> = last.split_whitespace().map(|x| x.parse().unwrap()).collect();
+    assert_eq!(v.len(), 14, "extrinsic.txt of a pair: t, cam0 (6), td, the pair (6): {last}");
+    let r_est = nalgebra::Rotation3::from_euler_angles(v[11].to_radians(), v[12].to_radians(), v[13].to_radians()).into_inner();
+    let angle = |r: &nalgebra::Matrix3<f64>| nalgebra::Rotation3::from_matrix_unchecked(r_true.transpose() * r).angle().to_degrees();
+    let (rot_cfg, rot_est) = (angle(&r_cfg), angle(&r_est));
+    let (dt_cfg, dt_est) = ((t_cfg - t_true).norm() * 1e3, (Vec3::new(v[8], v[9], v[10]) - t_true).norm() * 1e3);
+    println!("the pair's transform: configured {rot_cfg:.4} deg / {dt_cfg:.2} mm off, estimated {rot_est:.4} deg / {dt_est:.2} mm off");
     assert_eq!(none, 0.0);
     assert!(anomalies.get("stereo_unpaired").is_none(), "{anomalies}");
-    // Measured (seed 2, deterministic): 68.4 features per keyframe matched, ATE 0.155 m against
-    // 0.241 m mono (0.64x).
+    // Measured (seed 2, deterministic): 68.2 features per keyframe matched, ATE 0.033 m against
+    // 0.241 m mono (0.14x; 0.155 m, 0.64x, with the pair's transform held as configured); the
+    // pair's rotation 0.0307 deg off as configured, 0.0159 deg as estimated, its translation
+    // 0.85 and 1.09 mm (inside its 1 mm prior per axis).
     assert!(matched >= 60.0, "{matched} features per keyframe matched in cam1");
-    assert!(ate_stereo <= 0.75 * ate_mono, "stereo {ate_stereo} m against mono {ate_mono} m");
+    assert!(ate_stereo <= 0.2 * ate_mono, "stereo {ate_stereo} m against mono {ate_mono} m");
+    assert!(rot_est <= 0.7 * rot_cfg && dt_est <= 1.5, "the pair's transform estimated {rot_est} deg / {dt_est} mm off");
 }

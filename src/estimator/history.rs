@@ -334,10 +334,10 @@ pub fn relative_constraint(
     }
     landmarks.sort_unstable();
     landmarks.dedup();
-    // A stereo pair's own-frame factor (keys `[landmark, time offset]`) holds the depth the
-    // observers' constraint rests on: it goes in with the time offset fixed.
+    // A stereo pair's own-frame factor (keys `[landmark, time offset, stereo]`) holds the depth the
+    // observers' constraint rests on: it goes in with the time offset and the pair fixed.
     for f in factors {
-        if let ([Key::Landmark(l), Key::TimeOffset], Some(j)) = (f.keys.as_slice(), f.lin.jacobians.first()) {
+        if let ([Key::Landmark(l), Key::TimeOffset, ..], Some(j)) = (f.keys.as_slice(), f.lin.jacobians.first()) {
             if landmarks.binary_search(&Key::Landmark(*l)).is_ok() {
                 lin.push(LinearizedFactor {
                     keys: vec![Key::Landmark(*l)],

@@ -929,7 +929,7 @@ impl Navigator {
             self.feedback.points = o.feedback.points;
         }
         self.stats.landmarks_per_keyframe.extend(o.landmarks_in_keyframe);
-        self.events.extend(o.calibration.map(|(t, extrinsic, td)| NavEvent::Calibration { t, extrinsic, td }));
+        self.events.extend(o.calibration.map(|(t, extrinsic, td, stereo)| NavEvent::Calibration { t, extrinsic, td, stereo }));
         self.events.extend(o.map_points.into_iter().map(|(id, p_w)| NavEvent::MapPoint { id, p_w }));
         // In the start frame W of a start without GNSS the estimate has no world yaw to compare.
         let in_start_frame = self.run().map(|r| r.frame_fit.is_some()).unwrap_or(false);

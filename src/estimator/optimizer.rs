@@ -81,7 +81,7 @@ pub struct Outcome {
     /// The camera extrinsic and time offset now (None without vision).
     pub camera: Option<(Extrinsic, f64)>,
     /// After an optimization with reprojection factors: its time and the calibration (extrinsic.txt).
-    pub calibration: Option<(f64, Extrinsic, f64)>,
+    pub calibration: Option<(f64, Extrinsic, f64, Option<[f64; 7]>)>,
     /// Landmarks that left the window, at their final positions.
     pub map_points: Vec<(u64, Vec3)>,
     /// Node pairs whose IMU factor was left out (each the first time).
@@ -400,7 +400,7 @@ impl Optimizer {
         out.finished = self.window.trim();
         out.fgo_ms = Some(t0.elapsed().as_secs_f64() * 1e3);
         if let Some(v) = self.window.visual.as_ref().filter(|_| report.reprojection_factors > 0) {
-            out.calibration = Some((t_node, v.extrinsic(), v.td));
+            out.calibration = Some((t_node, v.extrinsic(), v.td, v.stereo.as_ref().map(|s| s.0)));
         }
         out.unusable = !report.usable;
         out.state = newest.filter(|s| s.p_wb.iter().chain(s.v_wb.iter()).all(|x| x.is_finite()));

@@ -13,7 +13,8 @@ pub enum NavEvent {
     Final(Node),
     /// After an optimization with reprojection factors: its time, the camera extrinsic and time
     /// offset (s) then.
-    Calibration { t: f64, extrinsic: Extrinsic, td: f64 },
+    /// `stereo`: a pair's `[t_10, q_10]` (`x_c1 = R_10 x_c0 + t_10`, Kalibr's `T_cn_cnm1`).
+    Calibration { t: f64, extrinsic: Extrinsic, td: f64, stereo: Option<[f64; 7]> },
     /// A landmark that left the window, at its final position in the world frame.
     MapPoint { id: u64, p_w: Vec3 },
     /// Started without GNSS: a fit of the 4-DoF transform from the camera/IMU frame W into the world

@@ -18,6 +18,8 @@ pub enum Key {
     Extrinsic,
     /// `td` (s): `t_imu = t_cam + td`.
     TimeOffset,
+    /// `[t_10, q_10]`: a stereo pair's cam0-to-cam1 transform, `x_c1 = R_10 x_c0 + t_10`.
+    Stereo,
     /// Inverse depth of a landmark in its anchor keyframe, by feature id.
     Landmark(u64),
 }
@@ -25,7 +27,7 @@ pub enum Key {
 impl Key {
     pub fn kind(&self) -> BlockKind {
         match self {
-            Key::Pose(_) | Key::Extrinsic => BlockKind::Pose,
+            Key::Pose(_) | Key::Extrinsic | Key::Stereo => BlockKind::Pose,
             Key::SpeedBias(_) => BlockKind::Vector(9),
             Key::TimeOffset | Key::Landmark(_) => BlockKind::Vector(1),
         }

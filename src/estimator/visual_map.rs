@@ -37,8 +37,13 @@ pub struct VisualConfig {
     /// and the landmarks can shift together), so the calibration a user gives is a prior.
     pub extrinsic_std: (f64, f64),
     pub td_std: f64,
-    /// A stereo pair's second camera, fixed to the first: `x_c1 = r_10 x_c0 + t_10`.
+    /// A stereo pair's second camera as calibrated: `x_c1 = r_10 x_c0 + t_10`.
     pub cam1: Option<(Mat3, Vec3)>,
+    /// Estimate the pair's transform in the window (under a prior of `stereo_std`, m and rad)
+    /// rather than hold it: a stereo calibration's 0.02 deg is a quarter pixel of disparity, a
+    /// bias of 1.5 % on a 12 cm pair's depth at 5 m, which the GNSS fixes then fight.
+    pub estimate_stereo: bool,
+    pub stereo_std: (f64, f64),
 }
 
 #[derive(Clone, Debug)]
@@ -56,7 +61,7 @@ pub enum VisualTerm {
     Mono(ReprojectionFactor),
     /// cam1 in keyframe `node` (another than the anchor).
     Stereo(ReprojectionFactor),
-    /// cam1 in the anchor keyframe: blocks `[rho, td]` only.
+    /// cam1 in the anchor keyframe: blocks `[rho, td, stereo]` only.
     SameFrame(SameFrameStereoFactor),
 }
 
@@ -73,8 +78,13 @@ impl VisualFactor {
     /// The window's blocks the factor takes, in its order.
     pub fn keys(&self) -> Vec<Key> {
         match self.term {
-            VisualTerm::SameFrame(_) => vec![Key::Landmark(self.id), Key::TimeOffset],
-            _ => vec![Key::Pose(self.anchor), Key::Pose(self.node), Key::Extrinsic, Key::Landmark(self.id), Key::TimeOffset],
+            VisualTerm::SameFrame(_) => vec![Key::Landmark(self.id), Key::TimeOffset, Key::Stereo],
+            VisualTerm::Stereo(_) => {
+                vec![Key::Pose(self.anchor), Key::Pose(self.node), Key::Extrinsic, Key::Landmark(self.id), Key::TimeOffset, Key::Stereo]
+            }
+            VisualTerm::Mono(_) => {
+                vec![Key::Pose(self.anchor), Key::Pose(self.node), Key::Extrinsic, Key::Landmark(self.id), Key::TimeOffset]
+            }
         }
     }
 
@@ -103,6 +113,8 @@ pub struct VisualMap {
     /// The calibration prior on `[Extrinsic, TimeOffset]` (never marginalized: it stays in every
     /// problem, and no marginalization includes it, so it is counted once).
     pub prior: LinearPrior,
+    /// A stereo pair's `[t_10, q_10]` and its calibration prior (kept as `prior` is).
+    pub stereo: Option<([f64; 7], LinearPrior)>,
 }
 
 fn node_of(nodes: &VecDeque<Node>, id: NodeId) -> Option<&Node> {
@@ -123,7 +135,21 @@ impl VisualMap {
         let std = [st, st, st, sr, sr, sr, cfg.td_std];
         let j = DMatrix::from_diagonal(&DVector::from_iterator(7, std.iter().map(|s| 1.0 / s)));
         let prior = LinearPrior::new(vec![BlockKind::Pose, BlockKind::Vector(1)], vec![extrinsic.to_vec(), vec![td]], DVector::zeros(7), j);
-        Self { cfg, extrinsic, td, landmarks: BTreeMap::new(), prior }
+        let stereo = cfg.cam1.map(|(r_10, t_10)| {
+            let mut x = [0.0; 7];
+            x[..3].copy_from_slice(t_10.as_slice());
+            quat_to_xyzw(&Quat::from_matrix(&r_10), &mut x[3..]);
+            let (st, sr) = cfg.stereo_std;
+            let w = [st, st, st, sr, sr, sr].map(|s| 1.0 / s);
+            let j = DMatrix::from_diagonal(&DVector::from_row_slice(&w));
+            (x, LinearPrior::new(vec![BlockKind::Pose], vec![x.to_vec()], DVector::zeros(6), j))
+        });
+        Self { cfg, extrinsic, td, landmarks: BTreeMap::new(), prior, stereo }
+    }
+
+    /// The pair's `[t_10, q_10]` as estimated (identity without a pair: no factor reads it then).
+    pub fn stereo_block(&self) -> [f64; 7] {
+        self.stereo.as_ref().map(|s| s.0).unwrap_or([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
     }
 
     pub fn extrinsic(&self) -> Extrinsic {
@@ -163,15 +189,15 @@ impl VisualMap {
         for (&id, l) in &self.landmarks {
             let Some(i) = node_of(nodes, l.anchor).and_then(|n| obs_of(n, id)) else { continue };
             let anchor = l.anchor;
-            if let (Some((r_10, t_10)), Some(j), false) = (self.cfg.cam1, in_cam1(&i), l.outliers.contains(&anchor)) {
-                let term = VisualTerm::SameFrame(SameFrameStereoFactor::new(i, j, f, sigma, r_10, t_10));
+            if let (Some(_), Some(j), false) = (&self.stereo, in_cam1(&i), l.outliers.contains(&anchor)) {
+                let term = VisualTerm::SameFrame(SameFrameStereoFactor::new(i, j, f, sigma));
                 out.push(VisualFactor { id, anchor, node: anchor, term });
             }
             for n in nodes.iter().filter(|n| n.id != anchor && !l.outliers.contains(&n.id)) {
                 let Some(j) = obs_of(n, id) else { continue };
                 out.push(VisualFactor { id, anchor, node: n.id, term: VisualTerm::Mono(ReprojectionFactor::new(i, j, f, sigma)) });
-                if let (Some((r_10, t_10)), Some(j1)) = (self.cfg.cam1, in_cam1(&j)) {
-                    let term = VisualTerm::Stereo(ReprojectionFactor::new_stereo(i, j1, f, sigma, r_10, t_10));
+                if let (Some(_), Some(j1)) = (&self.stereo, in_cam1(&j)) {
+                    let term = VisualTerm::Stereo(ReprojectionFactor::new_stereo(i, j1, f, sigma));
                     out.push(VisualFactor { id, anchor, node: n.id, term });
                 }
             }
@@ -200,6 +226,7 @@ impl VisualMap {
         let mut outliers: Vec<(u64, NodeId)> = Vec::new();
         let factors = self.factors(nodes);
         let td = [self.td];
+        let pair = self.stereo_block();
         let mut err: BTreeMap<u64, (f64, usize)> = BTreeMap::new();
         for f in &factors {
             let (Some(a), Some(b), Some(l)) = (node_of(nodes, f.anchor), node_of(nodes, f.node), self.landmarks.get(&f.id)) else {
@@ -209,11 +236,11 @@ impl VisualMap {
             let mut r = [0.0; 2];
             let (ok, depth) = match &f.term {
                 VisualTerm::Mono(rf) | VisualTerm::Stereo(rf) => {
-                    let params: [&[f64]; 5] = [&a.pose, &b.pose, &self.extrinsic, &rho, &td];
-                    (rf.evaluate(&params, &mut r, &mut [None, None, None, None, None]), rf.point_in_j(&params).z)
+                    let params: [&[f64]; 6] = [&a.pose, &b.pose, &self.extrinsic, &rho, &td, &pair];
+                    (rf.evaluate(&params, &mut r, &mut [None, None, None, None, None, None]), rf.point_in_j(&params).z)
                 }
                 // In its own frame the depth is the anchor's, checked below.
-                VisualTerm::SameFrame(sf) => (sf.evaluate(&[&rho, &td], &mut r, &mut [None, None]), 1.0 / l.rho),
+                VisualTerm::SameFrame(sf) => (sf.evaluate(&[&rho, &td, &pair], &mut r, &mut [None, None, None]), 1.0 / l.rho),
             };
             let px = (r[0].hypot(r[1])) * self.cfg.sigma_px;
             if self.cfg.strict_culling {
@@ -289,6 +316,8 @@ mod tests {
             extrinsic_std: (0.01, 0.01),
             td_std: 0.01,
             cam1: stereo.then(pair),
+            estimate_stereo: false,
+            stereo_std: (1e-3, 1e-3),
         }
     }
 
@@ -339,9 +368,11 @@ mod tests {
         let rho = [m.landmarks[&f.id].rho];
         let (a, b) = (node_of(nodes, f.anchor).unwrap(), node_of(nodes, f.node).unwrap());
         let mut r = [0.0; 2];
+        let pair = m.stereo_block();
         let params: Vec<&[f64]> = match f.term {
-            VisualTerm::SameFrame(_) => vec![&rho, &[0.0]],
-            _ => vec![&a.pose, &b.pose, &m.extrinsic, &rho, &[0.0]],
+            VisualTerm::SameFrame(_) => vec![&rho, &[0.0], &pair],
+            VisualTerm::Stereo(_) => vec![&a.pose, &b.pose, &m.extrinsic, &rho, &[0.0], &pair],
+            VisualTerm::Mono(_) => vec![&a.pose, &b.pose, &m.extrinsic, &rho, &[0.0]],
         };
         let mut none: Vec<Option<&mut [f64]>> = params.iter().map(|_| None).collect();
         assert!(f.factor().evaluate(&params, &mut r, &mut none));
@@ -368,7 +399,12 @@ mod tests {
         );
         for x in &f {
             assert!(residual(x, &m, &nodes) < 1e-9, "{:?}", x.keys());
-            assert_eq!(x.keys().len(), if matches!(x.term, VisualTerm::SameFrame(_)) { 2 } else { 5 });
+            let n = match x.term {
+                VisualTerm::SameFrame(_) => 3,
+                VisualTerm::Mono(_) => 5,
+                VisualTerm::Stereo(_) => 6,
+            };
+            assert_eq!(x.keys().len(), n);
         }
     }
 
@@ -385,16 +421,59 @@ mod tests {
         let mut pb = Problem::new();
         let td = pb.add_block(BlockKind::Vector(1), &[0.0]);
         pb.set_constant(td);
+        let st = pb.add_block(BlockKind::Pose, &m.stereo_block());
+        pb.set_constant(st);
         let blocks: Vec<_> = m.landmarks.values().map(|l| pb.add_block(BlockKind::Vector(1), &[l.rho])).collect();
         for f in m.factors(&nodes) {
             let id = f.id as usize;
-            pb.add_residual(f.into_factor(), &[blocks[id], td], Loss::None);
+            pb.add_residual(f.into_factor(), &[blocks[id], td, st], Loss::None);
         }
         pb.solve(&SolverOptions::default());
         for (k, b) in blocks.iter().enumerate() {
             let depth = 1.0 / pb.value(*b)[0];
             assert!((depth * truth[k] - 1.0).abs() < 1e-6, "landmark {k}: depth {depth} against {}", 1.0 / truth[k]);
         }
+    }
+
+    /// The pair's transform estimated: started 0.3 deg and 2 mm off the one the images were made
+    /// with, three keyframes (poses held) and their landmarks take it back to the truth.
+    #[test]
+    fn the_window_finds_the_pairs_own_transform() {
+        let nodes = scene(&[0.0, 0.4, 0.8]);
+        let mut m = map(true, &nodes);
+        let truth = m.stereo_block();
+        let q_err = Quat::from_scaled_axis(Vec3::new(0.1, 0.3, -0.2).normalize() * 0.3f64.to_radians());
+        let mut start = truth;
+        start[0] += 0.002;
+        quat_to_xyzw(&(quat_from_xyzw(&truth[3..]) * q_err), &mut start[3..]);
+        if let Some((x, _)) = m.stereo.as_mut() {
+            *x = start;
+        }
+        let mut pb = Problem::new();
+        let mut blocks = BTreeMap::new();
+        for n in &nodes {
+            let b = pb.add_block(BlockKind::Pose, &n.pose);
+            pb.set_constant(b);
+            blocks.insert(Key::Pose(n.id), b);
+        }
+        for (k, x) in [(Key::Extrinsic, m.extrinsic.to_vec()), (Key::TimeOffset, vec![0.0])] {
+            let b = pb.add_block(k.kind(), &x);
+            pb.set_constant(b);
+            blocks.insert(k, b);
+        }
+        blocks.insert(Key::Stereo, pb.add_block(BlockKind::Pose, &start));
+        for (id, l) in &m.landmarks {
+            blocks.insert(Key::Landmark(*id), pb.add_block(BlockKind::Vector(1), &[l.rho * 1.1]));
+        }
+        for f in m.factors(&nodes) {
+            let ids: Vec<_> = f.keys().iter().map(|k| blocks[k]).collect();
+            pb.add_residual(f.into_factor(), &ids, Loss::None);
+        }
+        pb.solve(&SolverOptions::default());
+        let x = pb.value(blocks[&Key::Stereo]);
+        let angle = quat_from_xyzw(&truth[3..]).angle_to(&quat_from_xyzw(&x[3..]));
+        let dt = (vec3(x) - vec3(&truth)).norm();
+        assert!(angle < 1e-3f64.to_radians() && dt < 1e-5, "{:.5} deg and {dt:.2e} m off the truth", angle.to_degrees());
     }
 
     /// A cam1 observation 10 px off in the second keyframe: that keyframe's use of the landmark
@@ -430,6 +509,7 @@ mod tests {
                     Key::Pose(n) => node_of(&nodes, n).map(|n| n.pose.to_vec()).unwrap_or_default(),
                     Key::Landmark(id) => vec![m.landmarks[&id].rho],
                     Key::Extrinsic => m.extrinsic.to_vec(),
+                    Key::Stereo => m.stereo_block().to_vec(),
                     _ => vec![0.0],
                 }
             };

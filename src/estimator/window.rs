@@ -242,6 +242,7 @@ impl SlidingWindow {
             (Key::SpeedBias(_), Some(i)) => self.nodes[i].sb.to_vec(),
             (Key::Extrinsic, _) => self.visual.as_ref().map(|v| v.extrinsic.to_vec()).unwrap_or_default(),
             (Key::TimeOffset, _) => self.visual.as_ref().map(|v| vec![v.td]).unwrap_or_default(),
+            (Key::Stereo, _) => self.visual.as_ref().and_then(|v| v.stereo.as_ref()).map(|s| s.0.to_vec()).unwrap_or_default(),
             (Key::Landmark(id), _) => self.visual.as_ref().and_then(|v| v.landmarks.get(&id)).map(|l| vec![l.rho]).unwrap_or_default(),
             _ => Vec::new(),
         }
@@ -278,6 +279,14 @@ impl SlidingWindow {
                 blocks.insert(Key::Extrinsic, ex);
                 blocks.insert(Key::TimeOffset, td);
                 problem.add_residual(Box::new(v.prior.clone()), &[ex, td], Loss::None);
+            }
+            if let (Some((x, prior)), true) = (&v.stereo, !factors.is_empty() || prior_has(Key::Stereo)) {
+                let st = problem.add_block(Key::Stereo.kind(), x);
+                if !v.cfg.estimate_stereo {
+                    problem.set_constant(st);
+                }
+                blocks.insert(Key::Stereo, st);
+                problem.add_residual(Box::new(prior.clone()), &[st], Loss::None);
             }
             for f in &factors {
                 if let (false, Some(l)) = (blocks.contains_key(&Key::Landmark(f.id)), v.landmarks.get(&f.id)) {
@@ -330,6 +339,9 @@ impl SlidingWindow {
             }
             if let Some(td) = b.blocks.get(&Key::TimeOffset) {
                 v.td = b.problem.value(*td)[0];
+            }
+            if let (Some(st), Some((x, _))) = (b.blocks.get(&Key::Stereo), v.stereo.as_mut()) {
+                x.copy_from_slice(b.problem.value(*st));
             }
             for (id, l) in v.landmarks.iter_mut() {
                 if let Some(blk) = b.blocks.get(&Key::Landmark(*id)) {

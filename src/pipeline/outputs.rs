@@ -60,7 +60,13 @@ impl VisualFiles {
         let mut frontend = OutFile::create(dir, "frontend.csv")?;
         frontend.put(|w| writeln!(w, "t,kind,features,tracked,lost,new,landmarks,parallax_px,track_ms,detect_ms,total_ms,stereo"))?;
         let mut extrinsic = OutFile::create(dir, "extrinsic.txt")?;
-        extrinsic.put(|w| writeln!(w, "# t tx ty tz [m] roll pitch yaw [deg] td [s]: camera in the body frame (P_b = R_bc P_c + t_bc)"))?;
+        extrinsic.put(|w| {
+            writeln!(
+                w,
+                "# t tx ty tz [m] roll pitch yaw [deg] td [s]: camera in the body frame (P_b = R_bc P_c + t_bc); \
+                 a stereo pair adds tx ty tz [m] roll pitch yaw [deg] of x_c1 = R_10 x_c0 + t_10 (Kalibr's T_cn_cnm1)"
+            )
+        })?;
         let mut landmarks = OutFile::create(dir, "landmarks.txt")?;
         landmarks.put(|w| writeln!(w, "# id x y z [m]: landmarks in the world frame (local NED at the origin)"))?;
         Ok(Self { frontend, extrinsic, landmarks })
@@ -183,12 +189,12 @@ impl Outputs {
     }
 
     /// One calibration estimate of `extrinsic.txt`, as IC-GVINS writes it (`t tx ty tz roll pitch
-    /// yaw[deg] td`).
-    pub fn calibration(&mut self, t: f64, ex: &crate::geometry::Extrinsic, td: f64) -> Result<(), IoError> {
+    /// yaw[deg] td`), then a stereo pair's transform.
+    pub fn calibration(&mut self, t: f64, ex: &crate::geometry::Extrinsic, td: f64, stereo: Option<&[f64; 7]>) -> Result<(), IoError> {
         let Some(v) = self.visual.as_mut() else { return Ok(()) };
         let a = crate::geometry::euler_zyx(&ex.q_bc);
         v.extrinsic.put(|w| {
-            writeln!(
+            write!(
                 w,
                 "{t:.6} {:.5} {:.5} {:.5} {:.4} {:.4} {:.4} {td:.6}",
                 ex.t_bc.x,
@@ -197,7 +203,12 @@ impl Outputs {
                 a.x.to_degrees(),
                 a.y.to_degrees(),
                 a.z.to_degrees()
-            )
+            )?;
+            if let Some(s) = stereo {
+                let a = crate::geometry::euler_zyx(&crate::geometry::quat_from_xyzw(&s[3..]));
+                write!(w, " {:.6} {:.6} {:.6} {:.4} {:.4} {:.4}", s[0], s[1], s[2], a.x.to_degrees(), a.y.to_degrees(), a.z.to_degrees())?;
+            }
+            writeln!(w)
         })
     }
 

@@ -215,7 +215,7 @@ impl Session {
                     self.outputs.keyframe(&n)?;
                     d.nodes.push(n);
                 }
-                NavEvent::Calibration { t, extrinsic, td } => self.outputs.calibration(t, &extrinsic, td)?,
+                NavEvent::Calibration { t, extrinsic, td, stereo } => self.outputs.calibration(t, &extrinsic, td, stereo.as_ref())?,
                 NavEvent::MapPoint { id, p_w } => {
                     self.outputs.map_point(id, &p_w)?;
                     d.map_points.push((id, p_w));

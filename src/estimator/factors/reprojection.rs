@@ -10,8 +10,9 @@
 //! factor and the Jacobians are exact.
 //!
 //! Stereo (issue 20): with `cam1` the observation in keyframe j is cam1's, the landmark carried
-//! from cam0 into cam1 by the pair's fixed calibration (`x_c1 = r_10 x_c0 + t_10`); a cam1
-//! observation in the anchor keyframe itself is `SameFrameStereoFactor` (its pose cancels).
+//! from cam0 into cam1 by the pair's calibration (`x_c1 = R_10 x_c0 + t_10`, a sixth block
+//! `[t_10, q_10]`, estimated or held constant by the window); a cam1 observation in the anchor
+//! keyframe itself is `SameFrameStereoFactor` (its pose cancels).
 use crate::geometry::{quat_from_xyzw, skew, vec3, Mat3, Vec3};
 use crate::solver::factor::{put, BlockKind, Factor};
 use crate::vision::Vec2;
@@ -35,11 +36,18 @@ pub struct ReprojectionFactor {
     /// `f / sigma` in 1 / (normalized units): focal length (px) over the pixel noise (px).
     pub weight: f64,
     basis: SMatrix<f64, 3, 2>,
-    /// Stereo: keyframe j's observation is cam1's, `x_c1 = r_10 x_c0 + t_10` (None: cam0's).
-    cam1: Option<(Mat3, Vec3)>,
+    /// Stereo: keyframe j's observation is cam1's, through the sixth block `[t_10, q_10]`.
+    stereo: bool,
 }
 
 const BLOCKS: [BlockKind; 5] = [BlockKind::Pose, BlockKind::Pose, BlockKind::Pose, BlockKind::Vector(1), BlockKind::Vector(1)];
+const STEREO_BLOCKS: [BlockKind; 6] =
+    [BlockKind::Pose, BlockKind::Pose, BlockKind::Pose, BlockKind::Vector(1), BlockKind::Vector(1), BlockKind::Pose];
+
+/// `(R_10, t_10)` of a `[t_10, q_10]` block.
+fn pair_of(x: &[f64]) -> (Mat3, Vec3) {
+    (quat_from_xyzw(&x[3..7]).to_rotation_matrix().into_inner(), vec3(x))
+}
 
 /// Two orthonormal vectors spanning the plane orthogonal to the unit vector `n`.
 fn tangent_basis(n: &Vec3) -> SMatrix<f64, 3, 2> {
@@ -58,12 +66,13 @@ fn normalize_jacobian(x: &Vec3) -> Mat3 {
 impl ReprojectionFactor {
     pub fn new(i: FeatureObs, j: FeatureObs, focal_px: f64, sigma_px: f64) -> Self {
         let basis = tangent_basis(&Vec3::new(j.uv.x, j.uv.y, 1.0).normalize());
-        Self { i, j, weight: focal_px / sigma_px, basis, cam1: None }
+        Self { i, j, weight: focal_px / sigma_px, basis, stereo: false }
     }
 
-    /// The landmark anchored in cam0 of keyframe i, observed by cam1 in keyframe j.
-    pub fn new_stereo(i: FeatureObs, j: FeatureObs, focal_px: f64, sigma_px: f64, r_10: Mat3, t_10: Vec3) -> Self {
-        Self { cam1: Some((r_10, t_10)), ..Self::new(i, j, focal_px, sigma_px) }
+    /// The landmark anchored in cam0 of keyframe i, observed by cam1 in keyframe j: blocks
+    /// `[Pose_i, Pose_j, Extrinsic, rho, td, Stereo]`.
+    pub fn new_stereo(i: FeatureObs, j: FeatureObs, focal_px: f64, sigma_px: f64) -> Self {
+        Self { stereo: true, ..Self::new(i, j, focal_px, sigma_px) }
     }
 
     /// The landmark in keyframe j's camera frame (for depth checks and culling).
@@ -115,7 +124,11 @@ impl Factor for ReprojectionFactor {
         2
     }
     fn blocks(&self) -> &[BlockKind] {
-        &BLOCKS
+        if self.stereo {
+            &STEREO_BLOCKS
+        } else {
+            &BLOCKS
+        }
     }
     fn evaluate(&self, params: &[&[f64]], residuals: &mut [f64], jacobians: &mut [Option<&mut [f64]>]) -> bool {
         if params[3][0].abs() < 1e-9 {
@@ -126,7 +139,8 @@ impl Factor for ReprojectionFactor {
         let uv_j = self.j.uv - (td - self.j.td) * self.j.velocity;
         let obs = Vec3::new(uv_j.x, uv_j.y, 1.0);
         // The point in the observing camera: cam0 of j, or cam1 through the pair's calibration.
-        let p_obs = match self.cam1 {
+        let pair = self.stereo.then(|| pair_of(params[5]));
+        let p_obs = match pair {
             Some((r_10, t_10)) => r_10 * c.p_cj + t_10,
             None => c.p_cj,
         };
@@ -141,10 +155,15 @@ impl Factor for ReprojectionFactor {
         }
         // d r / d p_cj, and the rotations that carry a change of p_ci or p_bi into p_cj.
         let d_r_pobs: SMatrix<f64, 2, 3> = self.weight * self.basis.transpose() * normalize_jacobian(&p_obs);
-        let d_r_pcj = match self.cam1 {
+        let d_r_pcj = match pair {
             Some((r_10, _)) => d_r_pobs * r_10,
             None => d_r_pobs,
         };
+        if let (Some((r_10, _)), Some(j)) = (pair, jacobians.get_mut(5).and_then(|j| j.as_deref_mut())) {
+            // R_10 perturbed on the right, as every pose block: d(R_10 exp(a) p) / da = -R_10 [p]x.
+            put(j, 6, 0, 0, &d_r_pobs);
+            put(j, 6, 0, 3, &(d_r_pobs * (-r_10 * skew(&c.p_cj))));
+        }
         let r_cb = c.r_bc.transpose();
         let r_cj_w = r_cb * c.r_j.transpose();
         let r_cj_bi = r_cj_w * c.r_i;
@@ -180,9 +199,9 @@ impl Factor for ReprojectionFactor {
     }
 }
 
-/// A landmark's cam1 observation in its own anchor keyframe: `x_c1 = r_10 (x_i(td) / rho) + t_10`,
-/// residual as `ReprojectionFactor`'s. Blocks `[rho (1), td (1)]`: the pose and the body extrinsic
-/// cancel between the two cameras of one frame; the pair's calibration is fixed.
+/// A landmark's cam1 observation in its own anchor keyframe: `x_c1 = R_10 (x_i(td) / rho) + t_10`,
+/// residual as `ReprojectionFactor`'s. Blocks `[rho (1), td (1), Stereo]`: the pose and the body
+/// extrinsic cancel between the two cameras of one frame.
 #[derive(Clone, Debug)]
 pub struct SameFrameStereoFactor {
     pub i: FeatureObs,
@@ -190,16 +209,14 @@ pub struct SameFrameStereoFactor {
     pub j: FeatureObs,
     pub weight: f64,
     basis: SMatrix<f64, 3, 2>,
-    r_10: Mat3,
-    t_10: Vec3,
 }
 
-const SAME_FRAME_BLOCKS: [BlockKind; 2] = [BlockKind::Vector(1), BlockKind::Vector(1)];
+const SAME_FRAME_BLOCKS: [BlockKind; 3] = [BlockKind::Vector(1), BlockKind::Vector(1), BlockKind::Pose];
 
 impl SameFrameStereoFactor {
-    pub fn new(i: FeatureObs, j: FeatureObs, focal_px: f64, sigma_px: f64, r_10: Mat3, t_10: Vec3) -> Self {
+    pub fn new(i: FeatureObs, j: FeatureObs, focal_px: f64, sigma_px: f64) -> Self {
         let basis = tangent_basis(&Vec3::new(j.uv.x, j.uv.y, 1.0).normalize());
-        Self { i, j, weight: focal_px / sigma_px, basis, r_10, t_10 }
+        Self { i, j, weight: focal_px / sigma_px, basis }
     }
 }
 
@@ -215,9 +232,10 @@ impl Factor for SameFrameStereoFactor {
         if rho.abs() < 1e-9 {
             return false;
         }
+        let (r_10, t_10) = pair_of(params[2]);
         let uv_i = self.i.uv - (td - self.i.td) * self.i.velocity;
         let xi = Vec3::new(uv_i.x, uv_i.y, 1.0);
-        let p_c1 = self.r_10 * (xi / rho) + self.t_10;
+        let p_c1 = r_10 * (xi / rho) + t_10;
         let uv_j = self.j.uv - (td - self.j.td) * self.j.velocity;
         let obs = Vec3::new(uv_j.x, uv_j.y, 1.0);
         if p_c1.norm() < 1e-9 {
@@ -228,16 +246,20 @@ impl Factor for SameFrameStereoFactor {
         residuals[1] = r.y;
         let d_r_p: SMatrix<f64, 2, 3> = self.weight * self.basis.transpose() * normalize_jacobian(&p_c1);
         if let Some(j) = jacobians[0].as_deref_mut() {
-            let d = d_r_p * (self.r_10 * (-xi / (rho * rho)));
+            let d = d_r_p * (r_10 * (-xi / (rho * rho)));
             j[0] = d.x;
             j[1] = d.y;
         }
         if let Some(j) = jacobians[1].as_deref_mut() {
             let v_i = Vec3::new(self.i.velocity.x, self.i.velocity.y, 0.0);
             let v_j = Vec3::new(self.j.velocity.x, self.j.velocity.y, 0.0);
-            let d = d_r_p * (self.r_10 * (-v_i / rho)) + self.weight * self.basis.transpose() * normalize_jacobian(&obs) * v_j;
+            let d = d_r_p * (r_10 * (-v_i / rho)) + self.weight * self.basis.transpose() * normalize_jacobian(&obs) * v_j;
             j[0] = d.x;
             j[1] = d.y;
+        }
+        if let Some(j) = jacobians[2].as_deref_mut() {
+            put(j, 6, 0, 0, &d_r_p);
+            put(j, 6, 0, 3, &(d_r_p * (-r_10 * skew(&(xi / rho)))));
         }
         true
     }
@@ -298,27 +320,29 @@ mod tests {
         assert!(r[0].abs() < 1e-9 && r[1].abs() < 1e-9, "{r:?}");
     }
 
-    fn stereo_pair(rng: &mut rand::rngs::StdRng) -> (Mat3, Vec3) {
-        // A VI-Sensor-like pair: 11 cm along x, cam1 turned by up to a degree.
-        let r = crate::geometry::exp_so3(&(rvec(rng, 1.0) * 0.017)).to_rotation_matrix().into_inner();
-        (r, Vec3::new(-0.11, 0.0, 0.0) + rvec(rng, 0.005))
+    /// A VI-Sensor-like pair: 11 cm along x, cam1 turned by up to a degree; `(R_10, t_10)` and
+    /// the `[t_10, q_10]` block.
+    fn stereo_pair(rng: &mut rand::rngs::StdRng) -> (Mat3, Vec3, [f64; 7]) {
+        let q = crate::geometry::exp_so3(&(rvec(rng, 1.0) * 0.017));
+        let t = Vec3::new(-0.11, 0.0, 0.0) + rvec(rng, 0.005);
+        (q.to_rotation_matrix().into_inner(), t, pose(&t, &q))
     }
 
     #[test]
     fn stereo_jacobians_match_central_differences() {
         let mut rng = rand::rngs::StdRng::seed_from_u64(12);
         for _ in 0..30 {
-            let (r_10, t_10) = stereo_pair(&mut rng);
-            let f = ReprojectionFactor::new_stereo(obs(&mut rng), obs(&mut rng), 800.0, 1.5, r_10, t_10);
+            let (_, _, pair) = stereo_pair(&mut rng);
+            let f = ReprojectionFactor::new_stereo(obs(&mut rng), obs(&mut rng), 800.0, 1.5);
             let xi = pose(&rvec(&mut rng, 20.0), &quat(&mut rng));
             let xj = pose(&rvec(&mut rng, 20.0), &quat(&mut rng));
             let ex = pose(&rvec(&mut rng, 0.2), &quat(&mut rng));
             let rho = [rng.gen_range(0.02..1.0)];
             let td = [rng.gen_range(-0.02..0.02)];
-            let e = max_relative_jacobian_error(&f, &[&xi, &xj, &ex, &rho, &td], 1e-6);
+            let e = max_relative_jacobian_error(&f, &[&xi, &xj, &ex, &rho, &td, &pair], 1e-6);
             assert!(e < 1e-4, "relative error {e}");
-            let same = SameFrameStereoFactor::new(obs(&mut rng), obs(&mut rng), 800.0, 1.5, r_10, t_10);
-            let e = max_relative_jacobian_error(&same, &[&rho, &td], 1e-6);
+            let same = SameFrameStereoFactor::new(obs(&mut rng), obs(&mut rng), 800.0, 1.5);
+            let e = max_relative_jacobian_error(&same, &[&rho, &td, &pair], 1e-6);
             assert!(e < 1e-4, "same-frame relative error {e}");
         }
     }
@@ -327,7 +351,7 @@ mod tests {
     #[test]
     fn exact_stereo_projection_has_zero_residual() {
         let mut rng = rand::rngs::StdRng::seed_from_u64(13);
-        let (r_10, t_10) = stereo_pair(&mut rng);
+        let (r_10, t_10, pair) = stereo_pair(&mut rng);
         let (p_i, q_i) = (Vec3::new(1.0, 2.0, 0.5), crate::geometry::exp_so3(&Vec3::new(0.1, -0.2, 0.3)));
         let (p_j, q_j) = (Vec3::new(1.8, 2.3, 0.4), crate::geometry::exp_so3(&Vec3::new(0.12, -0.25, 0.2)));
         let (t_bc, q_bc) = (Vec3::new(0.1, 0.0, 0.05), crate::geometry::exp_so3(&Vec3::new(1.2, 0.1, 1.3)));
@@ -340,17 +364,16 @@ mod tests {
             FeatureObs { uv: Vec2::new(p.x / p.z, p.y / p.z), velocity: Vec2::zeros(), td: 0.0, uv1: None }
         };
         let obs_i = FeatureObs { uv: uv_i, velocity: Vec2::zeros(), td: 0.0, uv1: None };
-        let f =
-            ReprojectionFactor::new_stereo(obs_i, in_cam1(q_bc.inverse() * (q_j.inverse() * (p_w - p_j) - t_bc)), 800.0, 1.5, r_10, t_10);
+        let f = ReprojectionFactor::new_stereo(obs_i, in_cam1(q_bc.inverse() * (q_j.inverse() * (p_w - p_j) - t_bc)), 800.0, 1.5);
         let (xi, xj, ex) = (pose(&p_i, &q_i), pose(&p_j, &q_j), pose(&t_bc, &q_bc));
         let mut r = [0.0; 2];
-        assert!(f.evaluate(&[&xi, &xj, &ex, &[1.0 / depth], &[0.0]], &mut r, &mut [None, None, None, None, None]));
+        assert!(f.evaluate(&[&xi, &xj, &ex, &[1.0 / depth], &[0.0], &pair], &mut r, &mut [None, None, None, None, None, None]));
         assert!(r[0].abs() < 1e-9 && r[1].abs() < 1e-9, "{r:?}");
-        let same = SameFrameStereoFactor::new(obs_i, in_cam1(p_ci), 800.0, 1.5, r_10, t_10);
-        assert!(same.evaluate(&[&[1.0 / depth], &[0.0]], &mut r, &mut [None, None]));
+        let same = SameFrameStereoFactor::new(obs_i, in_cam1(p_ci), 800.0, 1.5);
+        assert!(same.evaluate(&[&[1.0 / depth], &[0.0], &pair], &mut r, &mut [None, None, None]));
         assert!(r[0].abs() < 1e-9 && r[1].abs() < 1e-9, "{r:?}");
         // The wrong depth is seen by the baseline alone.
-        assert!(same.evaluate(&[&[1.0 / (2.0 * depth)], &[0.0]], &mut r, &mut [None, None]));
+        assert!(same.evaluate(&[&[1.0 / (2.0 * depth)], &[0.0], &pair], &mut r, &mut [None, None, None]));
         assert!(r[0].hypot(r[1]) * 1.5 > 5.0, "{r:?}: a depth twice too far moves cam1's ray by pixels");
     }
 }
