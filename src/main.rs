@@ -49,8 +49,8 @@ enum Cmd {
     /// Simulate a sequence: sequence.bag (IMU, GNSS, rendered camera images), groundtruth.tum, config.yaml.
     Sim(SimArgs),
     /// Convert a KAIST Complex Urban sequence (its own folder layout: sensor_data/, image/,
-    /// calibration/, global_pose.csv) into kaist.bag (/imu0, /gnss0, /cam0), groundtruth.tum and
-    /// config.yaml in --out.
+    /// calibration/, global_pose.csv) into kaist.bag (/imu0, /gnss0, /cam0, and /cam1 with
+    /// image/stereo_right and calibration/right.yaml), groundtruth.tum and config.yaml in --out.
     Kaist(KaistArgs),
     /// The live ROS 1 node: subscribes the config's IMU, GNSS and image topics, publishes
     /// ~odometry (every IMU sample), ~path, ~landmarks and /tf, and writes the output files into

@@ -34,14 +34,35 @@ fn extrinsic_file(path: &Path, r: &Mat3, t: &Vec3) {
     .unwrap();
 }
 
-/// The sample: everything in KAIST's files from the simulated sequence in `sim`.
+/// A ROS camera_info file as KAIST's `left.yaml` / `right.yaml`; with a stereo pair its
+/// rectification rotation and projection (`P[0][3] = -fx b` on the right camera).
+fn camera_info(path: &Path, cam: &icgvins::config::CameraConfig, rect: Option<(&Mat3, f64)>) {
+    let [fx, fy, cx, cy] = [cam.intrinsic[0], cam.intrinsic[1], cam.intrinsic[2], cam.intrinsic[3]];
+    let d: Vec<String> = cam.distortion.iter().chain(std::iter::repeat(&0.0)).take(5).map(|v| format!("{v}")).collect();
+    let mut text = format!(
+        "image_width: {}\nimage_height: {}\ncamera_name: stereo_left\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [{fx}, 0., {cx}, 0., {fy}, {cy}, 0., 0., 1.]\ndistortion_model: plumb_bob\ndistortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [{}]\n",
+        cam.resolution[0],
+        cam.resolution[1],
+        d.join(", ")
+    );
+    if let Some((r, b)) = rect {
+        let rs: Vec<String> = r.transpose().iter().map(|v| format!("{v}")).collect();
+        write!(text, "rectification_matrix:\n  rows: 3\n  cols: 3\n  data: [{}]\n", rs.join(", ")).unwrap();
+        write!(text, "projection_matrix:\n  rows: 3\n  cols: 4\n  data: [{fx}, 0, {cx}, {}, 0, {fy}, {cy}, 0, 0, 0, 1, 0]\n", -fx * b)
+            .unwrap();
+    }
+    std::fs::write(path, text).unwrap();
+}
+
+/// The sample: everything in KAIST's files from the simulated sequence in `sim` (the right camera
+/// too when the sequence is a stereo one).
 fn write_sample(sim: &Path, root: &Path) {
-    for d in ["sensor_data", "calibration", "image/stereo_left"] {
+    for d in ["sensor_data", "calibration", "image/stereo_left", "image/stereo_right"] {
         std::fs::create_dir_all(root.join(d)).unwrap();
     }
     let cfg = Config::load(&sim.join("config.yaml")).unwrap();
     let cam = cfg.cam0.clone().unwrap();
-    let (msgs, _) = BagReader::read(&sim.join("sequence.bag"), &["/imu0", "/gnss0", "/cam0"]).unwrap();
+    let (msgs, _) = BagReader::read(&sim.join("sequence.bag"), &["/imu0", "/gnss0", "/cam0", "/cam1"]).unwrap();
 
     // Calibration: the body frame is the IMU, forward-right-down; KAIST gives poses in the vehicle's
     // forward-left-up frame.
@@ -51,18 +72,21 @@ fn write_sample(sim: &Path, root: &Path) {
     let r_bc = quat_from_xyzw(&cam.q_b_c).to_rotation_matrix().into_inner();
     extrinsic_file(&root.join("calibration/Vehicle2Stereo.txt"), &(r_vb * r_bc), &(t_vi + r_vb * Vec3::from(cam.t_b_c)));
     extrinsic_file(&root.join("calibration/Vehicle2VRS.txt"), &Mat3::identity(), &(t_vi + r_vb * Vec3::from(cfg.antlever)));
-    let [fx, fy, cx, cy] = [cam.intrinsic[0], cam.intrinsic[1], cam.intrinsic[2], cam.intrinsic[3]];
-    let d: Vec<String> = cam.distortion.iter().chain(std::iter::repeat(&0.0)).take(5).map(|v| format!("{v}")).collect();
-    std::fs::write(
-        root.join("calibration/left.yaml"),
-        format!(
-            "image_width: {}\nimage_height: {}\ncamera_name: stereo_left\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [{fx}, 0., {cx}, 0., {fy}, {cy}, 0., 0., 1.]\ndistortion_model: plumb_bob\ndistortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [{}]\n",
-            cam.resolution[0],
-            cam.resolution[1],
-            d.join(", ")
-        ),
-    )
-    .unwrap();
+    match cfg.camera1().unwrap() {
+        None => camera_info(&root.join("calibration/left.yaml"), &cam, None),
+        Some((_, ex1)) => {
+            // The rectified frame: x along the baseline (cam1's centre seen from cam0), y as
+            // close to cam0's as that allows.
+            let (r_10, t_10) = cfg.camera().unwrap().1.in_camera(&ex1);
+            let c1 = -(r_10.transpose() * t_10);
+            let e1 = c1.normalize();
+            let e2 = Vec3::z().cross(&e1).normalize();
+            let r_l = Mat3::from_rows(&[e1.transpose(), e2.transpose(), e1.cross(&e2).transpose()]);
+            camera_info(&root.join("calibration/left.yaml"), &cam, Some((&r_l, 0.0)));
+            let r_r = r_l * r_10.transpose();
+            camera_info(&root.join("calibration/right.yaml"), cfg.cam1.as_ref().unwrap(), Some((&r_r, c1.norm())));
+        }
+    }
 
     let mut imu = String::new();
     let mut vrs = String::new();
@@ -100,6 +124,10 @@ fn write_sample(sim: &Path, root: &Path) {
                     g.altitude - 20.0
                 )
                 .unwrap();
+            }
+            "/cam1" => {
+                let img = Image::deserialize(&m.data).unwrap();
+                write_bayer_png(&root.join(format!("image/stereo_right/{}.png", ns(img.header.stamp))), &img);
             }
             _ => {
                 let img = Image::deserialize(&m.data).unwrap();
@@ -294,4 +322,48 @@ fn a_kaist_layout_converts_back_to_the_simulated_sequence() {
     assert!(mk.are_deg <= ms.are_deg + 0.3, "converted {} deg vs original {} deg", mk.are_deg, ms.are_deg);
     let se3 = metrics(&conv.join("groundtruth.tum"), &dir.join("run_kaist/trajectory.tum"), icgvins::eval::Alignment::Se3);
     assert!(se3.warning.is_some(), "a straight 40 s drive must be flagged: the SE3 alignment cannot fix its roll");
+}
+
+/// The right camera: `urban-stereo` (KAIST's 47 cm pair) written with its right images and a ROS
+/// stereo calibration (`left.yaml` / `right.yaml` with their rectification and projection)
+/// converts to /cam1 beside /cam0, stamp for stamp, and to the simulator's `cam1`.
+#[test]
+fn a_kaist_stereo_pair_converts_to_cam1() {
+    if data_file("euroc_v101/mav0/cam0/data").is_none() {
+        return;
+    }
+    let dir = out_dir("kaist_convert_stereo");
+    let sim = dir.join("sim");
+    common::simulate(&["--scenario", "urban-stereo", "--duration", "3", "--seed", "2"], &sim);
+    let root = dir.join("urban_sample");
+    write_sample(&sim, &root);
+    let conv = dir.join("converted");
+    let o = Command::new(bin()).args(["kaist", "--root"]).arg(&root).arg("--out").arg(&conv).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    let (a, _) = BagReader::read(&sim.join("sequence.bag"), &["/cam0", "/cam1"]).unwrap();
+    let (b, _) = BagReader::read(&conv.join("kaist.bag"), &["/cam0", "/cam1"]).unwrap();
+    let stamps = |v: &[icgvins::io::bag::BagMessage], topic: &str| -> Vec<f64> {
+        v.iter().filter(|m| m.topic == topic).map(|m| Image::deserialize(&m.data).unwrap().header.stamp).collect()
+    };
+    let (left, right) = (stamps(&b, "/cam0"), stamps(&b, "/cam1"));
+    assert!(left.len() >= 25, "{} pairs", left.len());
+    assert_eq!(right, left, "one stamp per pair");
+    assert_eq!(stamps(&a, "/cam1").len(), right.len());
+    let grey = |v: &[icgvins::io::bag::BagMessage]| {
+        let im = v.iter().find(|m| m.topic == "/cam1").map(|m| Image::deserialize(&m.data).unwrap()).unwrap();
+        (im.encoding.clone(), im.data.iter().map(|&x| x as f64).sum::<f64>() / im.data.len() as f64)
+    };
+    let ((enc, converted), (_, original)) = (grey(&b), grey(&a));
+    assert_eq!(enc, "mono8");
+    assert!((converted / original - 0.875).abs() < 0.01, "right image debayered: grey ratio {}", converted / original);
+
+    let (sc, cc) = (Config::load(&sim.join("config.yaml")).unwrap(), Config::load(&conv.join("config.yaml")).unwrap());
+    let (s1, c1) = (sc.cam1.clone().unwrap(), cc.cam1.clone().expect("the converted config has cam1"));
+    let dq = quat_from_xyzw(&s1.q_b_c).angle_to(&quat_from_xyzw(&c1.q_b_c));
+    let dt = (Vec3::from(s1.t_b_c) - Vec3::from(c1.t_b_c)).norm();
+    println!("cam1 from the KAIST calibration: {:.1e} rad, {dt:.1e} m off the simulator's", dq);
+    assert!(dq < 1e-9 && dt < 1e-9, "cam1 {dq} rad / {dt} m off");
+    assert_eq!((s1.intrinsic, s1.resolution), (c1.intrinsic, c1.resolution));
+    assert_eq!(cc.image1_topic, "/cam1");
 }

@@ -54,6 +54,10 @@ pub struct CameraInfo {
     pub intrinsic: [f64; 4],
     /// k1 k2 p1 p2 [k3]
     pub distortion: Vec<f64>,
+    /// A stereo calibration's `rectification_matrix` (the rotation into the rectified frame) and
+    /// `projection_matrix` (3x4, row-major; the right camera's `P[0][3]` is `-fx b`).
+    pub rectification: Option<Mat3>,
+    pub projection: Option<[f64; 12]>,
 }
 
 /// Calls `f` with the comma-separated fields of every non-empty line; a line `f` rejects is counted
@@ -218,5 +222,36 @@ pub fn read_camera_info(path: &Path) -> Result<CameraInfo, IoError> {
     if k.len() != 9 || !(4..=5).contains(&d.len()) {
         return Err(IoError::content(path, "camera_matrix needs 9 numbers and distortion_coefficients 4 or 5"));
     }
-    Ok(CameraInfo { resolution: [size("image_width")?, size("image_height")?], intrinsic: [k[0], k[4], k[2], k[5]], distortion: d })
+    if !k.iter().chain(&d).all(|v| v.is_finite()) {
+        return Err(IoError::content(path, "camera_matrix and distortion_coefficients must be finite"));
+    }
+    // The stereo pair's fields, when the file has them (a ROS stereo calibration writes both).
+    let rectification = match y.get("rectification_matrix") {
+        None => None,
+        Some(_) => {
+            let r = list("rectification_matrix")?;
+            let r = (r.len() == 9).then(|| Mat3::from_row_slice(&r)).filter(|r| {
+                r.iter().all(|v| v.is_finite()) && ((r.transpose() * r) - Mat3::identity()).amax() <= 1e-4 && r.determinant() > 0.0
+            });
+            Some(r.ok_or_else(|| IoError::content(path, "rectification_matrix is not a rotation"))?)
+        }
+    };
+    let projection = match y.get("projection_matrix") {
+        None => None,
+        Some(_) => {
+            let p = list("projection_matrix")?;
+            let p: [f64; 12] = p.try_into().map_err(|_| IoError::content(path, "projection_matrix needs 12 numbers"))?;
+            if !p.iter().all(|v| v.is_finite()) || !(p[0] > 0.0) {
+                return Err(IoError::content(path, "projection_matrix needs finite numbers and a positive focal length"));
+            }
+            Some(p)
+        }
+    };
+    Ok(CameraInfo {
+        resolution: [size("image_width")?, size("image_height")?],
+        intrinsic: [k[0], k[4], k[2], k[5]],
+        distortion: d,
+        rectification,
+        projection,
+    })
 }

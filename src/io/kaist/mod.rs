@@ -1,6 +1,7 @@
 //! KAIST Complex Urban sequences (urban38, urban39, ...) into what the estimator reads: a bag with
 //! IC-GVINS's topics (`/imu0` the Xsens MTi-300 in our body frame, `/gnss0` the VRS-RTK as NavSatFix
-//! with its std, `/cam0` the left camera debayered to mono8), `groundtruth.tum` (the IMU pose from
+//! with its std, `/cam0` the left camera debayered to mono8, `/cam1` the right one when the sequence
+//! has `image/stereo_right` and a stereo calibration in `left.yaml` / `right.yaml`), `groundtruth.tum` (the IMU pose from
 //! `global_pose.csv` in local NED at the first fix) and `config.yaml` (the sequence's own calibration
 //! in IC-GVINS field names, the origin pinned to that fix). `icgvins kaist` is the command.
 pub mod files;
@@ -126,6 +127,7 @@ fn write_bag(
     let imu_conn = bag.connection("/imu0", &ros_msgs::IMU);
     let gnss_conn = bag.connection("/gnss0", &ros_msgs::NAVSATFIX);
     let cam_conn = camera.map(|_| bag.connection("/cam0", &ros_msgs::IMAGE));
+    let cam1_conn = camera.filter(|c| c.right.is_some()).map(|_| bag.connection("/cam1", &ros_msgs::IMAGE));
 
     // One time-ordered stream: IMU, fixes, images.
     enum Ev {
@@ -177,7 +179,7 @@ fn write_bag(
                 let (Some(c), Some(conn)) = (camera, cam_conn) else { continue };
                 let (ts, name) = &c.stamps[*i];
                 let path = root.join("image/stereo_left").join(format!("{name}.png"));
-                match read_left_image(&path, c.info.resolution) {
+                match read_image(&path, c.info.resolution) {
                     Ok(data) => {
                         let [w, h] = c.info.resolution;
                         let msg = Image::mono8(n_img as u32, *ts, "cam0", w, h, data);
@@ -185,6 +187,18 @@ fn write_bag(
                         n_img += 1;
                     }
                     Err(e) => anomalies.record(AnomalyKind::KaistImageUnreadable, || e.to_string()),
+                }
+                // The right image of the same trigger, with the left one's stamp (one exposure); an
+                // unreadable one leaves the left image to be used alone.
+                if let (Some(right), Some(conn1)) = (&c.right, cam1_conn) {
+                    let path = root.join("image/stereo_right").join(format!("{name}.png"));
+                    match read_image(&path, right.info.resolution) {
+                        Ok(data) => {
+                            let [w, h] = right.info.resolution;
+                            bag.write(conn1, *ts, &Image::mono8(n_img as u32, *ts, "cam1", w, h, data).serialize())?;
+                        }
+                        Err(e) => anomalies.record(AnomalyKind::KaistImageUnreadable, || e.to_string()),
+                    }
                 }
             }
         }
@@ -215,6 +229,36 @@ struct CameraSetup {
     r_bc: Mat3,
     t_bc: Vec3,
     stamps: Vec<(f64, String)>,
+    right: Option<RightCamera>,
+}
+
+/// The pair's right camera: its lens and its pose in the body frame.
+struct RightCamera {
+    info: CameraInfo,
+    r_bc: Mat3,
+    t_bc: Vec3,
+}
+
+/// The right camera's pose in the body frame from a ROS stereo calibration: both cameras rotate
+/// into one rectified frame (`rectification_matrix` R_l, R_r) in which the right one sits `b` along
+/// x (`P_r[0][3] = -fx' b`): `x_r = R_r^T (R_l x_l - [b 0 0])`.
+fn right_camera(left: &CameraInfo, right: CameraInfo, r_bc0: &Mat3, t_bc0: &Vec3, path: &Path) -> Result<RightCamera, IoError> {
+    let (Some(r_l), Some(r_r), Some(p)) = (left.rectification, right.rectification, right.projection) else {
+        return Err(IoError::content(
+            path,
+            "a stereo pair needs rectification_matrix in left.yaml and right.yaml and projection_matrix in right.yaml",
+        ));
+    };
+    let b = -p[3] / p[0];
+    if !(b > 0.0 && b < 10.0) {
+        return Err(IoError::content(path, format!("projection_matrix gives a baseline of {b} m")));
+    }
+    // cam0 in cam1 (x_1 = r_10 x_0 + t_10), then cam1 in the body.
+    let r_10 = r_r.transpose() * r_l;
+    let t_10 = -(r_r.transpose() * Vec3::new(b, 0.0, 0.0));
+    let r_bc = r_bc0 * r_10.transpose();
+    let t_bc = t_bc0 - r_bc * t_10;
+    Ok(RightCamera { info: right, r_bc, t_bc })
 }
 
 fn camera_setup(root: &Path, frames: &KaistFrames, anomalies: &mut Anomalies) -> Result<Option<CameraSetup>, IoError> {
@@ -226,18 +270,25 @@ fn camera_setup(root: &Path, frames: &KaistFrames, anomalies: &mut Anomalies) ->
     let info = files::read_camera_info(&root.join("calibration/left.yaml"))?;
     let cam: Extrinsic = files::read_extrinsic(&root.join("calibration/Vehicle2Stereo.txt"))?;
     let (r_bc, t_bc) = frames.in_body(&cam);
-    Ok(Some(CameraSetup { info, r_bc, t_bc, stamps: files::read_stamps(&stamps_path, anomalies)? }))
+    let right_path = root.join("calibration/right.yaml");
+    let right = if right_path.exists() && root.join("image/stereo_right").is_dir() {
+        Some(right_camera(&info, files::read_camera_info(&right_path)?, &r_bc, &t_bc, &right_path)?)
+    } else {
+        log::info!("kaist: no calibration/right.yaml or image/stereo_right; the left camera alone");
+        None
+    };
+    Ok(Some(CameraSetup { info, r_bc, t_bc, stamps: files::read_stamps(&stamps_path, anomalies)?, right }))
 }
 
-/// The left image as mono8: KAIST stores the raw 8-bit Bayer mosaic as a one-channel PNG; an image
+/// An image as mono8: KAIST stores the raw 8-bit Bayer mosaic as a one-channel PNG; an image
 /// already in colour (a user's own debayering) is converted to grey as it is.
-fn read_left_image(path: &Path, resolution: [u32; 2]) -> Result<Vec<u8>, IoError> {
+fn read_image(path: &Path, resolution: [u32; 2]) -> Result<Vec<u8>, IoError> {
     let file = std::fs::File::open(path).map_err(|e| IoError::open(path, e))?;
     let dec = png::Decoder::new(std::io::BufReader::new(file));
     let info = dec.read_info().map_err(|e| IoError::content(path, e))?.info().clone();
     let (w, h) = (info.width as usize, info.height as usize);
     if [info.width, info.height] != resolution {
-        return Err(IoError::content(path, format!("{w}x{h}, left.yaml says {}x{}", resolution[0], resolution[1])));
+        return Err(IoError::content(path, format!("{w}x{h}, its calibration says {}x{}", resolution[0], resolution[1])));
     }
     let mosaic = info.color_type == png::ColorType::Grayscale && info.bit_depth == png::BitDepth::Eight;
     if mosaic {
@@ -279,6 +330,18 @@ fn config(origin: &Geodetic, rate: f64, lever: &Vec3, cam: Option<&CameraSetup>)
             q_b_c,
             t_b_c: [c.t_bc.x, c.t_bc.y, c.t_bc.z],
             td_b_c: 0.0,
+        });
+        cfg.cam1 = c.right.as_ref().map(|r| {
+            let mut q_b_c = [0.0; 4];
+            quat_to_xyzw(&Quat::from_matrix(&r.r_bc), &mut q_b_c);
+            CameraConfig {
+                intrinsic: r.info.intrinsic.to_vec(),
+                distortion: r.info.distortion.clone(),
+                resolution: r.info.resolution,
+                q_b_c,
+                t_b_c: [r.t_bc.x, r.t_bc.y, r.t_bc.z],
+                td_b_c: 0.0,
+            }
         });
     }
     cfg
