@@ -124,6 +124,12 @@ pub struct Config {
     pub optimize_estimate_extrinsic: bool,
     #[serde(default = "d_true")]
     pub optimize_estimate_td: bool,
+    /// The reprojection noise from the window's residuals (their robust scale after each solve)
+    /// instead of `reprojection_error_std`, never below `reprojection_error_floor` (px).
+    #[serde(default)]
+    pub reprojection_error_online: bool,
+    #[serde(default = "d_reprojection_floor")]
+    pub reprojection_error_floor: f64,
     /// A stereo pair's cam0-cam1 transform estimated in the window under its calibration prior
     /// (`calibration_std.stereo_m` / `stereo_deg`); false holds it as configured.
     #[serde(default = "d_true")]
@@ -329,6 +335,10 @@ fn d_window() -> usize {
 fn d_iterations() -> usize {
     20
 }
+/// Corners tracked by KLT on real images are good to a few tenths of a pixel.
+fn d_reprojection_floor() -> f64 {
+    0.3
+}
 fn d_identity() -> [f64; 9] {
     [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
 }
@@ -442,6 +452,7 @@ impl Config {
         positive("gnssthreshold", self.gnssthreshold)?;
         // The reprojection factors are whitened by it: zero would be an infinite weight.
         positive("reprojection_error_std", self.reprojection_error_std)?;
+        positive("reprojection_error_floor", self.reprojection_error_floor)?;
         positive("node_max_interval", self.node_max_interval)?;
         positive("init.zupt_window", self.init.zupt_window)?;
         positive("gnss.chi2", self.gnss.chi2)?;
@@ -586,6 +597,7 @@ impl Config {
             cam1: self.stereo_transform(),
             estimate_stereo: self.optimize_estimate_stereo,
             stereo_std: (self.calibration_std.stereo_m, self.calibration_std.stereo_deg.to_radians()),
+            noise_floor_px: self.reprojection_error_online.then_some(self.reprojection_error_floor),
         }
     }
 

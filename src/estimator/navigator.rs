@@ -929,6 +929,7 @@ impl Navigator {
             self.feedback.points = o.feedback.points;
         }
         self.stats.landmarks_per_keyframe.extend(o.landmarks_in_keyframe);
+        self.stats.reprojection_std_px.extend(o.reprojection_std_px);
         self.events.extend(o.calibration.map(|(t, extrinsic, td, stereo)| NavEvent::Calibration { t, extrinsic, td, stereo }));
         self.events.extend(o.map_points.into_iter().map(|(id, p_w)| NavEvent::MapPoint { id, p_w }));
         // In the start frame W of a start without GNSS the estimate has no world yaw to compare.

@@ -78,6 +78,8 @@ pub struct Outcome {
     pub joined_pre: Option<Preintegration>,
     /// A keyframe's landmarks with an observation in it, after its optimization.
     pub landmarks_in_keyframe: Option<usize>,
+    /// The reprojection noise (px) the window weights the camera with after this optimization.
+    pub reprojection_std_px: Option<f64>,
     /// The camera extrinsic and time offset now (None without vision).
     pub camera: Option<(Extrinsic, f64)>,
     /// After an optimization with reprojection factors: its time and the calibration (extrinsic.txt).
@@ -401,6 +403,7 @@ impl Optimizer {
         out.fgo_ms = Some(t0.elapsed().as_secs_f64() * 1e3);
         if let Some(v) = self.window.visual.as_ref().filter(|_| report.reprojection_factors > 0) {
             out.calibration = Some((t_node, v.extrinsic(), v.td, v.stereo.as_ref().map(|s| s.0)));
+            out.reprojection_std_px = Some(v.cfg.sigma_px);
         }
         out.unusable = !report.usable;
         out.state = newest.filter(|s| s.p_wb.iter().chain(s.v_wb.iter()).all(|x| x.is_finite()));

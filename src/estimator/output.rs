@@ -41,6 +41,8 @@ pub struct NavStats {
     pub init_heading_std: Option<f64>,
     /// Landmarks with an observation in each keyframe, after its optimization.
     pub landmarks_per_keyframe: Vec<usize>,
+    /// The camera's noise (px) after each optimization with reprojection factors.
+    pub reprojection_std_px: Vec<f64>,
     /// The final full-graph solve: nodes, solver seconds, whether usable, bytes the history held.
     pub history: Option<HistoryStats>,
     /// Long GNSS dropouts (`dropout`): what the returns after them did.

@@ -44,7 +44,17 @@ pub struct VisualConfig {
     /// bias of 1.5 % on a 12 cm pair's depth at 5 m, which the GNSS fixes then fight.
     pub estimate_stereo: bool,
     pub stereo_std: (f64, f64),
+    /// The reprojection noise estimated from the window's own residuals after every solve (their
+    /// robust scale, never below this floor, px); None keeps `sigma_px` (the paper's 1.5 px).
+    pub noise_floor_px: Option<f64>,
 }
+
+/// The median of the norm of a 2-D isotropic Gaussian error (Rayleigh) in its per-axis sigma:
+/// `sqrt(2 ln 2)`.
+const RAYLEIGH_MEDIAN: f64 = 1.177_410_022_515_474_7;
+
+/// Fewer residuals than this leave the noise estimate where it was.
+const NOISE_MIN_RESIDUALS: usize = 30;
 
 #[derive(Clone, Debug)]
 pub struct Landmark {
@@ -228,6 +238,7 @@ impl VisualMap {
         let td = [self.td];
         let pair = self.stereo_block();
         let mut err: BTreeMap<u64, (f64, usize)> = BTreeMap::new();
+        let mut inliers_px = Vec::new();
         for f in &factors {
             let (Some(a), Some(b), Some(l)) = (node_of(nodes, f.anchor), node_of(nodes, f.node), self.landmarks.get(&f.id)) else {
                 continue;
@@ -251,9 +262,19 @@ impl VisualMap {
                 let e = err.entry(f.id).or_insert((0.0, 0));
                 e.0 += px;
                 e.1 += 1;
+                inliers_px.push(px);
             } else if !ok || depth <= 0.0 {
                 removed.insert(f.id);
+            } else {
+                inliers_px.push(px);
             }
+        }
+        if let (Some(floor), true) = (self.cfg.noise_floor_px, inliers_px.len() >= NOISE_MIN_RESIDUALS) {
+            // The median is robust to the outliers still among them; the floor keeps a window that
+            // fits its own landmarks too well (few keyframes, little parallax) from claiming more.
+            let mid = inliers_px.len() / 2;
+            let (_, median, _) = inliers_px.select_nth_unstable_by(mid, f64::total_cmp);
+            self.cfg.sigma_px = (*median / RAYLEIGH_MEDIAN).max(floor);
         }
         for (id, node) in outliers {
             if let Some(l) = self.landmarks.get_mut(&id) {
@@ -318,6 +339,7 @@ mod tests {
             cam1: stereo.then(pair),
             estimate_stereo: false,
             stereo_std: (1e-3, 1e-3),
+            noise_floor_px: None,
         }
     }
 
@@ -474,6 +496,35 @@ mod tests {
         let angle = quat_from_xyzw(&truth[3..]).angle_to(&quat_from_xyzw(&x[3..]));
         let dt = (vec3(x) - vec3(&truth)).norm();
         assert!(angle < 1e-3f64.to_radians() && dt < 1e-5, "{:.5} deg and {dt:.2e} m off the truth", angle.to_degrees());
+    }
+
+    /// The camera's noise from the window's residuals: observations with 0.4 px of Gaussian noise per
+    /// axis (the anchors' cam0 exact, so each residual is one observation's noise) give it back to
+    /// within the median's spread over 108 residuals; 0.1 px of noise stops at the floor.
+    #[test]
+    fn the_online_noise_is_the_residuals_robust_scale_above_its_floor() {
+        let estimate = |sigma_px: f64| {
+            let mut nodes = scene(&[0.0, 0.4, 0.8, 1.2, 1.6]);
+            let mut noise = crate::sim::noise::Noise::new(5);
+            let mut draw = || Vec2::new(noise.gauss(), noise.gauss()) * (sigma_px / 800.0);
+            for (k, node) in nodes.iter_mut().enumerate() {
+                for o in node.visual.as_mut().unwrap().obs.values_mut() {
+                    if k > 0 {
+                        o.uv += draw();
+                    }
+                    o.uv1 = o.uv1.map(|uv| uv + draw());
+                }
+            }
+            let mut m = map(true, &nodes);
+            m.cfg.noise_floor_px = Some(0.3);
+            assert_eq!(m.factors(&nodes).len(), 108);
+            m.cull(&nodes);
+            m.cfg.sigma_px
+        };
+        let s = estimate(0.4);
+        println!("0.4 px of noise: {s:.3} px");
+        assert!((s / 0.4 - 1.0).abs() < 0.2, "0.4 px of noise estimated as {s} px");
+        assert_eq!(estimate(0.1), 0.3, "below the floor");
     }
 
     /// A cam1 observation 10 px off in the second keyframe: that keyframe's use of the landmark

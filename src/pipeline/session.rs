@@ -291,6 +291,7 @@ impl Session {
             frontend_ms,
             fgo_ms: Stat::of(&stats.fgo_ms),
             landmarks_per_keyframe: MinMean::of(&stats.landmarks_per_keyframe),
+            reprojection_std_px: (!stats.reprojection_std_px.is_empty()).then(|| Stat::of(&stats.reprojection_std_px)),
             dropped_frames: dropped + self.dropped_outside,
             output_latency_ms: self.latency.as_ref().and_then(LatencyRecorder::summary),
             anomalies: self.nav.anomalies().by_name(),

@@ -69,6 +69,10 @@ pub struct Summary {
     pub frontend_ms: Stat,
     pub fgo_ms: Stat,
     pub landmarks_per_keyframe: MinMean,
+    /// The reprojection noise (px) the window weighted the camera with, over its optimizations
+    /// (constant unless `reprojection_error_online`); written with a camera.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reprojection_std_px: Option<Stat>,
     pub dropped_frames: usize,
     /// Live runs (`--realtime`, the ROS node): the real-time output's lateness (written only then).
     #[serde(skip_serializing_if = "Option::is_none")]
