@@ -137,9 +137,10 @@ pub struct Config {
     #[serde(default)]
     pub cam0: Option<CameraConfig>,
     /// The second camera of a stereo pair (the same fields as `cam0`; its `td_b_c` is cam0's: a
-    /// stereo pair is exposed together: another value is an error). Its images on `image1_topic` are paired with cam0's by
-    /// stamp; each keyframe's features are matched into it and the window gets cam1's factors, the
-    /// cam0-cam1 transform fixed at this calibration.
+    /// stereo pair is exposed together: another value is an error). Its images on `image1_topic`
+    /// are paired with cam0's by stamp; each keyframe's features are matched into it and the
+    /// window gets cam1's factors, the cam0-cam1 transform starting from this calibration
+    /// (estimated under `calibration_std.stereo_*` unless `optimize_estimate_stereo` is false).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cam1: Option<CameraConfig>,
 

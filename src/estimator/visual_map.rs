@@ -10,7 +10,7 @@ use super::factors::{FeatureObs, LinearPrior, ReprojectionFactor, SameFrameStere
 use super::state::{Key, Node, NodeId};
 use crate::geometry::Extrinsic;
 use crate::geometry::Mat3;
-use crate::geometry::{quat_from_xyzw, quat_to_xyzw, vec3, Quat, Vec3};
+use crate::geometry::{pose_block, quat_from_xyzw, vec3, Quat, Vec3};
 use crate::solver::{BlockKind, Factor};
 use nalgebra::{DMatrix, DVector};
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
@@ -138,17 +138,13 @@ fn obs_of(n: &Node, id: u64) -> Option<FeatureObs> {
 
 impl VisualMap {
     pub fn new(cfg: VisualConfig, ex: &Extrinsic, td: f64) -> Self {
-        let mut extrinsic = [0.0; 7];
-        extrinsic[..3].copy_from_slice(ex.t_bc.as_slice());
-        quat_to_xyzw(&ex.q_bc, &mut extrinsic[3..]);
+        let extrinsic = pose_block(&ex.t_bc, &ex.q_bc);
         let (st, sr) = cfg.extrinsic_std;
         let std = [st, st, st, sr, sr, sr, cfg.td_std];
         let j = DMatrix::from_diagonal(&DVector::from_iterator(7, std.iter().map(|s| 1.0 / s)));
         let prior = LinearPrior::new(vec![BlockKind::Pose, BlockKind::Vector(1)], vec![extrinsic.to_vec(), vec![td]], DVector::zeros(7), j);
         let stereo = cfg.cam1.map(|(r_10, t_10)| {
-            let mut x = [0.0; 7];
-            x[..3].copy_from_slice(t_10.as_slice());
-            quat_to_xyzw(&Quat::from_matrix(&r_10), &mut x[3..]);
+            let x = pose_block(&t_10, &Quat::from_matrix(&r_10));
             let (st, sr) = cfg.stereo_std;
             let w = [st, st, st, sr, sr, sr].map(|s| 1.0 / s);
             let j = DMatrix::from_diagonal(&DVector::from_row_slice(&w));
@@ -465,9 +461,7 @@ mod tests {
         let mut m = map(true, &nodes);
         let truth = m.stereo_block();
         let q_err = Quat::from_scaled_axis(Vec3::new(0.1, 0.3, -0.2).normalize() * 0.3f64.to_radians());
-        let mut start = truth;
-        start[0] += 0.002;
-        quat_to_xyzw(&(quat_from_xyzw(&truth[3..]) * q_err), &mut start[3..]);
+        let start = pose_block(&(vec3(&truth) + Vec3::new(0.002, 0.0, 0.0)), &(quat_from_xyzw(&truth[3..]) * q_err));
         if let Some((x, _)) = m.stereo.as_mut() {
             *x = start;
         }
@@ -523,7 +517,8 @@ mod tests {
         };
         let s = estimate(0.4);
         println!("0.4 px of noise: {s:.3} px");
-        assert!((s / 0.4 - 1.0).abs() < 0.2, "0.4 px of noise estimated as {s} px");
+        // Measured 0.389 px; the median's relative spread over 108 Rayleigh samples is ~6 %.
+        assert!((s / 0.4 - 1.0).abs() < 0.1, "0.4 px of noise estimated as {s} px");
         assert_eq!(estimate(0.1), 0.3, "below the floor");
     }
 

@@ -65,6 +65,15 @@ pub fn quat_from_xyzw(s: &[f64]) -> Quat {
     UnitQuaternion::from_quaternion(Quaternion::new(s[3], s[0], s[1], s[2]))
 }
 
+/// A pose parameter block `[x, y, z, qx, qy, qz, qw]` (the window's pose, extrinsic and stereo
+/// blocks).
+pub fn pose_block(p: &Vec3, q: &Quat) -> [f64; 7] {
+    let mut x = [0.0; 7];
+    x[..3].copy_from_slice(p.as_slice());
+    quat_to_xyzw(q, &mut x[3..]);
+    x
+}
+
 /// Writes `[x, y, z, w]`.
 pub fn quat_to_xyzw(q: &Quat, out: &mut [f64]) {
     let c = q.coords;

@@ -16,7 +16,7 @@ pub use reprojection::{FeatureObs, ReprojectionFactor, SameFrameStereoFactor};
 #[cfg(test)]
 pub(crate) mod test_states {
     //! Random but plausible states for Jacobian tests.
-    use crate::geometry::{exp_so3, quat_to_xyzw, Quat, Vec3};
+    use crate::geometry::{exp_so3, Quat, Vec3};
     use rand::{rngs::StdRng, Rng};
 
     pub fn rvec(rng: &mut StdRng, s: f64) -> Vec3 {
@@ -28,9 +28,6 @@ pub(crate) mod test_states {
     }
 
     pub fn pose(p: &Vec3, q: &Quat) -> [f64; 7] {
-        let mut x = [0.0; 7];
-        x[..3].copy_from_slice(p.as_slice());
-        quat_to_xyzw(q, &mut x[3..]);
-        x
+        crate::geometry::pose_block(p, q)
     }
 }

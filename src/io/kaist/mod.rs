@@ -320,29 +320,23 @@ fn config(origin: &Geodetic, rate: f64, lever: &Vec3, cam: Option<&CameraSetup>)
     let mut cfg = Config::for_sequence(rate, [lever.x, lever.y, lever.z], xsens);
     cfg.origin = Some([origin.lat.to_degrees(), origin.lon.to_degrees(), origin.h]);
     if let Some(c) = cam {
-        let mut q_b_c = [0.0; 4];
-        quat_to_xyzw(&Quat::from_matrix(&c.r_bc), &mut q_b_c);
         cfg.track_max_features = 200;
-        cfg.cam0 = Some(CameraConfig {
-            intrinsic: c.info.intrinsic.to_vec(),
-            distortion: c.info.distortion.clone(),
-            resolution: c.info.resolution,
-            q_b_c,
-            t_b_c: [c.t_bc.x, c.t_bc.y, c.t_bc.z],
-            td_b_c: 0.0,
-        });
-        cfg.cam1 = c.right.as_ref().map(|r| {
-            let mut q_b_c = [0.0; 4];
-            quat_to_xyzw(&Quat::from_matrix(&r.r_bc), &mut q_b_c);
-            CameraConfig {
-                intrinsic: r.info.intrinsic.to_vec(),
-                distortion: r.info.distortion.clone(),
-                resolution: r.info.resolution,
-                q_b_c,
-                t_b_c: [r.t_bc.x, r.t_bc.y, r.t_bc.z],
-                td_b_c: 0.0,
-            }
-        });
+        cfg.cam0 = Some(camera_config(&c.info, &c.r_bc, &c.t_bc));
+        cfg.cam1 = c.right.as_ref().map(|r| camera_config(&r.info, &r.r_bc, &r.t_bc));
     }
     cfg
+}
+
+/// One camera of the config: its camera_info file and its pose in the body frame.
+fn camera_config(info: &CameraInfo, r_bc: &Mat3, t_bc: &Vec3) -> CameraConfig {
+    let mut q_b_c = [0.0; 4];
+    quat_to_xyzw(&Quat::from_matrix(r_bc), &mut q_b_c);
+    CameraConfig {
+        intrinsic: info.intrinsic.to_vec(),
+        distortion: info.distortion.clone(),
+        resolution: info.resolution,
+        q_b_c,
+        t_b_c: [t_bc.x, t_bc.y, t_bc.z],
+        td_b_c: 0.0,
+    }
 }
