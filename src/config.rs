@@ -14,6 +14,8 @@ use crate::imu::error_model::{IcGvinsImuModel, ImuErrorModel, KalibrImuModel};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+pub mod calibration;
+
 /// What is wrong with a config, in one line that names the field.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
@@ -41,6 +43,9 @@ fn field(field: impl Into<String>, why: impl Into<String>) -> ConfigError {
 
 /// The fastest IMU a config may name (Hz): MEMS units sample at up to a few kHz.
 const MAX_IMU_RATE_HZ: f64 = 10_000.0;
+
+/// A pair's two calibrated time shifts further apart than this (s) are logged.
+const TD_PAIR_WARN_S: f64 = 1e-3;
 
 /// Chi-square threshold (2 dof, 95 %) for reprojection factors after the first step (IC-GVINS).
 const REPROJECTION_CHI2: f64 = 5.991;
@@ -143,6 +148,13 @@ pub struct Config {
     /// (estimated under `calibration_std.stereo_*` unless `optimize_estimate_stereo` is false).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cam1: Option<CameraConfig>,
+    /// The cameras from calibration files instead of `cam0` / `cam1` sections: one Kalibr
+    /// `camchain-imucam.yaml` (its cam0, and cam1 when it has one) or one or two EuRoC
+    /// `sensor.yaml` (cam0, then cam1); relative paths from the config file's directory. Read when
+    /// the config loads, into `cam0` / `cam1` (`imu_to_body` applied: the files give the camera in
+    /// the IMU sensor's frame).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub camera_calibration: Vec<String>,
 
     // ---- icgvins-rs fields ----
     /// IMU noise as Kalibr densities (EuRoC `sensor.yaml`), instead of `imumodel`.
@@ -367,7 +379,7 @@ fn check_camera(name: &str, cam: &CameraConfig) -> Result<(), ConfigError> {
 }
 
 /// The camera model and body-camera extrinsic of a camera section, or a one-line error.
-fn camera_of(name: &str, c: &CameraConfig) -> Result<(crate::vision::Camera, crate::geometry::Extrinsic), ConfigError> {
+pub(crate) fn camera_of(name: &str, c: &CameraConfig) -> Result<(crate::vision::Camera, crate::geometry::Extrinsic), ConfigError> {
     let cam = crate::vision::Camera::pinhole_radtan(c.resolution, &c.intrinsic, &c.distortion)
         .map_err(|e| ConfigError::Camera(format!("{name}: {e}")))?;
     let norm = c.q_b_c.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -425,15 +437,66 @@ impl Config {
         Ok(format!("{header}{body}"))
     }
 
+    /// A config from YAML text; `camera_calibration` files are taken from the working directory.
     pub fn from_yaml(text: &str) -> Result<Self, ConfigError> {
-        let cfg: Config = serde_yaml::from_str(text).map_err(|e| ConfigError::Syntax(e.to_string().replace('\n', " ")))?;
+        Self::from_yaml_in(text, Path::new("."))
+    }
+
+    /// A config file; its `camera_calibration` files are taken from beside it.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Read { path: path.to_path_buf(), source: e })?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        Self::from_yaml_in(&text, base).map_err(|e| ConfigError::InFile { path: path.to_path_buf(), inner: Box::new(e) })
+    }
+
+    fn from_yaml_in(text: &str, base: &Path) -> Result<Self, ConfigError> {
+        let mut cfg: Config = serde_yaml::from_str(text).map_err(|e| ConfigError::Syntax(e.to_string().replace('\n', " ")))?;
+        cfg.read_camera_calibration(base)?;
         cfg.validate()?;
         Ok(cfg)
     }
 
-    pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Read { path: path.to_path_buf(), source: e })?;
-        Self::from_yaml(&text).map_err(|e| ConfigError::InFile { path: path.to_path_buf(), inner: Box::new(e) })
+    /// Fills `cam0` / `cam1` from the `camera_calibration` files (then cleared, so a written config
+    /// carries the sections themselves and loads anywhere).
+    fn read_camera_calibration(&mut self, base: &Path) -> Result<(), ConfigError> {
+        if self.camera_calibration.is_empty() {
+            return Ok(());
+        }
+        if self.cam0.is_some() || self.cam1.is_some() {
+            return Err(ConfigError::Combination(
+                "give the cameras as `cam0` / `cam1` sections or as `camera_calibration` files, not both",
+            ));
+        }
+        let mut cams = Vec::new();
+        for name in &self.camera_calibration {
+            let path = base.join(name);
+            let text = calibration::read_file(&path).map_err(|e| field("camera_calibration", format!("{}: {e}", path.display())))?;
+            cams.extend(calibration::parse(&text).map_err(|e| field("camera_calibration", format!("{}: {e}", path.display())))?);
+        }
+        if cams.len() > 2 {
+            return Err(field(
+                "camera_calibration",
+                format!("gives {} cameras: a pair at most (one camchain, or two sensor.yaml)", cams.len()),
+            ));
+        }
+        let r_bs = crate::geometry::Mat3::from_row_slice(&self.imu_to_body);
+        let mut sections = cams.iter().map(|c| c.section(&r_bs));
+        self.cam0 = sections.next();
+        if let (Some(c0), Some(mut c1)) = (&self.cam0, sections.next()) {
+            // One exposure for the pair: Kalibr fits a shift per camera, equal to its noise on a
+            // synchronized pair; a larger difference is worth a look, not a second offset.
+            if (c1.td_b_c - c0.td_b_c).abs() > TD_PAIR_WARN_S {
+                log::warn!(
+                    "camera_calibration: cam1's time shift {:.4} s is not cam0's {:.4} s; the pair uses cam0's",
+                    c1.td_b_c,
+                    c0.td_b_c
+                );
+            }
+            c1.td_b_c = c0.td_b_c;
+            self.cam1 = Some(c1);
+        }
+        self.camera_calibration.clear();
+        Ok(())
     }
 
     fn validate(&self) -> Result<(), ConfigError> {
@@ -799,5 +862,56 @@ mod tests {
             let e = Config::from_yaml(&format!("{IC_GVINS}init:\n  accel_bias_prior: {bad}\n")).unwrap_err().to_string();
             assert!(e.contains("init.accel_bias_prior") && !e.contains('\n'), "{e}");
         }
+    }
+
+    /// A pair from calibration files beside the config (the real EuRoC V1_01 `sensor.yaml` pair):
+    /// the same cameras as the files read directly; the loaded config carries the sections and
+    /// writes them; a missing file or a second source of cameras is one line.
+    #[test]
+    fn a_camera_pair_loads_from_its_calibration_files() {
+        let data = std::path::PathBuf::from(
+            std::env::var("ICGVINS_DATA").unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data").into()),
+        );
+        let mav0 = data.join("euroc_v101/mav0");
+        if !mav0.exists() {
+            assert!(std::env::var("CI").as_deref() != Ok("true"), "{} is missing", mav0.display());
+            return;
+        }
+        let dir = std::env::temp_dir().join(format!("icgvins-calib-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("cam1")).unwrap();
+        let no_cam = IC_GVINS.split("cam0:").next().unwrap_or_default();
+        let cam1 = mav0.join("cam1/sensor.yaml");
+        std::fs::copy(mav0.join("cam0/sensor.yaml"), dir.join("left.yaml")).unwrap();
+        // One relative to the config, one absolute.
+        let text = format!("{no_cam}camera_calibration: [left.yaml, {}]\n", cam1.display());
+        std::fs::write(dir.join("c.yaml"), &text).unwrap();
+        let cfg = Config::load(&dir.join("c.yaml")).unwrap_or_else(|e| panic!("{e}"));
+        let (cam0, ex0) = cfg.camera().unwrap();
+        let (cam1_model, ex1) = cfg.camera1().unwrap().unwrap();
+        let direct = |p: &Path| {
+            let cams = calibration::parse(&std::fs::read_to_string(p).unwrap()).unwrap();
+            camera_of("cam", &cams[0].section(&crate::geometry::Mat3::identity())).unwrap()
+        };
+        let (direct0, direct1) = (direct(&mav0.join("cam0/sensor.yaml")), direct(&cam1));
+        assert_eq!((cam0, cam1_model), (direct0.0, direct1.0));
+        for (a, b) in [(ex0, direct0.1), (ex1, direct1.1)] {
+            assert!(a.q_bc.angle_to(&b.q_bc) < 1e-12 && (a.t_bc - b.t_bc).norm() < 1e-15);
+        }
+        assert!(cfg.camera_calibration.is_empty());
+        let written = cfg.to_yaml("").unwrap();
+        assert!(!written.contains("camera_calibration") && written.contains("cam1:"));
+        assert_eq!(Config::from_yaml(&written).unwrap().cam1.map(|c| c.t_b_c), cfg.cam1.map(|c| c.t_b_c));
+        for (bad, says) in [
+            (format!("{no_cam}camera_calibration: [nothere.yaml]\n"), "nothere.yaml"),
+            (format!("{IC_GVINS}camera_calibration: [left.yaml]\n"), "not both"),
+            (format!("{no_cam}camera_calibration: [left.yaml, left.yaml, left.yaml]\n"), "3 cameras"),
+            // A device is not read (it would never end).
+            (format!("{no_cam}camera_calibration: [/dev/zero]\n"), "regular file"),
+        ] {
+            std::fs::write(dir.join("c.yaml"), &bad).unwrap();
+            let e = Config::load(&dir.join("c.yaml")).unwrap_err().to_string();
+            assert!(e.contains(says) && !e.contains('\n'), "{e}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

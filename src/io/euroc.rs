@@ -32,43 +32,15 @@ pub fn read_groundtruth(path: &Path, anomalies: &mut Anomalies) -> Result<Vec<(f
     Ok(out)
 }
 
-/// The numbers of a `key: [a, b, ...]` list of an EuRoC / Kalibr `sensor.yaml` (OpenCV's YAML 1.0,
-/// which a YAML 1.2 parser rejects for its `%YAML:1.0` line), possibly over several lines; comments
-/// after `#` are dropped.
-fn yaml_list(text: &str, key: &str) -> Option<Vec<f64>> {
-    let lines: Vec<&str> = text.lines().map(|l| l.split('#').next().unwrap_or("")).collect();
-    let first = lines.iter().position(|l| l.trim_start().starts_with(&format!("{key}:")))?;
-    let rest = lines[first..].join("\n");
-    let open = rest.find('[')?;
-    let close = rest[open..].find(']')? + open;
-    rest[open + 1..close].split(',').map(|x| x.trim().parse::<f64>().ok()).collect()
-}
-
 /// A camera of an EuRoC `mav0/camN/sensor.yaml`: its pinhole radial-tangential model and `T_BS` as
 /// the extrinsic (`P_b = R_bc P_c + t_bc`, the body being EuRoC's IMU frame).
 pub fn read_camera_sensor(path: &Path) -> Result<(crate::vision::Camera, crate::geometry::Extrinsic), IoError> {
-    let text = std::fs::read_to_string(path).map_err(|e| IoError::read(path, e))?;
-    let list = |key: &str, n: std::ops::RangeInclusive<usize>| {
-        yaml_list(&text, key)
-            .filter(|v| n.contains(&v.len()) && v.iter().all(|x| x.is_finite()))
-            .ok_or_else(|| IoError::content(path, format!("no `{key}` list of {n:?} numbers")))
+    let text = crate::config::calibration::read_file(path).map_err(|e| IoError::content(path, e))?;
+    let cams = crate::config::calibration::parse(&text).map_err(|e| IoError::content(path, e))?;
+    let [cam] = cams.as_slice() else {
+        return Err(IoError::content(path, format!("{} cameras where a sensor.yaml has one", cams.len())));
     };
-    let t_bs = list("data", 16..=16)?;
-    let intrinsics = list("intrinsics", 4..=4)?;
-    let distortion = list("distortion_coefficients", 4..=5)?;
-    let resolution = list("resolution", 2..=2)?;
-    if !resolution.iter().all(|r| *r >= 1.0 && *r <= 1e5) {
-        return Err(IoError::content(path, format!("resolution {resolution:?} is not an image size")));
-    }
-    let r = nalgebra::Matrix3::new(t_bs[0], t_bs[1], t_bs[2], t_bs[4], t_bs[5], t_bs[6], t_bs[8], t_bs[9], t_bs[10]);
-    // Not orthonormal beyond rounding: not a rotation (a damaged or foreign file).
-    if (r.transpose() * r - nalgebra::Matrix3::identity()).norm() > 1e-4 {
-        return Err(IoError::content(path, "T_BS's rotation is not orthonormal"));
-    }
-    let q_bc = Quat::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(r));
-    let camera = crate::vision::Camera::pinhole_radtan([resolution[0] as u32, resolution[1] as u32], &intrinsics, &distortion)
-        .map_err(|e| IoError::content(path, e))?;
-    Ok((camera, crate::geometry::Extrinsic { q_bc, t_bc: Vec3::new(t_bs[3], t_bs[7], t_bs[11]) }))
+    crate::config::camera_of("camera", &cam.section(&crate::geometry::Mat3::identity())).map_err(|e| IoError::content(path, e))
 }
 
 #[cfg(test)]
