@@ -255,3 +255,37 @@ pub fn read_camera_info(path: &Path) -> Result<CameraInfo, IoError> {
         projection,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// KAIST's calibration as ROS writes a camera_info and as OpenCV's FileStorage writes one
+    /// (`%YAML:1.0`, `!!opencv-matrix` tags, `dt`): the same camera, the stereo fields included.
+    #[test]
+    fn a_camera_info_reads_alike_in_ros_and_opencv_form() {
+        let ros = "image_width: 1280\nimage_height: 560\ncamera_name: stereo_right\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [813.78, 0.35, 613.86, 0., 808.52, 249.41, 0., 0., 1.]\ndistortion_model: plumb_bob\ndistortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [-0.05, 0.11, -0.0011, 0.0004, 0.]\nrectification_matrix:\n  rows: 3\n  cols: 3\n  data: [0.9999, 0.0136, -0.0012, -0.0136, 0.9999, 0.0009, 0.0012, -0.0009, 1.0]\nprojection_matrix:\n  rows: 3\n  cols: 4\n  data: [775.37, 0., 619.47, -368.42, 0., 775.37, 257.18, 0., 0., 0., 1., 0.]\n";
+        let opencv = format!(
+            "%YAML:1.0\n---\n{}",
+            ros.replace("matrix:\n  rows", "matrix: !!opencv-matrix\n  rows")
+                .replace("coefficients:\n  rows", "coefficients: !!opencv-matrix\n  rows")
+                .replace("  data:", "  dt: d\n  data:")
+        );
+        assert!(opencv.matches("!!opencv-matrix").count() == 4);
+        let dir = std::env::temp_dir().join(format!("icgvins-caminfo-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let read = |name: &str, text: &str| {
+            let p = dir.join(name);
+            std::fs::write(&p, text).unwrap();
+            read_camera_info(&p).unwrap_or_else(|e| panic!("{name}: {e}"))
+        };
+        let (a, b) = (read("ros.yaml", ros), read("opencv.yaml", &opencv));
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!((a.resolution, a.intrinsic, &a.distortion), (b.resolution, b.intrinsic, &b.distortion));
+        assert_eq!((a.rectification, a.projection), (b.rectification, b.projection));
+        assert_eq!(a.intrinsic, [813.78, 808.52, 613.86, 249.41]);
+        // KAIST's pair: -P[0][3] / P[0][0] is its 47.5 cm baseline.
+        let p = a.projection.unwrap();
+        assert!((-p[3] / p[0] - 0.4751).abs() < 1e-4);
+    }
+}
