@@ -39,6 +39,8 @@ init:
   min_distance: 0.5
 
 # cam0 of mav0/cam0/sensor.yaml: T_BS as q_b_c [x y z w] and t_b_c (P_b = R_bc P_c + t_bc).
+# Or, in place of this section, the dataset's own files (paths from this config's directory), the
+# stereo pair with them:  camera_calibration: [mav0/cam0/sensor.yaml, mav0/cam1/sensor.yaml]
 track_max_features: 150
 cam0:
   intrinsic: [458.654, 457.296, 367.215, 248.375]
