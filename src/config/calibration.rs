@@ -28,11 +28,13 @@ impl FileCamera {
     pub fn section(&self, r_bs: &Mat3) -> CameraConfig {
         let q = Quat::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(r_bs * self.r_sc));
         let t = r_bs * self.t_sc;
+        let mut q_b_c = [0.0; 4];
+        crate::geometry::quat_to_xyzw(&q, &mut q_b_c);
         CameraConfig {
             intrinsic: self.intrinsic.to_vec(),
             distortion: self.distortion.clone(),
             resolution: self.resolution,
-            q_b_c: [q.i, q.j, q.k, q.w],
+            q_b_c,
             t_b_c: [t.x, t.y, t.z],
             td_b_c: self.td,
         }
@@ -40,7 +42,6 @@ impl FileCamera {
 }
 
 #[derive(Deserialize)]
-#[allow(non_snake_case)]
 struct EurocMatrix {
     rows: usize,
     cols: usize,
@@ -123,12 +124,14 @@ pub fn read_file(path: &std::path::Path) -> Result<String, String> {
     Ok(text)
 }
 
-/// YAML with OpenCV's `%YAML:1.0` first line (EuRoC's files), which a YAML 1.2 parser rejects.
-fn yaml_value(text: &str) -> Result<serde_yaml::Value, String> {
-    let body = match text.trim_start_matches('\u{feff}').split_once('\n') {
-        Some((first, rest)) if first.trim_start().starts_with("%YAML") => rest,
-        _ => text,
-    };
+/// YAML as OpenCV's FileStorage writes it (EuRoC's and KAIST's calibration files): its leading
+/// `%YAML:1.0` directive, which a YAML 1.2 parser rejects, is dropped; `!!opencv-matrix` tags stay
+/// (indexing a `Value` looks through them). The error is one line.
+pub fn opencv_yaml(text: &str) -> Result<serde_yaml::Value, String> {
+    let mut body = text.trim_start_matches('\u{feff}');
+    while body.trim_start().starts_with('%') {
+        body = body.split_once('\n').map(|(_, rest)| rest).unwrap_or("");
+    }
     serde_yaml::from_str(body).map_err(|e| e.to_string().replace('\n', " "))
 }
 
@@ -139,7 +142,7 @@ fn typed<T: serde::de::DeserializeOwned>(v: serde_yaml::Value, what: &str) -> Re
 /// The cameras of one calibration file (EuRoC `sensor.yaml`: one; Kalibr camchain: cam0 and, if
 /// there, cam1), or what is wrong with it in one line.
 pub fn parse(text: &str) -> Result<Vec<FileCamera>, String> {
-    let value = yaml_value(text)?;
+    let value = opencv_yaml(text)?;
     let map = value.as_mapping().ok_or("not a YAML mapping")?;
     let has = |k: &str| map.contains_key(serde_yaml::Value::from(k));
     if has("T_BS") {

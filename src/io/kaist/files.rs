@@ -201,10 +201,8 @@ pub fn read_extrinsic(path: &Path) -> Result<Extrinsic, IoError> {
 /// `calibration/left.yaml` (ROS camera_info: image_width, image_height, camera_matrix.data,
 /// distortion_coefficients.data).
 pub fn read_camera_info(path: &Path) -> Result<CameraInfo, IoError> {
-    let text = std::fs::read_to_string(path).map_err(|e| IoError::read(path, e))?;
-    // OpenCV writes a `%YAML:1.0` directive YAML parsers reject.
-    let body: String = text.lines().filter(|l| !l.starts_with('%')).collect::<Vec<_>>().join("\n");
-    let y: serde_yaml::Value = serde_yaml::from_str(&body).map_err(|e| IoError::content(path, e))?;
+    let text = crate::config::calibration::read_file(path).map_err(|e| IoError::content(path, e))?;
+    let y = crate::config::calibration::opencv_yaml(&text).map_err(|e| IoError::content(path, e))?;
     let num = |v: &serde_yaml::Value| v.as_f64().or_else(|| v.as_i64().map(|i| i as f64));
     let list = |key: &str| -> Result<Vec<f64>, IoError> {
         let data = y
