@@ -28,7 +28,8 @@ import json, sys
 p = sys.argv[1]
 if p.endswith("summary.json"):
     s = json.load(open(p))
-    for k in ("wall_s", "frontend_ms", "fgo_ms"):
+    # (memory: sampled on the wall clock, it varies with the load as the timings do)
+    for k in ("wall_s", "frontend_ms", "fgo_ms", "memory"):
         s.pop(k, None)
     s.get("history", {}).pop("solve_s", None)
     print(json.dumps(s, sort_keys=True, indent=1))

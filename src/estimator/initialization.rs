@@ -544,6 +544,8 @@ pub struct Alignment {
     pub chi2_per_dof: f64,
     /// The fixes' largest horizontal distance from the first (m).
     pub track_m: f64,
+    /// Eq. 10's Hessian over `[yaw, t]`.
+    pub info: Matrix4<f64>,
 }
 
 /// INS position uncertainty (m) `tau` s after the start of the yaw-free INS: velocity random walk and
@@ -593,7 +595,10 @@ pub fn align_4dof(pairs: &[(f64, Vec3, Vec3, f64)], noise: &ImuErrorModel) -> Op
     let chi2: f64 = pairs.iter().map(|p| (p.2 - (rz * p.1 + t)).norm_squared() / (p.3 * p.3)).sum();
     let chi2_per_dof = chi2 / (3 * pairs.len()).saturating_sub(4).max(1) as f64;
     let track_m = pairs.iter().map(|p| (p.2 - pairs[0].2).xy().norm()).fold(0.0, f64::max);
-    Some(Alignment { yaw, std_yaw: d[3].sqrt(), std_t: Vec3::new(d[0].sqrt(), d[1].sqrt(), d[2].sqrt()), t, chi2_per_dof, track_m })
+    // Reordered to `[yaw, t]`.
+    let perm = [3, 0, 1, 2];
+    let info = Matrix4::from_fn(|i, j| h[(perm[i], perm[j])]);
+    Some(Alignment { yaw, std_yaw: d[3].sqrt(), std_t: Vec3::new(d[0].sqrt(), d[1].sqrt(), d[2].sqrt()), t, chi2_per_dof, track_m, info })
 }
 
 #[cfg(test)]

@@ -16,7 +16,7 @@ use super::initialization::{HeadingVerdict, InitResult, Initializer};
 use super::joining::{place_frame, place_node, Anchor, FramePlace, NodePlace};
 use super::optimizer::{Job, Optimizer, OptimizerStopped, OptimizerThread, Outcome, VisualInput};
 use super::options::{EstimatorOptions, FrameInit, VisualOptions};
-use super::output::{NavEvent, NavStats};
+use super::output::{FrameStage, NavEvent, NavStats};
 use super::state::{GnssFix, VisualFrame};
 use super::visual_map::VisualMap;
 use super::window::WindowConfig;
@@ -33,6 +33,11 @@ use std::collections::{BTreeSet, VecDeque};
 /// The frame fit's residuals, per degree of freedom against the fixes' std, that a rigid track
 /// leaves (about 1 with white fixes; 3 admits a fix std claimed somewhat too small).
 const FRAME_FIT_CHI2_PER_DOF: f64 = 3.0;
+
+/// The closed-form fit's yaw std (deg) below which the transform becomes a variable of the window and
+/// the fixes enter through it (seed 002's middle stage: seed 002 starts it at its first fit, this
+/// project's issue 17 at 5 deg, where a first-order yaw is still a good linearization).
+const FRAME_ESTIMATE_STD_DEG: f64 = 5.0;
 
 /// Solver iterations for the initialization's batch (it starts further from the optimum).
 const BATCH_ITERATIONS: usize = 30;
@@ -57,8 +62,11 @@ struct Running {
     last_node_t: f64,
     /// The camera extrinsic and time offset as last estimated (None while vision waits).
     camera: Option<(Extrinsic, f64)>,
-    /// Started without GNSS: the fixes paired with the INS until the frame transform is known.
+    /// Started without GNSS: the fixes paired with the INS until the frame transform's closed-form
+    /// fit is good enough to be estimated in the window.
     frame_fit: Option<FrameFit>,
+    /// Then: the transform as the window estimates it, until its yaw std meets the criterion.
+    frame_est: Option<FrameEstimate>,
     /// `FrameInit::SvdAlways` once the transform is known: every fix paired with the INS, for the
     /// fit again at each.
     refit: Option<FrameFit>,
@@ -138,6 +146,14 @@ fn repropagate(r: &Running, start: &NavState, mut passed: impl FnMut(&NavState))
 #[derive(Default)]
 struct FrameFit {
     pairs: Vec<(f64, Vec3, Vec3, f64)>,
+}
+
+/// The transform `[yaw, t_gw]` while a variable of the window, from its latest outcome, and its
+/// yaw std after the latest solve with a fix (rad); the fixes it has taken.
+struct FrameEstimate {
+    x: [f64; 4],
+    yaw_std: Option<f64>,
+    fixes: usize,
 }
 
 enum Phase {
@@ -538,9 +554,14 @@ impl Navigator {
             // the VIO diverged on V1_01 with fixes from the take-off.)
             return;
         }
+        self.estimate_frame(fix, &earth);
         self.refit_frame(fix);
         let Some(s) = self.ins_state() else { return };
-        let predicted = s.p_wb + s.q_wb * self.lever_b;
+        let mut predicted = s.p_wb + s.q_wb * self.lever_b;
+        if let Some(e) = self.run().and_then(|r| r.frame_est.as_ref()) {
+            // The fix is in G, the INS still in W.
+            predicted = crate::geometry::rot_z(e.x[0]) * predicted + Vec3::new(e.x[1], e.x[2], e.x[3]);
+        }
         let d = (fix.p_w - predicted).norm();
         let inflation = self.gate.inflation(fix.t, d, fix.std.max(), &mut self.anomalies);
         self.add_node_with(Some((*fix, inflation)), None);
@@ -627,6 +648,7 @@ impl Navigator {
             last_node_t: newest.t,
             camera,
             frame_fit: self.vio.map(|_| FrameFit::default()),
+            frame_est: None,
             refit: None,
         }));
         self.stats.init_done_t = Some(res.state.t);
@@ -644,11 +666,13 @@ impl Navigator {
 
     /// Started without GNSS: pairs the fix with the INS antenna position in W and fits the 4-DoF
     /// transform into the world (`align_4dof`, weighted by the fixes' std alone: the camera and IMU
-    /// track over the seconds of the fit drifts far less than the fixes' noise). Once its yaw std is
-    /// below the criterion over enough track, everything moves into the world frame and the Earth
-    /// rate comes off the gyro bias; true when the fix can then be used as any other.
+    /// track over the seconds of the fit drifts far less than the fixes' noise). `criterion`: once its
+    /// yaw std is below `FRAME_ESTIMATE_STD_DEG` over enough track, the transform becomes a variable
+    /// of the window (`estimate_frame` fixes it). Seed 002's baselines (`svd_once`, `svd_always`):
+    /// once the fixes are further apart than their noise, everything moves into the world frame and
+    /// the Earth rate comes off the gyro bias. True when the fix can then enter the window.
     fn fit_frame(&mut self, fix: &GnssFix, earth: &EarthModel) -> bool {
-        let Some((criterion, min_track)) = self.vio else { return true };
+        let Some((_, min_track)) = self.vio else { return true };
         let lever_b = self.lever_b;
         let noise = self.noise;
         let Some(r) = self.run_mut() else { return false };
@@ -663,13 +687,26 @@ impl Navigator {
         // track (a take-off with fixes from its first second: fixed 68 deg off at a claimed 0.98
         // deg, V1_01 seed 1); then the older half of the pairs goes.
         let consistent = al.chi2_per_dof <= FRAME_FIT_CHI2_PER_DOF;
-        let fixed = consistent
-            && match self.frame_init {
-                FrameInit::Criterion => al.std_yaw <= criterion && track >= min_track,
-                // Seed 002's baselines: fixes further apart than their noise.
-                FrameInit::SvdOnce | FrameInit::SvdAlways => track >= 3.0 * pairs.iter().map(|p| p.3).fold(0.0, f64::max),
-            };
-        self.events.push_back(NavEvent::FrameTransform { t: fix.t, yaw: al.yaw, t_gw: t, yaw_std: al.std_yaw, fixes: pairs.len(), fixed });
+        let criterion_mode = self.frame_init == FrameInit::Criterion;
+        let estimate = consistent && criterion_mode && al.std_yaw <= FRAME_ESTIMATE_STD_DEG.to_radians() && track >= min_track;
+        // Seed 002's baselines: fixes further apart than their noise.
+        let fixed = consistent && !criterion_mode && track >= 3.0 * pairs.iter().map(|p| p.3).fold(0.0, f64::max);
+        let stage = if fixed { FrameStage::Fixed } else { FrameStage::Fitting };
+        self.events.push_back(NavEvent::FrameTransform { t: fix.t, yaw: al.yaw, t_gw: t, yaw_std: al.std_yaw, fixes: pairs.len(), stage });
+        if estimate {
+            log::info!(
+                "frame transform estimated in the window from t={:.2}: yaw {:.2} deg (closed-form std {:.2} deg) over {} fixes and {track:.1} m",
+                fix.t,
+                al.yaw.to_degrees(),
+                al.std_yaw.to_degrees(),
+                pairs.len()
+            );
+            let x = [al.yaw, t.x, t.y, t.z];
+            let Some(r) = self.run_mut() else { return false };
+            r.frame_fit = None;
+            r.frame_est = Some(FrameEstimate { x, yaw_std: None, fixes: 0 });
+            return self.submit(Job::EstimateFrame(x, Box::new(al.info)));
+        }
         if !consistent && pairs.len() >= 10 {
             log::debug!(
                 "frame fit at t={:.2}: residuals {:.1}x the fixes' noise over {} pairs; the older half goes",
@@ -691,25 +728,55 @@ impl Navigator {
             al.std_yaw.to_degrees(),
             pairs.len()
         );
-        self.enter_world(&pairs, &al, earth)
+        self.enter_world(&pairs, al.yaw, al.t, al.std_yaw, earth)
     }
 
-    /// Everything moves into the world frame by the fitted transform, the Earth rate leaves the gyro
-    /// biases; whether the move went to the optimizer.
-    fn enter_world(&mut self, pairs: &[(f64, Vec3, Vec3, f64)], al: &super::initialization::Alignment, earth: &EarthModel) -> bool {
+    /// While the window estimates the transform: once its yaw std after a solve with a fix is below
+    /// the criterion (eq. 11 with the window's information), the transform is fixed there and the
+    /// estimate moves into the GNSS frame; the fix then enters as any other.
+    fn estimate_frame(&mut self, fix: &GnssFix, earth: &EarthModel) {
+        let Some((criterion, _)) = self.vio else { return };
+        let Some(e) = self.run_mut().and_then(|r| r.frame_est.as_mut()) else { return };
+        e.fixes += 1;
+        let met = e.yaw_std.is_some_and(|s| s <= criterion);
+        if met {
+            // The outcomes still due move the transform a little further: fixed where they leave it.
+            self.settle();
+        }
+        let Some(e) = self.run().and_then(|r| r.frame_est.as_ref()) else { return };
+        let (x, std, fixes) = (e.x, e.yaw_std.unwrap_or(f64::NAN), e.fixes);
+        let (yaw, t) = (x[0], Vec3::new(x[1], x[2], x[3]));
+        let stage = if met { FrameStage::Fixed } else { FrameStage::Estimating };
+        self.events.push_back(NavEvent::FrameTransform { t: fix.t, yaw, t_gw: t, yaw_std: std, fixes, stage });
+        if met {
+            log::info!(
+                "frame transform fixed at t={:.2}: yaw {:.2} deg (the window's std {:.2} deg) after {fixes} fixes through it; the estimate moves into the GNSS frame",
+                fix.t,
+                yaw.to_degrees(),
+                std.to_degrees()
+            );
+            self.enter_world(&[], yaw, t, std, earth);
+        }
+    }
+
+    /// Everything moves into the world frame by the transform (`yaw`, `t`), the Earth rate leaves the
+    /// gyro biases; whether the move went to the optimizer. `pairs`: the fixes paired with the INS
+    /// for `FrameInit::SvdAlways`'s fits after it.
+    fn enter_world(&mut self, pairs: &[(f64, Vec3, Vec3, f64)], yaw: f64, t: Vec3, yaw_std: f64, earth: &EarthModel) -> bool {
         self.settle();
-        let (rz, t) = (crate::geometry::rot_z(al.yaw), al.t);
+        let rz = crate::geometry::rot_z(yaw);
         let always = self.frame_init == FrameInit::SvdAlways;
         let Some(r) = self.run_mut() else { return false };
         let w_ie = earth.earth_rate();
         r.frame_fit = None;
+        r.frame_est = None;
         r.refit = always.then(|| FrameFit { pairs: pairs.iter().map(|p| (p.0, rz * p.1 + t, p.2, p.3)).collect() });
         r.ins.earth = earth.clone();
         r.pre.w_ie = w_ie;
         // The anchor's move; the optimized node comes back with the outcome and the INS re-propagates.
         r.anchor = super::world_move::move_nav(&r.anchor, &rz, &t, &w_ie);
         r.ins.state = super::world_move::move_nav(&r.ins.state, &rz, &t, &w_ie);
-        self.stats.init_heading_std = Some(al.std_yaw);
+        self.stats.init_heading_std = Some(yaw_std);
         self.submit(Job::MoveWorld { r: rz, t, w_ie })
     }
 
@@ -718,8 +785,23 @@ impl Navigator {
     /// there is, if its residuals are the fixes' noise (`trajectory.tum` stays as published, in the
     /// start frame). Counted.
     fn enter_world_at_end(&mut self) {
-        let Some(pairs) = self.run().and_then(|r| r.frame_fit.as_ref()).map(|f| f.pairs.clone()) else { return };
         let Some(earth) = self.earth.clone() else { return };
+        if let Some(e) = self.run().and_then(|r| r.frame_est.as_ref()) {
+            // Still a variable of the window: its last estimate, with the std it has.
+            let (x, std, fixes) = (e.x, e.yaw_std.unwrap_or(f64::NAN), e.fixes);
+            self.anomalies.record(AnomalyKind::FrameNotFixed, || {
+                format!(
+                    "the frame transform never reached its criterion: history.tum moved into the world by the window's estimate, yaw std {:.2} deg after {fixes} fixes",
+                    std.to_degrees()
+                )
+            });
+            let (t_now, t_gw) = (self.ins_state().map(|s| s.t).unwrap_or(f64::NAN), Vec3::new(x[1], x[2], x[3]));
+            self.events.push_back(NavEvent::FrameTransform { t: t_now, yaw: x[0], t_gw, yaw_std: std, fixes, stage: FrameStage::Fixed });
+            self.enter_world(&[], x[0], t_gw, std, &earth);
+            self.settle();
+            return;
+        }
+        let Some(pairs) = self.run().and_then(|r| r.frame_fit.as_ref()).map(|f| f.pairs.clone()) else { return };
         let Some(al) = super::initialization::align_4dof(&pairs, &self.noise).filter(|al| al.chi2_per_dof <= FRAME_FIT_CHI2_PER_DOF) else {
             return;
         };
@@ -738,9 +820,9 @@ impl Navigator {
             t_gw: al.t,
             yaw_std: al.std_yaw,
             fixes: pairs.len(),
-            fixed: true,
+            stage: FrameStage::Fixed,
         });
-        self.enter_world(&pairs, &al, &earth);
+        self.enter_world(&pairs, al.yaw, al.t, al.std_yaw, &earth);
         self.settle();
     }
 
@@ -933,11 +1015,17 @@ impl Navigator {
         self.events.extend(o.calibration.map(|(t, extrinsic, td, stereo)| NavEvent::Calibration { t, extrinsic, td, stereo }));
         self.events.extend(o.map_points.into_iter().map(|(id, p_w)| NavEvent::MapPoint { id, p_w }));
         // In the start frame W of a start without GNSS the estimate has no world yaw to compare.
-        let in_start_frame = self.run().map(|r| r.frame_fit.is_some()).unwrap_or(false);
+        let in_start_frame = self.run().is_some_and(|r| r.frame_fit.is_some() || r.frame_est.is_some());
         self.events.extend(o.marginal.filter(|_| !in_start_frame).map(NavEvent::Marginal));
         let noise = self.noise;
         let Some(r) = self.run_mut() else { return };
         r.camera = o.camera;
+        if let (Some(e), Some((x, std))) = (r.frame_est.as_mut(), o.frame_gw) {
+            e.x = x;
+            if std.is_some() {
+                e.yaw_std = std;
+            }
+        }
         if let Some(a) = o.anchor.filter(|a| (a.t - r.last_node_t).abs() <= SAME_TIME_S) {
             if o.new_anchor {
                 // The next node's preintegration starts at the optimized biases of a new node (it
@@ -1070,6 +1158,7 @@ mod tests {
             last_node_t: 0.3,
             camera: None,
             frame_fit: None,
+            frame_est: None,
             refit: None,
         }
     }

@@ -40,6 +40,11 @@ pub enum Job {
     /// the frame transform fitted again (`FrameInit::SvdAlways`). The outcome is the moved newest
     /// node.
     CorrectDrift { r: crate::geometry::Quat, t: Vec3 },
+    /// Seed 002's middle stage of a start without GNSS: the transform from the start frame into the
+    /// GNSS frame (`[yaw, t_gw]`, the closed-form fit's) becomes a variable of the window, and the
+    /// fixes enter through it from now on. No outcome beyond the newest node.
+    /// With the closed-form fit's information on it (eq. 10's Hessian over `[yaw, t_gw]`).
+    EstimateFrame([f64; 4], Box<nalgebra::Matrix4<f64>>),
     /// The end of the data: every node still in the window is final.
     Finish,
     /// Features the front end found in the last keyframe after its result: they join its node. No
@@ -97,6 +102,9 @@ pub struct Outcome {
     pub full_solve: Option<(usize, f64)>,
     /// With `marginals`: the newest node and its marginal covariance after the solve.
     pub marginal: Option<NewestMarginal>,
+    /// While the frame transform is estimated (`Job::EstimateFrame`): its value after the solve and,
+    /// after a solve with a fix, its yaw std given the window (rad).
+    pub frame_gw: Option<([f64; 4], Option<f64>)>,
 }
 
 /// The final full-graph solve over the kept history (seed 002's final trajectory estimates).
@@ -223,6 +231,10 @@ impl Optimizer {
                 self.window.add_late_observations(obs);
                 return out;
             }
+            Job::EstimateFrame(x, info) => {
+                self.window.estimate_frame(x, &info);
+                out.frame_gw = Some((x, None));
+            }
             Job::MoveWorld { r, t, w_ie } => {
                 self.window.move_world(&r, &t, &w_ie);
                 out.state = self.window.newest().map(|n| n.nav());
@@ -267,7 +279,9 @@ impl Optimizer {
     /// A fix is about to enter the window at a node whose INS state is `s` (`dropout`): the antenna
     /// position predicted, to compare with the solved one after.
     fn before_fix(&mut self, fix: &GnssFix, s: &NavState) -> (GnssFix, Vec3) {
-        if let Some(d) = self.dropouts.as_mut() {
+        // (While the frame transform is estimated the fixes are in another frame than the nodes:
+        // no dropout is watched for until the window is in G.)
+        if let Some(d) = self.dropouts.as_mut().filter(|_| self.window.frame_gw.is_none()) {
             d.before_fix(&self.window, fix.t);
         }
         (*fix, s.p_wb + s.q_wb * self.window.cfg.lever_arm)
@@ -276,7 +290,7 @@ impl Optimizer {
     /// After the solve with a fix at node `id`: a return from a dropout is aligned, the full-graph
     /// solves start (`dropout`).
     fn after_fix(&mut self, id: NodeId, (fix, predicted): (GnssFix, Vec3), out: &mut Outcome) {
-        let Some(d) = self.dropouts.as_mut() else { return };
+        let Some(d) = self.dropouts.as_mut().filter(|_| self.window.frame_gw.is_none()) else { return };
         let node = self.window.nodes().find(|n| n.id == id);
         let (Some(solved), Some(obs)) = (self.window.antenna_w(id), node.and_then(|n| n.gnss)) else { return };
         let kept = obs.inflation <= 1.0;
@@ -410,6 +424,8 @@ impl Optimizer {
         if self.window.cfg.marginals && report.usable {
             out.marginal = self.window.newest_marginal();
         }
+        // The std costs a factorization of the window: after the solves that brought a fix only.
+        out.frame_gw = self.window.frame_gw.map(|x| (x, (out.gnss_used > 0).then(|| self.window.frame_yaw_std()).flatten()));
     }
 }
 

@@ -17,13 +17,36 @@ pub enum NavEvent {
     Calibration { t: f64, extrinsic: Extrinsic, td: f64, stereo: Option<[f64; 7]> },
     /// A landmark that left the window, at its final position in the world frame.
     MapPoint { id: u64, p_w: Vec3 },
-    /// Started without GNSS: a fit of the 4-DoF transform from the camera/IMU frame W into the world
-    /// (`x_G = Rz(yaw) x_W + t_gw`) at a fix, and whether it was fixed there (`tgw.txt`).
-    FrameTransform { t: f64, yaw: f64, t_gw: Vec3, yaw_std: f64, fixes: usize, fixed: bool },
+    /// Started without GNSS: the 4-DoF transform from the camera/IMU frame W into the world
+    /// (`x_G = Rz(yaw) x_W + t_gw`) at a fix, and the stage it is in (`tgw.txt`).
+    FrameTransform { t: f64, yaw: f64, t_gw: Vec3, yaw_std: f64, fixes: usize, stage: FrameStage },
     /// After a window solve (`output_covariance`): the newest node and its marginal covariance.
     Marginal(NewestMarginal),
     /// At the end: every node of the run after the final full-graph solve, oldest first.
     History(Vec<NavState>),
+}
+
+/// Seed 002's stages of the frame transform of a start without GNSS.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FrameStage {
+    /// Fitted in closed form to the fixes paired with the INS (`align_4dof`); the fixes are not in
+    /// the window.
+    Fitting,
+    /// A variable of the window, the fixes entering through it (`GnssFrameFactor`); its std is the
+    /// window's.
+    Estimating,
+    /// Fixed: the estimate moved into the GNSS frame.
+    Fixed,
+}
+
+impl FrameStage {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            FrameStage::Fitting => "fitting",
+            FrameStage::Estimating => "estimating",
+            FrameStage::Fixed => "fixed",
+        }
+    }
 }
 
 /// The run's figures (summary.json).

@@ -22,6 +22,9 @@ pub enum Key {
     Stereo,
     /// Inverse depth of a landmark in its anchor keyframe, by feature id.
     Landmark(u64),
+    /// `[yaw, t_gw]`: the 4-DoF transform from the start frame W into the GNSS frame G while it is
+    /// estimated (`x_G = Rz(yaw) x_W + t_gw`, seed 002's middle stage).
+    FrameGw,
 }
 
 impl Key {
@@ -30,6 +33,7 @@ impl Key {
             Key::Pose(_) | Key::Extrinsic | Key::Stereo => BlockKind::Pose,
             Key::SpeedBias(_) => BlockKind::Vector(9),
             Key::TimeOffset | Key::Landmark(_) => BlockKind::Vector(1),
+            Key::FrameGw => BlockKind::Vector(4),
         }
     }
     pub fn node(&self) -> Option<NodeId> {

@@ -1,7 +1,7 @@
 //! The sliding window (seed section III.D): nodes at GNSS epochs (and, later, keyframes), IMU
 //! preintegration between consecutive nodes, GNSS-RTK factors, the marginalization prior; a two-step
 //! optimization with the chi-square reweighting of GNSS outliers between the steps (III.D.5).
-use super::factors::{GnssFactor, ImuFactor, LinearPrior};
+use super::factors::{GnssFactor, GnssFrameFactor, ImuFactor, LinearPrior};
 use super::gnss_outliers::{inflation_for, GnssTest};
 use super::history::{relative_constraint, Departed, History};
 use super::marginalization::{marginalize, LinearizedFactor};
@@ -72,6 +72,14 @@ pub struct SlidingWindow {
     /// hundreds of metres (measured: 533 m in one solve, euroc seed 2). Its tilt stays free:
     /// gravity observes it. (Only for runs started without GNSS so far; issue 19 has the others.)
     pub gauge_when_unobserved: bool,
+    /// Seed 002's middle stage of a start without GNSS: the transform `[yaw, t_gw]` from the start
+    /// frame W the nodes are in to the GNSS frame G the fixes are in, a variable of the window
+    /// (`GnssFrameFactor`) until its yaw std meets the criterion and the window moves into G
+    /// (`move_world`).
+    pub frame_gw: Option<[f64; 4]>,
+    /// What the closed-form fit's fixes (paired with the INS, never in the window) say of it: eq.
+    /// 10's information at the fit.
+    frame_prior: Option<LinearPrior>,
 }
 
 /// The newest node of the window and its marginal covariance blocks, world frame (`newest_marginal`).
@@ -114,6 +122,8 @@ impl SlidingWindow {
             new_bad_imu: Vec::new(),
             history: cfg_keep.then(History::default),
             gauge_when_unobserved: false,
+            frame_gw: None,
+            frame_prior: None,
         }
     }
 
@@ -244,12 +254,32 @@ impl SlidingWindow {
             (Key::TimeOffset, _) => self.visual.as_ref().map(|v| vec![v.td]).unwrap_or_default(),
             (Key::Stereo, _) => self.visual.as_ref().and_then(|v| v.stereo.as_ref()).map(|s| s.0.to_vec()).unwrap_or_default(),
             (Key::Landmark(id), _) => self.visual.as_ref().and_then(|v| v.landmarks.get(&id)).map(|l| vec![l.rho]).unwrap_or_default(),
+            (Key::FrameGw, _) => self.frame_gw.map(|g| g.to_vec()).unwrap_or_default(),
             _ => Vec::new(),
         }
     }
 
-    fn gnss_factor(&self, obs: &GnssObservation) -> GnssFactor {
-        GnssFactor { p_w: obs.fix.p_w, std: obs.fix.std * obs.inflation, lever_b: self.cfg.lever_arm }
+    /// A node's fix as a factor and the keys it is on: in the world frame, or in G through the
+    /// transform while it is estimated.
+    fn gnss_factor(&self, id: NodeId, obs: &GnssObservation) -> (Box<dyn Factor>, Vec<Key>) {
+        let (std, lever_b) = (obs.fix.std * obs.inflation, self.cfg.lever_arm);
+        match self.frame_gw {
+            None => (Box::new(GnssFactor { p_w: obs.fix.p_w, std, lever_b }), vec![Key::Pose(id)]),
+            Some(_) => (Box::new(GnssFrameFactor { p_g: obs.fix.p_w, std, lever_b }), vec![Key::Pose(id), Key::FrameGw]),
+        }
+    }
+
+    /// The transform becomes a variable of the window at `x` (`[yaw, t_gw]`), with the information
+    /// `info` of the fixes that fitted it (eq. 10's Hessian over `[yaw, t_gw]`), which are not in the
+    /// window: without it the window would start from its own few fixes (measured: a 4.9 deg fit
+    /// went 30 deg off at the first solves and came back biased by 6 deg).
+    pub fn estimate_frame(&mut self, x: [f64; 4], info: &nalgebra::Matrix4<f64>) {
+        self.frame_gw = Some(x);
+        let h = nalgebra::DMatrix::from_fn(4, 4, |i, j| 0.5 * (info[(i, j)] + info[(j, i)]));
+        // J^T J = H: the transposed Cholesky factor.
+        self.frame_prior = h
+            .cholesky()
+            .map(|c| LinearPrior::new(vec![BlockKind::Vector(4)], vec![x.to_vec()], nalgebra::DVector::zeros(4), c.l().transpose()));
     }
 
     fn build(&self) -> Built {
@@ -260,7 +290,15 @@ impl SlidingWindow {
             blocks.insert(Key::Pose(n.id), problem.add_block(Key::Pose(n.id).kind(), &n.pose));
             blocks.insert(Key::SpeedBias(n.id), problem.add_block(Key::SpeedBias(n.id).kind(), &n.sb));
         }
-        let observed = self.nodes.iter().any(|n| n.gnss.is_some());
+        // Fixes through a transform that is itself estimated observe neither W's position nor its yaw.
+        let observed = self.frame_gw.is_none() && self.nodes.iter().any(|n| n.gnss.is_some());
+        if let Some(g) = &self.frame_gw {
+            let id = problem.add_block(Key::FrameGw.kind(), g);
+            blocks.insert(Key::FrameGw, id);
+            if let Some(p) = &self.frame_prior {
+                problem.add_residual(Box::new(p.clone()), &[id], Loss::None);
+            }
+        }
         if let Some(n) = self.nodes.front().filter(|_| self.gauge_when_unobserved && !observed) {
             problem.add_residual(Box::new(gauge_prior(n)), &[blocks[&Key::Pose(n.id)]], Loss::None);
         }
@@ -313,8 +351,9 @@ impl SlidingWindow {
         let mut gnss = Vec::new();
         for (i, n) in self.nodes.iter().enumerate() {
             if let Some(obs) = &n.gnss {
-                let id = problem.add_residual(Box::new(self.gnss_factor(obs)), &[blocks[&Key::Pose(n.id)]], Loss::None);
-                gnss.push((i, id));
+                let (f, keys) = self.gnss_factor(n.id, obs);
+                let ids: Vec<BlockId> = keys.iter().map(|k| blocks[k]).collect();
+                gnss.push((i, problem.add_residual(f, &ids, Loss::None)));
             }
         }
         let mut visual = Vec::new();
@@ -332,6 +371,9 @@ impl SlidingWindow {
         for n in self.nodes.iter_mut() {
             n.pose.copy_from_slice(b.problem.value(b.blocks[&Key::Pose(n.id)]));
             n.sb.copy_from_slice(b.problem.value(b.blocks[&Key::SpeedBias(n.id)]));
+        }
+        if let (Some(g), Some(blk)) = (self.frame_gw.as_mut(), b.blocks.get(&Key::FrameGw)) {
+            g.copy_from_slice(b.problem.value(*blk));
         }
         if let Some(v) = self.visual.as_mut() {
             if let Some(ex) = b.blocks.get(&Key::Extrinsic) {
@@ -441,22 +483,8 @@ impl SlidingWindow {
         let oldest = self.nodes.front()?.clone();
         let marg = [Key::Pose(oldest.id), Key::SpeedBias(oldest.id)];
         let mut factors = Vec::new();
-        let vals = |w: &Self, keys: &[Key]| -> Vec<Vec<f64>> { keys.iter().map(|k| w.value(*k)).collect() };
         let push = |f: &dyn Factor, keys: Vec<Key>, loss: Loss, w: &Self, out: &mut Vec<LinearizedFactor>| {
-            let v = vals(w, &keys);
-            let refs: Vec<&[f64]> = v.iter().map(|x| x.as_slice()).collect();
-            if let Some(mut lin) = linearize(f, &refs) {
-                if let Loss::Huber(d) = loss {
-                    // Iteratively reweighted: scale by sqrt(rho'(s)) as the solver saw it.
-                    let s = lin.residuals.norm_squared();
-                    if s > d * d {
-                        let w = (d / s.sqrt()).sqrt();
-                        lin.residuals *= w;
-                        lin.jacobians.iter_mut().for_each(|j| *j *= w);
-                    }
-                }
-                out.push(LinearizedFactor { keys, lin });
-            }
+            out.extend(w.linearized(f, keys, loss));
         };
         if let Some((prior, keys)) = &self.prior {
             if keys.iter().any(|k| marg.contains(k)) {
@@ -470,7 +498,8 @@ impl SlidingWindow {
             }
         }
         if let Some(obs) = &oldest.gnss {
-            push(&self.gnss_factor(obs), vec![marg[0]], Loss::None, self, &mut factors);
+            let (f, keys) = self.gnss_factor(oldest.id, obs);
+            push(f.as_ref(), keys, Loss::None, self, &mut factors);
         }
         // The landmarks anchored here go with it, with all their reprojection factors.
         let mut visual_factors = Vec::new();
@@ -577,7 +606,26 @@ impl SlidingWindow {
     /// entering the GNSS frame; it holds no fix yet): nodes, prior, the preintegrations' Earth rate (`w_ie`, world frame,
     /// after the move), each node's gyro bias losing that Earth rate, and the history. Landmarks are
     /// inverse depths in their anchors: they move with them.
+    /// An estimated transform (`frame_gw`) is held where it is first: the prior is conditioned on
+    /// it, and the fixes, in G already, become world-frame factors.
     pub fn move_world(&mut self, r: &crate::geometry::Quat, t: &Vec3, w_ie: &Vec3) {
+        self.frame_prior = None;
+        if let Some(g) = self.frame_gw.take() {
+            if let Some((prior, keys)) = self.prior.as_mut() {
+                if let Some(i) = keys.iter().position(|k| *k == Key::FrameGw) {
+                    match prior.condition_on(i, &g) {
+                        Some(p) => {
+                            *prior = p;
+                            keys.remove(i);
+                        }
+                        None => {
+                            log::warn!("the window's prior could not be conditioned on the frame transform; it is dropped");
+                            self.prior = None;
+                        }
+                    }
+                }
+            }
+        }
         self.transform(r, t, w_ie);
         for pre in self.preints.iter_mut() {
             Arc::make_mut(pre).w_ie = *w_ie;
@@ -605,6 +653,102 @@ impl SlidingWindow {
             let blocks: Vec<super::factors::WorldBlock> = keys.iter().map(|k| world_block(k, &shift)).collect();
             prior.move_world(&blocks, r, t);
         }
+    }
+
+    /// A factor linearized at the current estimate, its robust loss applied as the solver saw it.
+    fn linearized(&self, f: &dyn Factor, keys: Vec<Key>, loss: Loss) -> Option<LinearizedFactor> {
+        let v: Vec<Vec<f64>> = keys.iter().map(|k| self.value(*k)).collect();
+        let refs: Vec<&[f64]> = v.iter().map(|x| x.as_slice()).collect();
+        let mut lin = linearize(f, &refs)?;
+        if let Loss::Huber(d) = loss {
+            // Iteratively reweighted: scale by sqrt(rho'(s)) as the solver saw it.
+            let s = lin.residuals.norm_squared();
+            if s > d * d {
+                let w = (d / s.sqrt()).sqrt();
+                lin.residuals *= w;
+                lin.jacobians.iter_mut().for_each(|j| *j *= w);
+            }
+        }
+        Some(LinearizedFactor { keys, lin })
+    }
+
+    /// The estimated frame transform's yaw std (rad) given everything in the window (seed 002's
+    /// eq. 10-11 with the whole window in place of the fixes alone: the camera/IMU track's own
+    /// uncertainty over the fixes' span is in it, which eq. 9 adds by hand). The information of
+    /// every factor at the current estimate, the gauge prior included, with the landmarks eliminated
+    /// one by one (each a scalar) and the rest inverted; the calibration blocks are held at their
+    /// estimates (they barely couple to the yaw of G). None without an estimated transform or when
+    /// the information is singular.
+    pub fn frame_yaw_std(&self) -> Option<f64> {
+        self.frame_gw?;
+        let mut factors = Vec::new();
+        if let Some((prior, keys)) = &self.prior {
+            factors.extend(self.linearized(prior, keys.clone(), Loss::None));
+        }
+        if let Some(n) = self.nodes.front().filter(|_| self.gauge_when_unobserved) {
+            factors.extend(self.linearized(&gauge_prior(n), vec![Key::Pose(n.id)], Loss::None));
+        }
+        if let Some(p) = &self.frame_prior {
+            factors.extend(self.linearized(p, vec![Key::FrameGw], Loss::None));
+        }
+        for (i, pre) in self.preints.iter().enumerate() {
+            let (a, b) = (self.nodes[i].id, self.nodes[i + 1].id);
+            if let Some(f) = ImuFactor::new(pre.clone()) {
+                factors.extend(self.linearized(&f, vec![Key::Pose(a), Key::SpeedBias(a), Key::Pose(b), Key::SpeedBias(b)], Loss::None));
+            }
+        }
+        for n in &self.nodes {
+            if let Some(obs) = &n.gnss {
+                let (f, keys) = self.gnss_factor(n.id, obs);
+                factors.extend(self.linearized(f.as_ref(), keys, Loss::None));
+            }
+        }
+        if let Some(v) = &self.visual {
+            for f in v.factors(&self.nodes) {
+                factors.extend(self.linearized(f.factor(), f.keys(), Loss::Huber(v.cfg.huber)));
+            }
+        }
+        // Dense over the node blocks and the transform; each landmark's column kept apart.
+        let mut offset = BTreeMap::new();
+        let mut n = 0;
+        for k in std::iter::once(Key::FrameGw).chain(self.nodes.iter().flat_map(|nd| [Key::Pose(nd.id), Key::SpeedBias(nd.id)])) {
+            offset.insert(k, n);
+            n += k.kind().tangent();
+        }
+        let mut h = nalgebra::DMatrix::<f64>::zeros(n, n);
+        let mut lm: BTreeMap<u64, (f64, nalgebra::DVector<f64>)> = BTreeMap::new();
+        for f in &factors {
+            let rows = f.lin.residuals.len();
+            // The factor's Jacobian over the dense blocks, and its landmark column if it has one.
+            let mut jd = nalgebra::DMatrix::<f64>::zeros(rows, n);
+            let mut jl: Option<(u64, nalgebra::DVector<f64>)> = None;
+            for (k, j) in f.keys.iter().zip(&f.lin.jacobians) {
+                match (k, offset.get(k)) {
+                    (Key::Landmark(id), _) => jl = Some((*id, j.column(0).into_owned())),
+                    (_, Some(&o)) => jd.columns_mut(o, j.ncols()).copy_from(j),
+                    // Calibration blocks: held.
+                    _ => {}
+                }
+            }
+            h += jd.transpose() * &jd;
+            if let Some((id, c)) = jl {
+                let e = lm.entry(id).or_insert_with(|| (0.0, nalgebra::DVector::zeros(n)));
+                e.0 += c.norm_squared();
+                e.1 += jd.transpose() * c;
+            }
+        }
+        for (hll, hnl) in lm.values() {
+            if *hll > 0.0 {
+                h -= hnl * hnl.transpose() / *hll;
+            }
+        }
+        // Jacobi-scaled: the blocks span many orders of magnitude.
+        let d = h.diagonal().map(|x| if x > 0.0 { 1.0 / x.sqrt() } else { 1.0 });
+        let dm = nalgebra::DMatrix::from_diagonal(&d);
+        let scaled = &dm * &h * &dm;
+        let inv = (0.5 * (&scaled + scaled.transpose())).cholesky()?.inverse();
+        let var = inv[(0, 0)] * d[0] * d[0];
+        (var.is_finite() && var > 0.0).then(|| var.sqrt())
     }
 
     /// The GNSS antenna's position of a node still in the window.
@@ -710,6 +854,69 @@ mod tests {
             }
             let yaw = w.newest_yaw_std().unwrap();
             assert!((yaw * yaw - m.cov_att_w[(2, 2)]).abs() < 1e-15);
+        }
+    }
+
+    /// With the track held exact, the window's std of the estimated frame transform's yaw is seed
+    /// 002's eq. 10 over the fixes alone (`align_4dof`); a node leaving the window takes its fix's
+    /// information on the transform into the prior, which the move into G conditions away.
+    #[test]
+    fn the_frame_transforms_std_is_eq_10_when_the_track_is_exact() {
+        let cfg = small_cfg();
+        let (yaw, t) = (0.7, Vec3::new(3.0, -2.0, 0.5));
+        let rz = crate::geometry::rot_z(yaw);
+        let mut w = SlidingWindow::new(cfg);
+        let mut pairs = Vec::new();
+        for k in 0..8 {
+            let s = k as f64 / 7.0;
+            let p = Vec3::new(6.0 * s, 2.0 * s * s, 0.1 * s);
+            let st = NavState {
+                t: s,
+                p_wb: p,
+                q_wb: crate::geometry::Quat::identity(),
+                v_wb: Vec3::zeros(),
+                bg: Vec3::zeros(),
+                ba: Vec3::zeros(),
+            };
+            let std = 0.02 + 0.01 * s;
+            w.push(&st, None, Some(GnssFix { t: s, p_w: rz * p + t, std: Vec3::repeat(std) }));
+            pairs.push((0.0, p, rz * p + t, std));
+        }
+        // Every pose held to 1 um and 1e-7 rad (and the speed and biases, which nothing else holds
+        // here, to 1).
+        let nodes: Vec<Node> = w.nodes().cloned().collect();
+        let keys: Vec<Key> = nodes.iter().flat_map(|n| [Key::Pose(n.id), Key::SpeedBias(n.id)]).collect();
+        let kinds = keys.iter().map(|k| k.kind()).collect();
+        let x0 = nodes.iter().flat_map(|n| [n.pose.to_vec(), n.sb.to_vec()]).collect();
+        let inv = nalgebra::DVector::from_iterator(
+            15 * nodes.len(),
+            (0..15 * nodes.len()).map(|i| match i % 15 {
+                0..=2 => 1e6,
+                3..=5 => 1e7,
+                _ => 1.0,
+            }),
+        );
+        w.add_prior(LinearPrior::new(kinds, x0, nalgebra::DVector::zeros(inv.len()), nalgebra::DMatrix::from_diagonal(&inv)), keys);
+        assert!(w.frame_yaw_std().is_none(), "no transform estimated yet");
+        w.frame_gw = Some([yaw, t.x, t.y, t.z]);
+        let zero = crate::imu::ImuErrorModel { arw: 0.0, vrw: 0.0, gb_rw: 0.0, ab_rw: 0.0, gb_std: 0.0, ab_std: 0.0 };
+        let eq10 = crate::estimator::initialization::align_4dof(&pairs, &zero).unwrap().std_yaw;
+        let got = w.frame_yaw_std().unwrap();
+        assert!((got / eq10 - 1.0).abs() < 1e-3, "{got} against eq. 10's {eq10}");
+        // The oldest node leaves: the transform is in the prior; the move into G conditions it away
+        // and the fixes become world-frame factors.
+        w.marginalize_oldest().unwrap();
+        assert!(w.prior.as_ref().unwrap().1.contains(&Key::FrameGw));
+        w.move_world(&rz, &t, &Vec3::zeros());
+        assert!(w.frame_gw.is_none());
+        let (prior, keys) = w.prior.as_ref().unwrap();
+        assert!(!keys.contains(&Key::FrameGw));
+        assert_eq!(prior.kinds().len(), keys.len());
+        let built = w.build();
+        assert_eq!(built.gnss.len(), 7);
+        for (_, rid) in &built.gnss {
+            let r = built.problem.evaluate_residual(*rid, 3).unwrap();
+            assert!(r.iter().all(|x| x.abs() < 1e-6), "{r:?}");
         }
     }
 

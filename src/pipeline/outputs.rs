@@ -116,7 +116,7 @@ impl Outputs {
         t_gw: &crate::geometry::Vec3,
         yaw_std: f64,
         fixes: usize,
-        fixed: bool,
+        stage: &str,
     ) -> Result<(), IoError> {
         if self.tgw.is_none() {
             let mut f = OutFile::create(&self.dir, "tgw.txt")?;
@@ -128,7 +128,6 @@ impl Outputs {
             })?;
             self.tgw = Some(f);
         }
-        let stage = if fixed { "fixed" } else { "fitting" };
         let line =
             format!("{t:.6} {:.4} {:.4} {:.4} {:.4} {:.4} {fixes} {stage}", yaw.to_degrees(), t_gw.x, t_gw.y, t_gw.z, yaw_std.to_degrees());
         match self.tgw.as_mut() {

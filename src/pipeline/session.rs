@@ -222,8 +222,8 @@ impl Session {
                 }
                 NavEvent::Marginal(m) => self.outputs.marginal(&m)?,
                 NavEvent::History(states) => Outputs::history(&self.opts.out, &states)?,
-                NavEvent::FrameTransform { t, yaw, t_gw, yaw_std, fixes, fixed } => {
-                    self.outputs.frame_transform(t, yaw, &t_gw, yaw_std, fixes, fixed)?
+                NavEvent::FrameTransform { t, yaw, t_gw, yaw_std, fixes, stage } => {
+                    self.outputs.frame_transform(t, yaw, &t_gw, yaw_std, fixes, stage.as_str())?
                 }
             }
         }

@@ -7,7 +7,7 @@ pub mod prior;
 pub mod relative_poses;
 pub mod reprojection;
 
-pub use gnss::GnssFactor;
+pub use gnss::{GnssFactor, GnssFrameFactor};
 pub use imu::ImuFactor;
 pub use prior::{LinearPrior, WorldBlock};
 pub use relative_poses::RelativePosesFactor;

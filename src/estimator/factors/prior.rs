@@ -70,6 +70,29 @@ impl LinearPrior {
     }
 }
 
+impl LinearPrior {
+    /// The prior given Euclidean block `i` held at `x` (a variable that becomes a constant: the
+    /// frame transform once it is fixed): its columns leave and what they contributed at `x` goes into
+    /// `r0`. Conditioning, not marginalizing: the block is known from now on, so the information it
+    /// shared with the others stays with them. None when block `i` is not a vector of `x`'s size.
+    pub fn condition_on(&self, i: usize, x: &[f64]) -> Option<LinearPrior> {
+        let kind = *self.kinds.get(i)?;
+        if kind != BlockKind::Vector(x.len()) {
+            return None;
+        }
+        let off: usize = self.kinds[..i].iter().map(|k| k.tangent()).sum();
+        let n = kind.tangent();
+        let dx = DVector::from_iterator(n, x.iter().zip(&self.x0[i]).map(|(a, b)| a - b));
+        let r0 = &self.r0 + self.j.columns(off, n) * dx;
+        let j = self.j.clone().remove_columns(off, n);
+        let mut kinds = self.kinds.clone();
+        kinds.remove(i);
+        let mut x0 = self.x0.clone();
+        x0.remove(i);
+        Some(LinearPrior::new(kinds, x0, r0, j))
+    }
+}
+
 /// What a prior's block is to a move of the world frame.
 #[derive(Clone, Copy, Debug)]
 pub enum WorldBlock {
@@ -158,6 +181,35 @@ mod tests {
             let e = max_relative_jacobian_error(&f, &[&xp, &xs], 1e-6);
             assert!(e < 1e-4, "relative error {e}");
         }
+    }
+
+    /// A block held at a value: the conditioned prior gives, at any value of the other blocks, the
+    /// residual the full one gives with that block at the value.
+    #[test]
+    fn a_conditioned_prior_is_the_full_one_at_the_held_value() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        let kinds = vec![BlockKind::Pose, BlockKind::Vector(4), BlockKind::Vector(9)];
+        let x0p = pose(&rvec(&mut rng, 5.0), &quat(&mut rng));
+        let x0g: Vec<f64> = (0..4).map(|_| rng.gen_range(-1.0..1.0)).collect();
+        let x0s: Vec<f64> = (0..9).map(|_| rng.gen_range(-1.0..1.0)).collect();
+        let j = DMatrix::from_fn(19, 19, |_, _| rng.gen_range(-2.0..2.0));
+        let r0 = DVector::from_fn(19, |_, _| rng.gen_range(-1.0..1.0));
+        let full = LinearPrior::new(kinds, vec![x0p.to_vec(), x0g.clone(), x0s.clone()], r0, j);
+        let held: Vec<f64> = x0g.iter().map(|v| v + rng.gen_range(-0.5..0.5)).collect();
+        let cond = full.condition_on(1, &held).unwrap();
+        assert_eq!(cond.kinds(), &[BlockKind::Pose, BlockKind::Vector(9)]);
+        let q = crate::geometry::quat_from_xyzw(&x0p[3..]) * crate::geometry::exp_so3(&rvec(&mut rng, 0.3));
+        let xp = pose(&(crate::geometry::vec3(&x0p) + rvec(&mut rng, 1.0)), &q);
+        let xs: Vec<f64> = x0s.iter().map(|v| v + rng.gen_range(-0.5..0.5)).collect();
+        let (mut a, mut b) = (vec![0.0; 19], vec![0.0; 19]);
+        full.evaluate(&[&xp, &held, &xs], &mut a, &mut [None, None, None]);
+        cond.evaluate(&[&xp, &xs], &mut b, &mut [None, None]);
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-9, "{x} against {y}");
+        }
+        // Only a vector block of the value's size can be held.
+        assert!(full.condition_on(0, &held).is_none());
+        assert!(full.condition_on(2, &held).is_none());
     }
 
     /// Moving the world frame moves the prior with it: the moved prior at the moved states gives
