@@ -19,7 +19,7 @@ pub struct LinearizedFactor {
 const EIG_REL_EPS: f64 = 1e-10;
 
 /// `D^-1/2` of a symmetric positive semi-definite matrix's diagonal (1 where the diagonal is zero).
-fn jacobi_scale(h: &DMatrix<f64>) -> DVector<f64> {
+pub(super) fn jacobi_scale(h: &DMatrix<f64>) -> DVector<f64> {
     h.diagonal().map(|d| if d > 0.0 { 1.0 / d.sqrt() } else { 1.0 })
 }
 

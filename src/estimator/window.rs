@@ -4,7 +4,7 @@
 use super::factors::{GnssFactor, GnssFrameFactor, ImuFactor, LinearPrior};
 use super::gnss_outliers::{inflation_for, GnssTest};
 use super::history::{relative_constraint, Departed, History};
-use super::marginalization::{marginalize, LinearizedFactor};
+use super::marginalization::{jacobi_scale, marginalize, LinearizedFactor};
 use super::state::{GnssFix, GnssObservation, Key, Node, NodeId, VisualFrame};
 use super::visual_map::VisualMap;
 use super::world_move::{move_nav, world_block};
@@ -280,6 +280,9 @@ impl SlidingWindow {
         self.frame_prior = h
             .cholesky()
             .map(|c| LinearPrior::new(vec![BlockKind::Vector(4)], vec![x.to_vec()], nalgebra::DVector::zeros(4), c.l().transpose()));
+        if self.frame_prior.is_none() {
+            log::warn!("the frame fit's information is not positive definite; the window estimates the transform from its own fixes");
+        }
     }
 
     fn build(&self) -> Built {
@@ -743,7 +746,7 @@ impl SlidingWindow {
             }
         }
         // Jacobi-scaled: the blocks span many orders of magnitude.
-        let d = h.diagonal().map(|x| if x > 0.0 { 1.0 / x.sqrt() } else { 1.0 });
+        let d = jacobi_scale(&h);
         let dm = nalgebra::DMatrix::from_diagonal(&d);
         let scaled = &dm * &h * &dm;
         let inv = (0.5 * (&scaled + scaled.transpose())).cholesky()?.inverse();
