@@ -7,8 +7,8 @@
 //! transform on.
 //!
 //! Figures here (seed 1, 90 s, 60 s off): output 3.4 s after the start (the take-off), the transform
-//! fixed 12.0 s after the first fix (the bound: 20 s), yaw error there -0.10 deg (claimed
-//! 1.0), history.tum from the transform on 0.0377 m against 0.0361 m with every fix. The full-length
+//! fixed 12.0 s after the first fix (the bound: 20 s), yaw error there -0.33 deg (claimed
+//! 1.0), history.tum from the transform on 0.0368 m against 0.0361 m with every fix. The full-length
 //! runs are in docs/experiments.md ("A start without GNSS").
 mod common;
 
@@ -89,10 +89,57 @@ fn a_mav_starts_without_gnss_and_moves_into_the_gnss_frame() {
     assert!(kept <= 1.2 * with_all, "history {kept} m against {with_all} m with every fix");
     assert!(full["history"]["usable"].as_bool() == Some(true) && s["history"]["usable"].as_bool() == Some(true));
 
+    // Indoors with no `origin` configured: nowhere on the Earth until the first fix (60 s in). The
+    // start frame's gravity is the specific force measured at rest (its vertical accelerometer bias
+    // zero by construction) and the normal gravity replaces it when the estimate moves into the
+    // world; the world's origin is the first fix, so the history is compared in the truth's frame
+    // (the first fix of the sequence at 0 s). Measured: output from 3.4 s, gvins.nav from the
+    // first fix (60.1 s), fixed 12.0 s after it 0.20 deg off, history.tum from the transform on
+    // 0.0329 m against 0.0368 m with the origin configured (0.89x; the full 145 s, seeds 1-3:
+    // 0.94 / 1.09 / 1.01x).
+    let mut no_origin = cfg.clone();
+    let gt_origin = no_origin.origin.take().expect("the simulated config has an origin");
+    std::fs::write(dir.join("no_origin.yaml"), no_origin.to_yaml("").unwrap()).unwrap();
+    let n = run(&seq, &dir.join("no_origin.yaml"), &dir.join("no_origin"));
+    assert!(n["init_time_s"].as_f64().unwrap() < 5.0, "{n}");
+    let nav = std::fs::read_to_string(dir.join("no_origin/gvins.nav")).unwrap();
+    let first_nav_t: f64 =
+        nav.lines().next().and_then(|l| l.split_whitespace().nth(1)).and_then(|t| t.parse().ok()).expect("gvins.nav is empty");
+    let t0 = gt.first().unwrap().0;
+    assert!(first_nav_t - t0 >= 60.0, "gvins.nav starts {} s in, before the first fix", first_nav_t - t0);
+    let o: Vec<f64> = n["origin"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let to_truth = icgvins::geo::LocalFrame::new(icgvins::geo::Geodetic::from_degrees(gt_origin[0], gt_origin[1], gt_origin[2]))
+        .to_world(&icgvins::geo::Geodetic::from_degrees(o[0], o[1], o[2]));
+    assert!(to_truth.norm() > 0.5, "the origin is the first fix after the outage, not the sequence's first: {to_truth:?}");
+    let mut est = icgvins::io::read_trajectory(&dir.join("no_origin/history.tum")).unwrap();
+    for p in est.iter_mut() {
+        p.1 += to_truth;
+    }
+    let tgw = std::fs::read_to_string(dir.join("no_origin/tgw.txt")).unwrap();
+    let fixed_n: f64 = tgw
+        .lines()
+        .find(|l| l.ends_with(" fixed"))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|t| t.parse().ok())
+        .expect("no origin: the transform was never fixed");
+    assert!(fixed_n - first_t <= 20.0, "no origin: fixed {} s after the first fix", fixed_n - first_t);
+    let est_n = icgvins::io::read_trajectory(&dir.join("no_origin/trajectory.tum")).unwrap();
+    let after = est_n.iter().find(|p| p.0 >= fixed_n).expect("no output after the transform");
+    let truth = gt.iter().min_by(|a, b| (a.0 - after.0).abs().total_cmp(&(b.0 - after.0).abs())).unwrap();
+    let yaw_err_n = yaw_between(&truth.2, &after.2).to_degrees();
+    assert!(yaw_err_n.abs() <= 2.0, "no origin: yaw error {yaw_err_n} deg after the transform");
+    let fixed_t = fixed_t.max(fixed_n);
+    let mut gt_from = gt.clone();
+    gt_from.retain(|p| p.0 >= fixed_t);
+    let no_origin_ate = eval::evaluate(&gt_from, &est, Alignment::None).unwrap().ate_m;
+    let with_origin = history_ate(&seq, &dir.join("vio"), fixed_t);
+    println!("no origin: gvins.nav from {:.2} s, fixed at {fixed_n:.2}, yaw error {yaw_err_n:+.2} deg, history.tum from the transform on {no_origin_ate:.4} m (origin configured {with_origin:.4} m)", first_nav_t - t0);
+    assert!(no_origin_ate <= 1.1 * with_origin, "no origin: history {no_origin_ate} m against {with_origin} m");
+
     // GNSS for 8 s of flight only (60-68 s): the transform does not reach its criterion (1.47 deg
     // at the last fix); at the end the history moves into the world frame by the window's last
     // estimate (counted), so history.tum is in the world frame (in the start frame it is metres
-    // off): measured 0.0813 m against 0.0243 m with every fix (3.3x; the version that fitted the
+    // off): measured 0.0827 m against 0.0243 m with every fix (3.4x; the version that fitted the
     // transform in closed form until fixed: 0.097 m against 0.027 m on the full 145 s with the same
     // 8 s of GNSS, 3.6x).
     cfg.gnss.outages = vec![[0.0, 60.0], [68.0, 91.0]];

@@ -34,7 +34,7 @@ struct Run {
 /// `damaged_fix`: at 20 s, a fix stamped 1e6 s ahead comes before the real one.
 fn run(heading: &str, lever: [f64; 3], live: bool, frame_lead: Option<f64>, damaged_fix: bool) -> Run {
     let frame = LocalFrame::new(Geodetic::from_degrees(30.5, 114.3, 20.0));
-    let earth = EarthModel { frame: frame.clone(), with_earth_rate: true };
+    let earth = EarthModel::new(frame.clone(), true);
     let s0 = NavState {
         t: 0.0,
         p_wb: Vec3::zeros(),

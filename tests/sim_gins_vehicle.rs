@@ -28,7 +28,7 @@ fn vehicle_with_adis16465_and_rtk() {
     }
     let motion = LandVehicle::new(CubicBSpline::new(0.0, 1.0, ctrl).unwrap(), 0.4);
     let frame = LocalFrame::new(Geodetic::from_degrees(30.53, 114.35, 25.0));
-    let earth = EarthModel { frame: frame.clone(), with_earth_rate: true };
+    let earth = EarthModel::new(frame.clone(), true);
     let lever = Vec3::new(-0.073, 0.302, 0.087);
     let clean = increments(&motion, &earth, 200.0);
     let mut imu = ImuCorruptor::new(ImuErrorProfile::named("adis16465").unwrap(), 11);

@@ -11,6 +11,7 @@ use super::factors::{GnssFactor, ImuFactor, LinearPrior, RelativePosesFactor};
 use super::gnss_outliers::{inflation_for, GnssTest};
 use super::marginalization::{marginalize, LinearizedFactor};
 use super::state::{GnssFix, Key, Node, NodeId};
+use super::world_move::WorldChange;
 use crate::geometry::{vec3, Vec3};
 use crate::imu::{NavState, Preintegration};
 use crate::solver::Linearization;
@@ -47,11 +48,12 @@ impl HistoryNode {
     }
 
     /// Moves the node with the world (`super::world_move::move_nav`); the gyro bias change.
-    fn move_by(&mut self, id: NodeId, r: &crate::geometry::Quat, t: &Vec3, w_ie: &Vec3) -> Vec3 {
+    fn move_by(&mut self, id: NodeId, change: &WorldChange) -> (Vec3, Vec3) {
         let old = self.nav(id);
-        let moved = Node::from_nav(id, &super::world_move::move_nav(&old, r, t, w_ie));
+        let new = change.nav(&old);
+        let moved = Node::from_nav(id, &new);
         (self.pose, self.sb) = (moved.pose, moved.sb);
-        old.bg - moved.bg()
+        change.bias_shift(&old, &new)
     }
 }
 
@@ -110,17 +112,19 @@ impl History {
     }
 
     /// Moves the history into another world frame, as `SlidingWindow::move_world` does the window.
-    pub fn move_world(&mut self, r: &crate::geometry::Quat, t: &Vec3, w_ie: &Vec3) {
+    pub fn move_world(&mut self, change: &WorldChange) {
         let mut shift = BTreeMap::new();
         for (&id, n) in self.nodes.iter_mut() {
-            shift.insert(id, n.move_by(id, r, t, w_ie));
+            shift.insert(id, n.move_by(id, change));
         }
         for (_, _, pre) in self.imu.iter_mut() {
-            Arc::make_mut(pre).w_ie = *w_ie;
+            let pre = Arc::make_mut(pre);
+            pre.w_ie = change.w_ie;
+            pre.g_w += change.dg;
         }
         if let Some((prior, keys)) = self.prior.as_mut() {
             let blocks: Vec<_> = keys.iter().map(|k| super::world_move::world_block(k, &shift)).collect();
-            prior.move_world(&blocks, r, t);
+            prior.move_world(&blocks, &change.r, &change.t);
         }
     }
 
@@ -154,8 +158,9 @@ impl History {
     /// Moves every node rigidly by `x' = R x + t` in the same world frame (the biases and the Earth
     /// rate stay).
     pub fn transform(&mut self, r: &crate::geometry::Quat, t: &Vec3) {
+        let change = WorldChange::rigid(*r, *t);
         for (&id, n) in self.nodes.iter_mut() {
-            n.move_by(id, r, t, &Vec3::zeros());
+            n.move_by(id, &change);
         }
     }
 
@@ -168,11 +173,12 @@ impl History {
     /// it started (`newer`: ids above its newest) move by the window's own correction `x' = R x + t`.
     pub fn take_solution(&mut self, solved: &BTreeMap<NodeId, ([f64; 7], [f64; 9])>, r: &crate::geometry::Quat, t: &Vec3) {
         let newest_solved = solved.keys().next_back().copied();
+        let change = WorldChange::rigid(*r, *t);
         for (&id, n) in self.nodes.iter_mut() {
             if let Some((pose, sb)) = solved.get(&id) {
                 (n.pose, n.sb) = (*pose, *sb);
             } else if newest_solved.map(|s| id > s).unwrap_or(false) {
-                n.move_by(id, r, t, &Vec3::zeros());
+                n.move_by(id, &change);
             }
         }
     }

@@ -7,7 +7,7 @@
 use super::options::{HeadingSource, InitOptions};
 use super::state::GnssFix;
 use super::stationary::{motion_onset, StaticDetector, StaticSums};
-use crate::geo::normal_gravity;
+use crate::geo::{Geodetic, LocalFrame};
 use crate::geometry::{rot_z, rotation_between, Mat3, Quat, Vec3};
 use crate::imu::ins::{EarthModel, Ins, NavState};
 use crate::imu::{ImuErrorModel, ImuSample};
@@ -51,6 +51,9 @@ const ALIGNED_POSITION_PRIOR: f64 = 10.0;
 const VIO_YAW_PRIOR: f64 = 1.0f64 * std::f64::consts::PI / 180.0;
 const VIO_POSITION_PRIOR: f64 = 1.0;
 
+/// The specific force's magnitude at rest (m/s^2) that can be gravity: the normal gravity (9.780 at
+/// the equator to 9.832 at the poles) and an accelerometer's bias and scale error on top.
+const MEASURED_GRAVITY_RANGE: (f64, f64) = (9.6, 10.0);
 /// Stationary samples kept to be taken back (s).
 const STILL_KEPT_S: f64 = 30.0;
 /// A fix this far (m, and 6 of its std) from the first one taken at rest shows motion the IMU did not
@@ -108,8 +111,9 @@ pub struct Initializer {
     first_rejected: Option<f64>,
     /// The newest node of the last batch judged: its time, attitude and yaw std (rad).
     last_batch: Option<(f64, Quat, f64)>,
-    /// `heading: vio`: the start, once the rest has ended (taken by the navigator).
-    vio_start: Option<InitResult>,
+    /// `heading: vio`: the start, once the rest has ended, and the Earth model it navigates in
+    /// (taken by the navigator).
+    vio_start: Option<(InitResult, EarthModel)>,
 }
 
 impl Initializer {
@@ -169,7 +173,8 @@ impl Initializer {
         let t_window_start = self.detector.samples.front().map(|f| f.t - f.dt).unwrap_or(s.t);
         self.pending.retain(|p| p.t > t_window_start);
         if self.sums.time >= self.cfg.zupt_window_s {
-            if let Some(e) = earth {
+            let vio = self.cfg.heading == HeadingSource::Vio;
+            if earth.is_some() || vio {
                 // Motion began inside the current window, or before it more slowly than the spread
                 // shows: end the stationary period where its means stop agreeing, and run the
                 // yaw-free INS from there through the rest.
@@ -177,9 +182,13 @@ impl Initializer {
                 let t_still = motion_onset(&self.still, &self.noise);
                 let mut replay = self.rewind_still(t_still);
                 replay.extend(self.detector.samples.iter().filter(|p| p.t > t_end).copied());
-                self.start_aligning(e, true, replay, &[]);
-                if self.cfg.heading == HeadingSource::Vio {
-                    self.vio_start = self.vio_result(e);
+                let e = match earth {
+                    Some(e) => e.clone(),
+                    None => self.unplaced_earth(),
+                };
+                self.start_aligning(&e, true, replay, &[]);
+                if vio {
+                    self.vio_start = self.vio_result(&e).map(|r| (r, e));
                 }
             } else {
                 self.last_status = "moving, but no GNSS fix yet to place the world origin".into();
@@ -202,9 +211,28 @@ impl Initializer {
         }
     }
 
-    /// `heading: vio`: the start in the gravity-aligned frame W once the rest has ended.
-    pub fn take_vio_start(&mut self) -> Option<InitResult> {
+    /// `heading: vio`: the start in the gravity-aligned frame W once the rest has ended, with the
+    /// Earth model W navigates in.
+    pub fn take_vio_start(&mut self) -> Option<(InitResult, EarthModel)> {
         self.vio_start.take()
+    }
+
+    /// A start without GNSS that does not know where on the Earth it is (no `origin`, no fix during
+    /// the rest): W's gravity is the specific force measured at rest. The latitude would only give
+    /// the normal gravity (the Earth rate stays in the gyro bias until the frame is known, see
+    /// `vio_result`); the measured magnitude is the normal gravity minus the vertical accelerometer
+    /// bias, so that bias is zero in W by construction and the bias prior covers what it hides. When
+    /// the frame transform is fixed the whole estimate moves into the world's normal gravity and the
+    /// difference goes into the accelerometer bias (`world_move::move_nav`).
+    fn unplaced_earth(&self) -> EarthModel {
+        let g = if self.sums.time > 0.0 { (self.sums.dvel / self.sums.time).norm() } else { 0.0 };
+        if !(MEASURED_GRAVITY_RANGE.0..=MEASURED_GRAVITY_RANGE.1).contains(&g) {
+            log::warn!(
+                "initialization: the specific force at rest is {g:.3} m/s^2, not gravity (9.78-9.83): check the accelerometer's units and scale"
+            );
+        }
+        log::info!("initialization: no origin and no GNSS fix yet; the start frame's gravity is the {g:.4} m/s^2 measured at rest");
+        EarthModel { frame: LocalFrame::new(Geodetic::from_degrees(0.0, 0.0, 0.0)), with_earth_rate: false, gravity_m_s2: Some(g) }
     }
 
     /// The levelled, yaw-zero state at the end of the rest and the INS run since, as a batch: no
@@ -221,7 +249,7 @@ impl Initializer {
         if nodes.last().map(|(n, _)| s.t - n.t > SAME_TIME_S).unwrap_or(false) {
             nodes.push((with_bias(&s), None));
         }
-        let g = normal_gravity(earth.frame.origin.lat, earth.frame.origin.h);
+        let g = earth.gravity_at_origin();
         let std_ba = self.noise.ab_std.max(self.cfg.accel_bias_prior);
         let tilt = (std_ba / g).max(1e-4);
         let std_bg = (self.noise.arw / a.static_time.max(1e-3).sqrt()).max(crate::geo::wgs84::OMEGA_E * 0.1);
@@ -297,7 +325,7 @@ impl Initializer {
             let f: Vec3 = self.detector.samples.iter().map(|s| s.dvel).sum::<Vec3>() / n;
             (f, None, self.detector.samples.back().map(|s| s.t).unwrap_or(0.0), 0.0)
         };
-        let gamma = normal_gravity(earth.frame.origin.lat, earth.frame.origin.h);
+        let gamma = earth.gravity_at_origin();
         let f_dir = f_mean.normalize();
         // Only the accelerometer bias along gravity is observable at rest.
         let ba = (f_mean.norm() - gamma) * f_dir;
@@ -404,7 +432,7 @@ impl Initializer {
                 state.v_wb += v0;
             }
         }
-        let g = normal_gravity(earth.frame.origin.lat, earth.frame.origin.h);
+        let g = earth.gravity_at_origin();
         // Tilt after levelling is the horizontal accelerometer bias over g (not a fixed 0.5 deg).
         let std_ba = self.noise.ab_std.max(self.cfg.accel_bias_prior);
         let tilt = (std_ba / g).max(1e-4);

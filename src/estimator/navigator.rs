@@ -200,7 +200,7 @@ pub struct Navigator {
 
 impl Navigator {
     pub fn new(opts: EstimatorOptions, anomalies: Anomalies) -> Self {
-        let earth = opts.origin.map(|o| EarthModel { frame: LocalFrame::new(o), with_earth_rate: opts.with_earth_rate });
+        let earth = opts.origin.map(|o| EarthModel::new(LocalFrame::new(o), opts.with_earth_rate));
         let vio = (opts.init.heading == super::options::HeadingSource::Vio).then_some((opts.init.yaw_std_rad, opts.init.min_distance_m));
         Self {
             noise: opts.noise,
@@ -309,9 +309,11 @@ impl Navigator {
     /// Brings the INS back to `t` (after the newest node, before now) so that a node can be inserted
     /// there; returns the samples after `t` to replay, or None when `t` is not after the newest node.
     fn rewind_to(&mut self, t: f64) -> Option<Vec<ImuSample>> {
-        let earth = self.earth.clone()?;
         let noise = self.noise;
         let r = self.run_mut()?;
+        // The Earth model the INS navigates in (a start without GNSS: no Earth rate until the
+        // frame is known), not the world's.
+        let earth = r.ins.earth.clone();
         if t >= r.ins.state.t - SAME_TIME_S {
             return Some(Vec::new());
         }
@@ -437,7 +439,7 @@ impl Navigator {
             return;
         }
         let with_earth_rate = self.with_earth_rate;
-        let earth = self.earth.get_or_insert_with(|| EarthModel { frame: LocalFrame::new(f.pos), with_earth_rate });
+        let earth = self.earth.get_or_insert_with(|| EarthModel::new(LocalFrame::new(f.pos), with_earth_rate));
         let p_w = earth.frame.to_world(&f.pos);
         self.pending.push_back(GnssFix { t: f.t, p_w, std: f.std_ned });
     }
@@ -470,9 +472,16 @@ impl Navigator {
         self.feed(s, false);
     }
 
-    fn feed(&mut self, s: &ImuSample, output: bool) {
-        let first = *self.stats.first_imu_t.get_or_insert(s.t - s.dt);
+    /// The data's clock starts at `t` (the first IMU sample's start): the zero of `gnss.outages`.
+    /// A replay says so before it hands over the fixes up to that sample, so that an outage from the
+    /// start holds for them too (else the first fix, fed before any sample, placed the origin).
+    pub fn clock_starts(&mut self, t: f64) {
+        let first = *self.stats.first_imu_t.get_or_insert(t);
         self.gate.set_origin(first);
+    }
+
+    fn feed(&mut self, s: &ImuSample, output: bool) {
+        self.clock_starts(s.t - s.dt);
         self.poll();
         let mut rest = *s;
         while let Some(fix) = self.pending.front().copied() {
@@ -520,9 +529,10 @@ impl Navigator {
         match &mut self.phase {
             Phase::Initializing(init) => {
                 init.feed_imu(s, earth);
-                if let (Some(res), Some(e)) = (init.take_vio_start(), self.earth.clone()) {
+                if let Some((res, e)) = init.take_vio_start() {
                     // Until the frame is known the Earth rate stays in the gyro bias (see
-                    // `Initializer::vio_result`).
+                    // `Initializer::vio_result`); with no origin yet, W's gravity is the one
+                    // measured at rest (`Initializer::unplaced_earth`).
                     self.start(res, EarthModel { with_earth_rate: false, ..e });
                 }
             }
@@ -768,16 +778,21 @@ impl Navigator {
         let always = self.frame_init == FrameInit::SvdAlways;
         let Some(r) = self.run_mut() else { return false };
         let w_ie = earth.earth_rate();
+        // W's gravity was measured at rest when it had no origin: the world's normal gravity
+        // replaces it (zero when W had the world's origin).
+        let dg = super::world_move::gravity_change(&r.ins.earth, earth);
         r.frame_fit = None;
         r.frame_est = None;
         r.refit = always.then(|| FrameFit { pairs: pairs.iter().map(|p| (p.0, rz * p.1 + t, p.2, p.3)).collect() });
         r.ins.earth = earth.clone();
         r.pre.w_ie = w_ie;
+        r.pre.g_w += dg;
         // The anchor's move; the optimized node comes back with the outcome and the INS re-propagates.
-        r.anchor = super::world_move::move_nav(&r.anchor, &rz, &t, &w_ie);
-        r.ins.state = super::world_move::move_nav(&r.ins.state, &rz, &t, &w_ie);
+        let change = super::world_move::WorldChange { r: rz, t, w_ie, dg };
+        r.anchor = change.nav(&r.anchor);
+        r.ins.state = change.nav(&r.ins.state);
         self.stats.init_heading_std = Some(yaw_std);
-        self.submit(Job::MoveWorld { r: rz, t, w_ie })
+        self.submit(Job::MoveWorld(change))
     }
 
     /// A start without GNSS whose transform never reached the criterion (GNSS for too short a track,
@@ -842,9 +857,9 @@ impl Navigator {
         for p in fit.pairs.iter_mut() {
             p.1 = rz * p.1 + t;
         }
-        let zero = Vec3::zeros();
-        r.anchor = super::world_move::move_nav(&r.anchor, &rz, &t, &zero);
-        r.ins.state = super::world_move::move_nav(&r.ins.state, &rz, &t, &zero);
+        let change = super::world_move::WorldChange::rigid(rz, t);
+        r.anchor = change.nav(&r.anchor);
+        r.ins.state = change.nav(&r.ins.state);
         self.submit(Job::CorrectDrift { r: rz, t });
     }
 
@@ -853,9 +868,12 @@ impl Navigator {
     /// Whether the job went to the optimizer.
     fn add_node_with(&mut self, gnss: Option<(GnssFix, f64)>, visual: Option<VisualInput>) -> bool {
         self.sync();
-        let Some(earth) = self.earth.clone() else { return false };
         let (noise, lever_b, live) = (self.noise, self.lever_b, self.live);
         let Some(r) = self.run_mut() else { return false };
+        // The node's preintegration in the Earth model the INS navigates in: in a start without
+        // GNSS that has no Earth rate until the frame is known (the gyro bias holds it), and the
+        // world's would take it off twice.
+        let earth = r.ins.earth.clone();
         match place_node(r.pre.dt, r.holds, gnss.is_some(), visual.is_some()) {
             NodePlace::AttachNewest => {
                 r.holds.visual |= visual.is_some();
@@ -1140,7 +1158,7 @@ mod tests {
 
     /// Nodes at 0, 0.1, 0.2, 0.3 s; the INS at 0.4 s; live segments between the nodes.
     fn running() -> Running {
-        let earth = EarthModel { frame: LocalFrame::new(Geodetic::from_degrees(30.0, 114.0, 20.0)), with_earth_rate: false };
+        let earth = EarthModel::new(LocalFrame::new(Geodetic::from_degrees(30.0, 114.0, 20.0)), false);
         let noise = ImuErrorModel { arw: 1e-3, vrw: 1e-3, gb_rw: 1e-6, ab_rw: 1e-5, gb_std: 1e-5, ab_std: 1e-3 };
         let node_ts = [0.0, 0.1, 0.2, 0.3];
         let past = node_ts.windows(2).map(|w| Segment { t0: w[0], prev: None, samples: samples(&earth, w[0], w[1]) }).collect();

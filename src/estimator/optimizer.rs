@@ -33,9 +33,10 @@ pub enum Job {
     Node { state: NavState, pre: Box<Preintegration>, gnss: Option<(GnssFix, f64)>, visual: Option<VisualInput> },
     /// A fix and/or a frame at the newest node's own epoch.
     Attach { gnss: Option<(GnssFix, f64)>, visual: Option<VisualInput> },
-    /// The world frame moves (`x' = R x + t`; the Earth rate `w_ie` in the new frame leaves the gyro
-    /// biases): the start without GNSS entering the GNSS frame. The outcome is the moved newest node.
-    MoveWorld { r: crate::geometry::Quat, t: Vec3, w_ie: Vec3 },
+    /// The world frame moves (`x' = R x + t`; the Earth rate in the new frame leaves the gyro biases,
+    /// the gravity's change goes into the accelerometer biases): the start without GNSS entering the
+    /// GNSS frame. The outcome is the moved newest node.
+    MoveWorld(super::world_move::WorldChange),
     /// The estimate, window and history, moves rigidly (`x' = R x + t`) in the same world frame:
     /// the frame transform fitted again (`FrameInit::SvdAlways`). The outcome is the moved newest
     /// node.
@@ -235,8 +236,8 @@ impl Optimizer {
                 self.window.estimate_frame(x, &info);
                 out.frame_gw = Some((x, None));
             }
-            Job::MoveWorld { r, t, w_ie } => {
-                self.window.move_world(&r, &t, &w_ie);
+            Job::MoveWorld(change) => {
+                self.window.move_world(&change);
                 out.state = self.window.newest().map(|n| n.nav());
                 // The front end's landmarks move too: it hears now, before its next frame's prior.
                 out.frame = true;

@@ -7,7 +7,7 @@ use super::history::{relative_constraint, Departed, History};
 use super::marginalization::{jacobi_scale, marginalize, LinearizedFactor};
 use super::state::{GnssFix, GnssObservation, Key, Node, NodeId, VisualFrame};
 use super::visual_map::VisualMap;
-use super::world_move::{move_nav, world_block};
+use super::world_move::{world_block, WorldChange};
 use crate::geometry::{Mat3, Vec3};
 use crate::imu::{NavState, Preintegration};
 use crate::solver::{linearize, BlockId, BlockKind, Factor, LinearSolver, Loss, Problem, ResidualId, SolverOptions};
@@ -611,7 +611,7 @@ impl SlidingWindow {
     /// inverse depths in their anchors: they move with them.
     /// An estimated transform (`frame_gw`) is held where it is first: the prior is conditioned on
     /// it, and the fixes, in G already, become world-frame factors.
-    pub fn move_world(&mut self, r: &crate::geometry::Quat, t: &Vec3, w_ie: &Vec3) {
+    pub fn move_world(&mut self, change: &WorldChange) {
         self.frame_prior = None;
         if let Some(g) = self.frame_gw.take() {
             if let Some((prior, keys)) = self.prior.as_mut() {
@@ -629,12 +629,14 @@ impl SlidingWindow {
                 }
             }
         }
-        self.transform(r, t, w_ie);
+        self.transform(change);
         for pre in self.preints.iter_mut() {
-            Arc::make_mut(pre).w_ie = *w_ie;
+            let pre = Arc::make_mut(pre);
+            pre.w_ie = change.w_ie;
+            pre.g_w += change.dg;
         }
         if let Some(h) = self.history.as_mut() {
-            h.move_world(r, t, w_ie);
+            h.move_world(change);
         }
     }
 
@@ -642,14 +644,16 @@ impl SlidingWindow {
     /// nodes, prior and landmarks; the Earth rate and the biases stay (the frame is the same, the
     /// estimate in it was off). The history is corrected by the caller.
     pub fn correct_drift(&mut self, r: &crate::geometry::Quat, t: &Vec3) {
-        self.transform(r, t, &Vec3::zeros());
+        self.transform(&WorldChange::rigid(*r, *t));
     }
 
-    fn transform(&mut self, r: &crate::geometry::Quat, t: &Vec3, w_ie: &Vec3) {
+    fn transform(&mut self, change: &WorldChange) {
+        let (r, t) = (&change.r, &change.t);
         let mut shift = BTreeMap::new();
         for n in self.nodes.iter_mut() {
-            let s = move_nav(&n.nav(), r, t, w_ie);
-            shift.insert(n.id, n.bg() - s.bg);
+            let old = n.nav();
+            let s = change.nav(&old);
+            shift.insert(n.id, change.bias_shift(&old, &s));
             *n = Node { pose: Node::from_nav(n.id, &s).pose, sb: Node::from_nav(n.id, &s).sb, ..n.clone() };
         }
         if let Some((prior, keys)) = self.prior.as_mut() {
@@ -910,7 +914,7 @@ mod tests {
         // and the fixes become world-frame factors.
         w.marginalize_oldest().unwrap();
         assert!(w.prior.as_ref().unwrap().1.contains(&Key::FrameGw));
-        w.move_world(&rz, &t, &Vec3::zeros());
+        w.move_world(&WorldChange { r: rz, t, w_ie: Vec3::zeros(), dg: Vec3::zeros() });
         assert!(w.frame_gw.is_none());
         let (prior, keys) = w.prior.as_ref().unwrap();
         assert!(!keys.contains(&Key::FrameGw));

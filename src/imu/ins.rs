@@ -24,9 +24,18 @@ pub struct EarthModel {
     pub frame: LocalFrame,
     /// Compensate the Earth rotation (off = the paper's IC-VINS-E ablation).
     pub with_earth_rate: bool,
+    /// The gravity's magnitude (m/s^2) when the frame is not placed on the Earth (a start without
+    /// GNSS and without a configured origin): the specific force measured at rest, so that the
+    /// vertical accelerometer bias is zero by construction; None: the normal gravity at the position.
+    pub gravity_m_s2: Option<f64>,
 }
 
 impl EarthModel {
+    /// The Earth model of a frame placed on the Earth (its normal gravity).
+    pub fn new(frame: LocalFrame, with_earth_rate: bool) -> Self {
+        Self { frame, with_earth_rate, gravity_m_s2: None }
+    }
+
     pub fn earth_rate(&self) -> Vec3 {
         if self.with_earth_rate {
             self.frame.earth_rate()
@@ -35,8 +44,17 @@ impl EarthModel {
         }
     }
 
+    /// The gravity's magnitude at the origin (m/s^2).
+    pub fn gravity_at_origin(&self) -> f64 {
+        self.gravity_m_s2.unwrap_or_else(|| crate::geo::normal_gravity(self.frame.origin.lat, self.frame.origin.h))
+    }
+
     pub fn gravity(&self, p_w: &Vec3) -> Vec3 {
-        self.frame.gravity(p_w)
+        let g = self.frame.gravity(p_w);
+        match self.gravity_m_s2 {
+            Some(m) => g.normalize() * m,
+            None => g,
+        }
     }
 }
 
@@ -95,7 +113,7 @@ mod tests {
         let start = NavState { t: 0.0, p_wb: Vec3::zeros(), q_wb, v_wb: Vec3::zeros(), bg: Vec3::zeros(), ba: Vec3::zeros() };
         let mut drift = [0.0; 2];
         for (i, with_earth_rate) in [true, false].into_iter().enumerate() {
-            let mut ins = Ins::new(EarthModel { frame: frame.clone(), with_earth_rate }, start);
+            let mut ins = Ins::new(EarthModel::new(frame.clone(), with_earth_rate), start);
             let n = (3600.0 / dt) as usize;
             for k in 1..=n {
                 ins.propagate(&imu(k as f64 * dt));

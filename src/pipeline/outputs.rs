@@ -101,9 +101,12 @@ impl Outputs {
         })
     }
 
-    pub fn realtime(&mut self, frame: &LocalFrame, s: &NavState) -> Result<(), IoError> {
+    /// One real-time state; `gvins.nav` only once the frame is placed on the Earth.
+    pub fn realtime(&mut self, frame: Option<&LocalFrame>, s: &NavState) -> Result<(), IoError> {
         self.trajectory.put(|w| tum::write_pose(w, s.t, &s.p_wb, &s.q_wb))?;
-        self.nav.put(|w| nav::write_state(w, frame, s))?;
+        if let Some(frame) = frame {
+            self.nav.put(|w| nav::write_state(w, frame, s))?;
+        }
         self.realtime_count += 1;
         Ok(())
     }

@@ -180,6 +180,7 @@ impl Session {
             self.t_clean_end = Some(s.t);
             // The clean time: a damaged stamp far ahead must not stop the sampling.
             self.memory.at(s.t);
+            self.nav.clock_starts(s.t - s.dt);
             while self.held_fixes.front().is_some_and(|f| f.t <= s.t) {
                 if let Some(f) = self.held_fixes.pop_front() {
                     self.nav.feed_gnss(&f);
@@ -200,12 +201,14 @@ impl Session {
                 self.outputs.frame(t, kind, &stats)?;
             }
         }
-        let Some(frame) = self.nav.frame().cloned() else { return Ok(d) };
+        // A start without GNSS and without an origin is nowhere on the Earth until its first fix:
+        // its poses go to trajectory.tum, gvins.nav (geodetic) starts with that fix.
+        let frame = self.nav.frame().cloned();
         let events: Vec<NavEvent> = self.nav.drain_events().collect();
         for e in events {
             match e {
                 NavEvent::State(s) => {
-                    self.outputs.realtime(&frame, &s)?;
+                    self.outputs.realtime(frame.as_ref(), &s)?;
                     if let Some(l) = self.latency.as_mut() {
                         l.written(s.t, Instant::now());
                     }

@@ -51,7 +51,7 @@ mod tests {
     fn ins_reproduces_an_error_free_urban_segment() {
         let scenario = crate::sim::scenario::Scenario::builtin("urban").unwrap();
         let motion = scenario.motion(Some(120.0)).unwrap();
-        let earth = EarthModel { frame: LocalFrame::new(Geodetic::from_degrees(37.5, 127.0, 40.0)), with_earth_rate: true };
+        let earth = EarthModel::new(LocalFrame::new(Geodetic::from_degrees(37.5, 127.0, 40.0)), true);
         let imu = increments(motion.as_ref(), &earth, 100.0);
         // From 50 s to 110 s: up to 15 m/s, a 90 deg turn, a 4 % slope.
         let t0 = motion.start() + 50.0;
@@ -90,7 +90,7 @@ mod tests {
             })
             .collect();
         let motion = FreeBody { path: CubicBSpline::new(0.0, 0.5, pos).unwrap(), attitude: So3Spline::new(0.0, 0.5, att).unwrap() };
-        let earth = EarthModel { frame: LocalFrame::new(Geodetic::from_degrees(47.4, 8.5, 450.0)), with_earth_rate: true };
+        let earth = EarthModel::new(LocalFrame::new(Geodetic::from_degrees(47.4, 8.5, 450.0)), true);
         let imu = increments(&motion, &earth, 200.0);
         let (p0, v0, _, q0) = motion.state(motion.start());
         let mut ins = Ins::new(earth, NavState { t: motion.start(), p_wb: p0, q_wb: q0, v_wb: v0, bg: Vec3::zeros(), ba: Vec3::zeros() });

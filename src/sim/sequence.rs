@@ -34,7 +34,7 @@ pub fn write_sequence(s: &Scenario, duration: Option<f64>, seed: u64, out: &Path
     let motion = s.motion(duration)?;
     let origin = Geodetic::from_degrees(s.origin[0], s.origin[1], s.origin[2]);
     let sim_frame = LocalFrame::new(origin);
-    let earth = EarthModel { frame: sim_frame.clone(), with_earth_rate: true };
+    let earth = EarthModel::new(sim_frame.clone(), true);
     let lever = crate::geometry::Vec3::from(s.lever_arm);
     let fixes = s.gnss.generate(motion.as_ref(), &sim_frame, &lever, seed.wrapping_mul(2).wrapping_add(1));
     // The estimator's world: NED at the first fix. The truth is written in it.

@@ -53,12 +53,13 @@ impl LinearPrior {
                     let cols = self.j.columns(off, 3) * rm.transpose();
                     self.j.columns_mut(off, 3).copy_from(&cols);
                 }
-                Some(WorldBlock::SpeedBias(bg_shift)) => {
+                Some(WorldBlock::SpeedBias { bg, ba }) => {
                     let x = &mut self.x0[i];
                     let v = rm * vec3(x);
                     x[..3].copy_from_slice(v.as_slice());
                     for a in 0..3 {
-                        x[3 + a] -= bg_shift[a];
+                        x[3 + a] -= bg[a];
+                        x[6 + a] -= ba[a];
                     }
                     let cols = self.j.columns(off, 3) * rm.transpose();
                     self.j.columns_mut(off, 3).copy_from(&cols);
@@ -97,8 +98,11 @@ impl LinearPrior {
 #[derive(Clone, Copy, Debug)]
 pub enum WorldBlock {
     Pose,
-    /// With the gyro bias change (body frame) the move brings.
-    SpeedBias(crate::geometry::Vec3),
+    /// With the gyro and accelerometer bias changes (old minus new, body frame) the move brings.
+    SpeedBias {
+        bg: crate::geometry::Vec3,
+        ba: crate::geometry::Vec3,
+    },
     /// Not in the world frame (extrinsic, time offset, inverse depth).
     Other,
 }
@@ -232,15 +236,20 @@ mod tests {
             DVector::from_vec(r)
         };
         let before = eval(&f, &xp, &xs);
-        let (rz, t, shift) =
-            (crate::geometry::rot_z(2.0), crate::geometry::Vec3::new(3.0, -4.0, 1.0), crate::geometry::Vec3::new(1e-4, -2e-5, 3e-5));
-        f.move_world(&[WorldBlock::Pose, WorldBlock::SpeedBias(shift)], &rz, &t);
+        let (rz, t, shift, ba_shift) = (
+            crate::geometry::rot_z(2.0),
+            crate::geometry::Vec3::new(3.0, -4.0, 1.0),
+            crate::geometry::Vec3::new(1e-4, -2e-5, 3e-5),
+            crate::geometry::Vec3::new(-2e-3, 1e-3, 5e-3),
+        );
+        f.move_world(&[WorldBlock::Pose, WorldBlock::SpeedBias { bg: shift, ba: ba_shift }], &rz, &t);
         let xp2 = pose(&(rz * crate::geometry::vec3(&xp) + t), &(rz * q));
         let mut xs2 = xs.clone();
         let v = rz * crate::geometry::vec3(&xs);
         xs2[..3].copy_from_slice(v.as_slice());
         for a in 0..3 {
             xs2[3 + a] -= shift[a];
+            xs2[6 + a] -= ba_shift[a];
         }
         let after = eval(&f, &xp2, &xs2);
         assert!((after - before).amax() < 1e-9);
