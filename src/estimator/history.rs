@@ -47,7 +47,7 @@ impl HistoryNode {
         Node { id, t: self.t, pose: self.pose, sb: self.sb, gnss: None, visual: None }.nav()
     }
 
-    /// Moves the node with the world (`super::world_move::move_nav`); the gyro bias change.
+    /// Moves the node with the world (`WorldChange::nav`); its bias changes (gyro, accelerometer).
     fn move_by(&mut self, id: NodeId, change: &WorldChange) -> (Vec3, Vec3) {
         let old = self.nav(id);
         let new = change.nav(&old);

@@ -223,7 +223,7 @@ impl Initializer {
     /// `vio_result`); the measured magnitude is the normal gravity minus the vertical accelerometer
     /// bias, so that bias is zero in W by construction and the bias prior covers what it hides. When
     /// the frame transform is fixed the whole estimate moves into the world's normal gravity and the
-    /// difference goes into the accelerometer bias (`world_move::move_nav`).
+    /// difference goes into the accelerometer bias (`world_move::WorldChange::nav`).
     fn unplaced_earth(&self) -> EarthModel {
         let g = if self.sums.time > 0.0 { (self.sums.dvel / self.sums.time).norm() } else { 0.0 };
         if !(MEASURED_GRAVITY_RANGE.0..=MEASURED_GRAVITY_RANGE.1).contains(&g) {

@@ -914,7 +914,7 @@ mod tests {
         // and the fixes become world-frame factors.
         w.marginalize_oldest().unwrap();
         assert!(w.prior.as_ref().unwrap().1.contains(&Key::FrameGw));
-        w.move_world(&WorldChange { r: rz, t, w_ie: Vec3::zeros(), dg: Vec3::zeros() });
+        w.move_world(&WorldChange::rigid(rz, t));
         assert!(w.frame_gw.is_none());
         let (prior, keys) = w.prior.as_ref().unwrap();
         assert!(!keys.contains(&Key::FrameGw));
