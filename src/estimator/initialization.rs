@@ -114,6 +114,8 @@ pub struct Initializer {
     /// `heading: vio`: the start, once the rest has ended, and the Earth model it navigates in
     /// (taken by the navigator).
     vio_start: Option<(InitResult, EarthModel)>,
+    /// A rest whose specific force could not be gravity was logged (once).
+    gravity_refused: bool,
 }
 
 impl Initializer {
@@ -135,6 +137,7 @@ impl Initializer {
             first_rejected: None,
             last_batch: None,
             vio_start: None,
+            gravity_refused: false,
         }
     }
 
@@ -184,7 +187,10 @@ impl Initializer {
                 replay.extend(self.detector.samples.iter().filter(|p| p.t > t_end).copied());
                 let e = match earth {
                     Some(e) => e.clone(),
-                    None => self.unplaced_earth(),
+                    None => match self.unplaced_earth() {
+                        Some(e) => e,
+                        None => return,
+                    },
                 };
                 self.start_aligning(&e, true, replay, &[]);
                 if vio {
@@ -224,15 +230,20 @@ impl Initializer {
     /// bias, so that bias is zero in W by construction and the bias prior covers what it hides. When
     /// the frame transform is fixed the whole estimate moves into the world's normal gravity and the
     /// difference goes into the accelerometer bias (`world_move::WorldChange::nav`).
-    fn unplaced_earth(&self) -> EarthModel {
-        let g = if self.sums.time > 0.0 { (self.sums.dvel / self.sums.time).norm() } else { 0.0 };
+    /// None (and a status saying why) when what was measured cannot be gravity.
+    fn unplaced_earth(&mut self) -> Option<EarthModel> {
+        let g = if self.sums.time > 0.0 { (self.sums.dvel / self.sums.time).norm() } else { f64::NAN };
         if !(MEASURED_GRAVITY_RANGE.0..=MEASURED_GRAVITY_RANGE.1).contains(&g) {
-            log::warn!(
-                "initialization: the specific force at rest is {g:.3} m/s^2, not gravity (9.78-9.83): check the accelerometer's units and scale"
+            self.last_status = format!(
+                "the specific force at rest is {g:.3} m/s^2, not gravity (9.78-9.83): check the accelerometer's units and scale; no start without an origin on it"
             );
+            if !std::mem::replace(&mut self.gravity_refused, true) {
+                log::warn!("initialization: {}", self.last_status);
+            }
+            return None;
         }
         log::info!("initialization: no origin and no GNSS fix yet; the start frame's gravity is the {g:.4} m/s^2 measured at rest");
-        EarthModel { frame: LocalFrame::new(Geodetic::from_degrees(0.0, 0.0, 0.0)), with_earth_rate: false, gravity_m_s2: Some(g) }
+        Some(EarthModel { frame: LocalFrame::new(Geodetic::from_degrees(0.0, 0.0, 0.0)), with_earth_rate: false, gravity_m_s2: Some(g) })
     }
 
     /// The levelled, yaw-zero state at the end of the rest and the INS run since, as a batch: no
@@ -651,5 +662,54 @@ mod tests {
         let long = align_4dof(&make(10.0), &noise).unwrap();
         assert!((long.yaw - yaw).abs() < 1e-9);
         assert!(long.std_yaw < short.std_yaw / 5.0);
+    }
+
+    /// A start without GNSS and without an origin: W's gravity is the specific force measured at
+    /// rest (the vertical accelerometer bias zero in it); an accelerometer in the wrong units does
+    /// not start, and says why.
+    #[test]
+    fn a_vio_start_with_no_origin_takes_its_gravity_from_the_rest() {
+        let noise = ImuErrorModel { arw: 1e-4, vrw: 1e-3, gb_rw: 1e-5, ab_rw: 1e-4, gb_std: 1e-3, ab_std: 0.01 };
+        let cfg = InitOptions {
+            heading: HeadingSource::Vio,
+            zupt_gyro_std: 0.01,
+            zupt_accel_std: 0.1,
+            zupt_window_s: 1.0,
+            min_speed: 1.0,
+            yaw_std_rad: 1f64.to_radians(),
+            min_distance_m: 1.0,
+            static_timeout_s: 30.0,
+            gyro_bias_prior: 1e-4,
+            accel_bias_prior: 0.01,
+        };
+        let run = |f_rest: Vec3| {
+            let mut init = Initializer::new(cfg.clone(), noise, Vec3::zeros());
+            let dt = 0.005;
+            for k in 1..=1200 {
+                let t = k as f64 * dt;
+                // 4 s at rest, then a wobble no detector takes for rest.
+                let (w, a) = if t <= 4.0 {
+                    (Vec3::zeros(), f_rest)
+                } else {
+                    let s = (t * 40.0).sin();
+                    (Vec3::new(0.5 * s, 0.0, 0.3), f_rest + Vec3::new(2.0 * s, 0.0, 0.0))
+                };
+                init.feed_imu(&ImuSample::new(t, dt, w * dt, a * dt), None);
+                if let Some((res, earth)) = init.take_vio_start() {
+                    return Ok((res, earth));
+                }
+            }
+            Err(init.status().to_string())
+        };
+        let f_rest = Vec3::new(0.1, -0.2, -9.84);
+        let (res, earth) = run(f_rest).expect("no start");
+        assert_eq!(earth.gravity_m_s2.map(|g| (g - f_rest.norm()).abs() < 1e-9), Some(true), "{:?}", earth.gravity_m_s2);
+        assert!(!earth.with_earth_rate);
+        assert!(res.state.ba.norm() < 1e-9, "{:?}", res.state.ba);
+        // At rest the levelled attitude and W's gravity explain the specific force.
+        let a = res.nodes[0].0.q_wb * f_rest + earth.gravity(&Vec3::zeros());
+        assert!(a.norm() < 1e-9, "{a:?}");
+        let err = run(f_rest / 9.81).expect_err("started on a specific force of 1 m/s^2");
+        assert!(err.contains("units"), "{err}");
     }
 }
