@@ -7,7 +7,6 @@
 use super::options::{HeadingSource, InitOptions};
 use super::state::GnssFix;
 use super::stationary::{motion_onset, StaticDetector, StaticSums};
-use crate::geo::{Geodetic, LocalFrame};
 use crate::geometry::{rot_z, rotation_between, Mat3, Quat, Vec3};
 use crate::imu::ins::{EarthModel, Ins, NavState};
 use crate::imu::{ImuErrorModel, ImuSample};
@@ -243,7 +242,7 @@ impl Initializer {
             return None;
         }
         log::info!("initialization: no origin and no GNSS fix yet; the start frame's gravity is the {g:.4} m/s^2 measured at rest");
-        Some(EarthModel { frame: LocalFrame::new(Geodetic::from_degrees(0.0, 0.0, 0.0)), with_earth_rate: false, gravity_m_s2: Some(g) })
+        Some(EarthModel::unplaced(g))
     }
 
     /// The levelled, yaw-zero state at the end of the rest and the INS run since, as a batch: no

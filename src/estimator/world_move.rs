@@ -80,8 +80,7 @@ mod tests {
     fn gravity_change_goes_into_the_accelerometer_bias() {
         let frame = LocalFrame::new(Geodetic::from_degrees(47.4, 8.5, 450.0));
         let world = EarthModel::new(frame.clone(), true);
-        let measured =
-            EarthModel { frame: LocalFrame::new(Geodetic::from_degrees(0.0, 0.0, 0.0)), with_earth_rate: false, gravity_m_s2: Some(9.79) };
+        let measured = EarthModel::unplaced(9.79);
         assert_eq!(gravity_change(&EarthModel { with_earth_rate: false, ..world.clone() }, &world), Vec3::zeros());
         let dg = gravity_change(&measured, &world);
         assert!((dg.z - (world.gravity_at_origin() - 9.79)).abs() < 1e-12 && dg.xy().norm() < 1e-12);

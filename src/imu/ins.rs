@@ -44,6 +44,16 @@ impl EarthModel {
         }
     }
 
+    /// The Earth model of a frame not placed on the Earth: gravity of the measured magnitude
+    /// `g_m_s2` along its down axis, no Earth rate (the frame's north is not known either).
+    pub fn unplaced(g_m_s2: f64) -> Self {
+        Self {
+            frame: LocalFrame::new(crate::geo::Geodetic::from_degrees(0.0, 0.0, 0.0)),
+            with_earth_rate: false,
+            gravity_m_s2: Some(g_m_s2),
+        }
+    }
+
     /// The gravity's magnitude at the origin (m/s^2).
     pub fn gravity_at_origin(&self) -> f64 {
         self.gravity_m_s2.unwrap_or_else(|| crate::geo::normal_gravity(self.frame.origin.lat, self.frame.origin.h))
