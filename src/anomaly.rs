@@ -73,9 +73,6 @@ kinds! {
     /// A heading the alignment proposed and the initialization's batch found less certain than the
     /// criterion: not used, the initialization goes on.
     HeadingRejected = "heading_rejected",
-    /// The window's own data disagreed with the heading its prior held (beyond 3 std of the
-    /// difference): the prior's heading was released (`heading_check`).
-    HeadingReopened = "heading_reopened",
     /// A start without GNSS whose frame transform never reached its criterion: at the end, the
     /// history moved into the world frame by the best fit there was.
     FrameNotFixed = "frame_not_fixed",

@@ -111,30 +111,6 @@ impl History {
         self.prior = Some((prior, keys));
     }
 
-    /// The nodes from `t0` on, oldest first, each with its fix and the preintegration from its
-    /// predecessor (None for the first): the stretch `heading_check` solves again.
-    pub fn since(&self, t0: f64) -> Vec<(NavState, Option<GnssFix>, Option<Arc<Preintegration>>)> {
-        let into: BTreeMap<NodeId, &Arc<Preintegration>> = self.imu.iter().map(|(_, next, pre)| (*next, pre)).collect();
-        let mut out: Vec<(NavState, Option<GnssFix>, Option<Arc<Preintegration>>)> = Vec::new();
-        for (&id, n) in self.nodes.iter().filter(|(_, n)| n.t >= t0) {
-            let pre = if out.is_empty() { None } else { into.get(&id).map(|p| Arc::clone(p)) };
-            out.push((n.nav(id), n.gnss, pre));
-        }
-        out
-    }
-
-    /// The preintegration into node `id` from its predecessor in the history (the first window
-    /// node's, once its predecessor has left).
-    pub fn imu_into(&self, id: NodeId) -> Option<Arc<Preintegration>> {
-        self.imu.iter().rev().find(|(_, next, _)| *next == id).map(|(_, _, p)| Arc::clone(p))
-    }
-
-    /// Takes the heading out of the initialization's prior (`heading_check`): a re-opened heading
-    /// is not defended by the prior it started from in the final full-graph solve either.
-    pub fn release_prior_yaw(&mut self) -> bool {
-        self.prior.as_mut().map(|(prior, keys)| super::world_move::release_yaw(prior, keys)).unwrap_or(false)
-    }
-
     /// Moves the history into another world frame, as `SlidingWindow::move_world` does the window.
     pub fn move_world(&mut self, change: &WorldChange) {
         let mut shift = BTreeMap::new();

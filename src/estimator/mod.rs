@@ -4,7 +4,6 @@ pub mod dropout;
 pub mod factors;
 pub mod gnss_gate;
 pub mod gnss_outliers;
-pub mod heading_check;
 pub mod history;
 pub mod init_batch;
 pub mod initialization;

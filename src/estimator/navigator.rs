@@ -639,9 +639,7 @@ impl Navigator {
         ins.prev = self.last_imu;
         let camera = window.visual.as_ref().map(|v| (v.extrinsic(), v.td));
         let holds = Anchor { visual: false, gnss: window.newest().map(|n| n.gnss.is_some()).unwrap_or(false) };
-        let optimizer = match OptimizerThread::spawn(
-            Optimizer::new(window).with_dropouts(self.dropout.clone(), self.noise, self.live).with_heading_check(self.noise),
-        ) {
+        let optimizer = match OptimizerThread::spawn(Optimizer::new(window).with_dropouts(self.dropout.clone(), self.noise, self.live)) {
             Ok(o) => Some(o),
             Err(e) => {
                 self.anomalies.record(AnomalyKind::OptimizerStopped, || format!("{e}; the INS goes on without the window"));
@@ -1016,16 +1014,6 @@ impl Navigator {
             log::info!("full-graph solve after a dropout taken: {nodes} nodes, the window moved {m:.3} m");
             d.full_solves += 1;
             d.largest_solve_move_m = d.largest_solve_move_m.max(m);
-        }
-        if let Some(h) = o.heading_reopened {
-            self.anomalies.record(AnomalyKind::HeadingReopened, || {
-                format!(
-                    "t={:.2}: the window's fixes turned the heading {:+.2} deg from what its prior held (std of the difference {:.2} deg); the prior's heading released",
-                    h.t,
-                    h.yaw_change_rad.to_degrees(),
-                    h.std_rad.to_degrees()
-                )
-            });
         }
         for (a, b) in &o.imu_factors_left_out {
             self.anomalies.record(AnomalyKind::ImuFactorLeftOut, || {

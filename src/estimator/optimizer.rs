@@ -8,7 +8,6 @@
 //! for each outcome (see `Navigator`).
 
 use super::dropout::{Action, Dropouts};
-use super::heading_check::{HeadingCheck, Reopened};
 use super::history::HistoryReport;
 use super::options::DropoutOptions;
 use super::state::{GnssFix, Node, NodeId, VisualFrame};
@@ -107,8 +106,6 @@ pub struct Outcome {
     /// While the frame transform is estimated (`Job::EstimateFrame`): its value after the solve and,
     /// after a solve with a fix, its yaw std given the window (rad).
     pub frame_gw: Option<([f64; 4], Option<f64>)>,
-    /// The window's data disagreed with the heading its prior held: released (`heading_check`).
-    pub heading_reopened: Option<Reopened>,
 }
 
 /// The final full-graph solve over the kept history (seed 002's final trajectory estimates).
@@ -142,26 +139,17 @@ pub struct Optimizer {
     live: bool,
     /// Node and attach jobs handled.
     jobs: u64,
-    /// The prior's heading against the last stretch of track, every few seconds of window time.
-    heading: Option<HeadingCheck>,
 }
 
 impl Optimizer {
     pub fn new(window: SlidingWindow) -> Self {
-        Self { window, dropouts: None, full_solve: None, solve_after: false, live: false, jobs: 0, heading: None }
+        Self { window, dropouts: None, full_solve: None, solve_after: false, live: false, jobs: 0 }
     }
 
     /// Handles long GNSS dropouts (`dropout`; needs the kept history for its full-graph solves).
     pub fn with_dropouts(mut self, opts: Option<DropoutOptions>, noise: crate::imu::ImuErrorModel, live: bool) -> Self {
         self.dropouts = opts.filter(|_| self.window.history.is_some()).map(|o| Dropouts::new(o, noise, &self.window));
         self.live = live;
-        self
-    }
-
-    /// Checks the heading the window's prior holds against the last stretch of track, and re-opens
-    /// it when they disagree (`heading_check`).
-    pub fn with_heading_check(mut self, noise: crate::imu::ImuErrorModel) -> Self {
-        self.heading = Some(HeadingCheck::new(noise));
         self
     }
 
@@ -424,12 +412,6 @@ impl Optimizer {
         let t0 = Instant::now();
         let report = self.window.optimize();
         out.feedback.removed.extend(report.culled.iter().copied());
-        if report.usable {
-            if let Some((reopened, culled)) = self.heading.as_mut().and_then(|h| h.check(&mut self.window)) {
-                out.feedback.removed.extend(culled);
-                out.heading_reopened = Some(reopened);
-            }
-        }
         let newest = self.window.newest().map(|n| n.nav());
         let t_node = newest.map(|n| n.t).unwrap_or(f64::NAN);
         out.finished = self.window.trim();

@@ -7,7 +7,7 @@ use super::history::{relative_constraint, Departed, History};
 use super::marginalization::{jacobi_scale, marginalize, LinearizedFactor};
 use super::state::{GnssFix, GnssObservation, Key, Node, NodeId, VisualFrame};
 use super::visual_map::VisualMap;
-use super::world_move::{release_yaw, world_block, WorldChange};
+use super::world_move::{world_block, WorldChange};
 use crate::geometry::{Mat3, Vec3};
 use crate::imu::{NavState, Preintegration};
 use crate::solver::{linearize, BlockId, BlockKind, Factor, LinearSolver, Loss, Problem, ResidualId, SolverOptions};
@@ -572,7 +572,7 @@ impl SlidingWindow {
     /// solve ended at), and the information left on the newest node is inverted. Costs about what
     /// the marginalization of the whole window does; the consistency output (`covariance.txt`).
     pub fn newest_marginal(&self) -> Option<NewestMarginal> {
-        let mut w = self.without_history();
+        let mut w = self.clone();
         w.history = None;
         while w.nodes.len() > 1 {
             w.marginalize_oldest()?;
@@ -638,74 +638,6 @@ impl SlidingWindow {
         if let Some(h) = self.history.as_mut() {
             h.move_world(change);
         }
-    }
-
-    /// A copy without the kept history (which a check of the window's own estimate does not need
-    /// and which grows with the run).
-    pub fn without_history(&self) -> SlidingWindow {
-        SlidingWindow {
-            cfg: self.cfg.clone(),
-            nodes: self.nodes.clone(),
-            preints: self.preints.clone(),
-            prior: self.prior.clone(),
-            next_id: self.next_id,
-            visual: self.visual.clone(),
-            last_keyframe_node: self.last_keyframe_node,
-            retired: BTreeSet::new(),
-            retired_points: Vec::new(),
-            bad_imu: self.bad_imu.clone(),
-            new_bad_imu: Vec::new(),
-            history: None,
-            gauge_when_unobserved: self.gauge_when_unobserved,
-            frame_gw: self.frame_gw,
-            frame_prior: self.frame_prior.clone(),
-        }
-    }
-
-    /// The window's nodes, oldest first, each with its fix and the preintegration from its
-    /// predecessor (the first's from the history, when there is one).
-    pub fn chain(&self) -> Vec<(NavState, Option<GnssFix>, Option<Arc<Preintegration>>)> {
-        self.nodes
-            .iter()
-            .enumerate()
-            .map(|(i, n)| {
-                let pre = if i == 0 { self.history.as_ref().and_then(|h| h.imu_into(n.id)) } else { self.preints.get(i - 1).cloned() };
-                (n.nav(), n.gnss.map(|g| g.fix), pre)
-            })
-            .collect()
-    }
-
-    /// Writes states into the window's nodes, oldest first (a re-opened heading: the stretch's
-    /// solution for them).
-    pub fn set_states(&mut self, states: &[NavState]) {
-        for (n, s) in self.nodes.iter_mut().zip(states) {
-            let m = Node::from_nav(n.id, s);
-            (n.pose, n.sb) = (m.pose, m.sb);
-        }
-    }
-
-    /// A prior on the heading of the window's oldest node in its marginalization prior: its yaw
-    /// at `q_wb` with `std` (rad), added as one more row. False when the prior is not on that node.
-    pub fn add_prior_yaw(&mut self, q_wb: &crate::geometry::Quat, std: f64) -> bool {
-        let Some(oldest) = self.nodes.front().map(|n| n.id) else { return false };
-        let Some((prior, keys)) = self.prior.as_mut() else { return false };
-        prior.add_yaw_row(keys.iter().position(|k| *k == Key::Pose(oldest)), q_wb, std)
-    }
-
-    /// Every fix in the window back at its own std (`heading_check`): fixes the window down-weighted
-    /// against a wrong heading are the evidence against it. The next solve's chi-square test
-    /// re-weights the outliers.
-    pub fn reset_gnss_weights(&mut self) {
-        for n in self.nodes.iter_mut() {
-            if let Some(obs) = n.gnss.as_mut() {
-                obs.inflation = 1.0;
-            }
-        }
-    }
-
-    /// Takes the heading out of the marginalization prior (`heading_check`, `world_move::release_yaw`).
-    pub fn release_prior_yaw(&mut self) -> bool {
-        self.prior.as_mut().map(|(prior, keys)| release_yaw(prior, keys)).unwrap_or(false)
     }
 
     /// Moves the window alone rigidly by `x' = R x + t` (a dropout's drift taken out, `dropout`):

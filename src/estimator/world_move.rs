@@ -1,12 +1,11 @@
 //! Moving the estimate into another world frame (`x' = R x + t`): a start without GNSS entering the
 //! GNSS frame. What a state becomes, and what each block of a prior is to the move; the window and
 //! the history apply them.
-use super::factors::{LinearPrior, WorldBlock};
+use super::factors::WorldBlock;
 use super::state::{Key, NodeId};
 use crate::geometry::{Quat, Vec3};
 use crate::imu::ins::EarthModel;
 use crate::imu::NavState;
-use nalgebra::DVector;
 use std::collections::BTreeMap;
 
 /// A move of the world frame, `x' = R x + t`, and the Earth model's change with it: the Earth rate
@@ -66,44 +65,6 @@ pub fn world_block(k: &Key, shift: &BTreeMap<NodeId, (Vec3, Vec3)>) -> WorldBloc
         }
         _ => WorldBlock::Other,
     }
-}
-
-/// Takes the heading out of a prior on `keys` (`heading_check`): the information it holds along
-/// two turns about the world's down axis is released, the rest kept. The turn of the attitudes
-/// alone (what the initialization's heading prior holds, and what a wrong heading is), and the turn
-/// of the positions and velocities about their mean (what the fixes that left the window held);
-/// together they span every common turn. Biases, calibration and inverse depths are body-frame.
-/// False when the prior is on no pose or holds nothing along them.
-pub fn release_yaw(prior: &mut LinearPrior, keys: &[Key]) -> bool {
-    let down = Vec3::new(0.0, 0.0, 1.0);
-    let positions: Vec<Vec3> =
-        keys.iter().zip(&prior.x0).filter(|(k, _)| matches!(k, Key::Pose(_))).map(|(_, x)| Vec3::new(x[0], x[1], x[2])).collect();
-    if positions.is_empty() || keys.len() != prior.x0.len() {
-        return false;
-    }
-    let centre = positions.iter().sum::<Vec3>() / positions.len() as f64;
-    let n: usize = keys.iter().map(|k| k.kind().tangent()).sum();
-    let (mut attitudes, mut track) = (DVector::zeros(n), DVector::zeros(n));
-    let mut off = 0;
-    for (k, x) in keys.iter().zip(&prior.x0) {
-        match k {
-            Key::Pose(_) => {
-                // The attitude tangent is body-frame: a world turn Exp(e d) q is q Exp(R^T d e).
-                let d_att = crate::geometry::quat_from_xyzw(&x[3..7]).inverse() * down;
-                attitudes.rows_mut(off + 3, 3).copy_from(&d_att);
-                track.rows_mut(off, 3).copy_from(&down.cross(&(Vec3::new(x[0], x[1], x[2]) - centre)));
-            }
-            Key::SpeedBias(_) => {
-                track.rows_mut(off, 3).copy_from(&down.cross(&Vec3::new(x[0], x[1], x[2])));
-            }
-            _ => {}
-        }
-        off += k.kind().tangent();
-    }
-    // One after the other: the second projection is off what the first left along it.
-    let a = prior.release_direction(&attitudes);
-    let b = prior.release_direction(&track);
-    a || b
 }
 
 #[cfg(test)]

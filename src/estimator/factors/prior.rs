@@ -94,52 +94,6 @@ impl LinearPrior {
     }
 }
 
-impl LinearPrior {
-    /// One more residual row: the world yaw of pose block `i` at that of `q_wb`, with `std` (rad).
-    /// Linear in the block's tangent at `x0` (`e_z^T R dtheta`), as every row is; the row's offset
-    /// puts its zero where the block's attitude is `q_wb` (to first order in the yaw between).
-    /// False when block `i` is not a pose or the std is not positive.
-    pub fn add_yaw_row(&mut self, i: Option<usize>, q_wb: &crate::geometry::Quat, std: f64) -> bool {
-        let Some(i) = i else { return false };
-        if self.kinds.get(i) != Some(&BlockKind::Pose) || !(std.is_finite() && std > 0.0) {
-            return false;
-        }
-        let off: usize = self.kinds[..i].iter().map(|k| k.tangent()).sum();
-        let q0 = crate::geometry::quat_from_xyzw(&self.x0[i][3..7]);
-        let row = crate::geometry::Vec3::z().transpose() * q0.to_rotation_matrix().into_inner() / std;
-        // At x0 the residual is the yaw from q_wb to x0's attitude.
-        let r = crate::geometry::yaw_between(q_wb, &q0) / std;
-        let m = self.j.nrows();
-        self.j = self.j.clone().insert_row(m, 0.0);
-        for c in 0..3 {
-            self.j[(m, off + 3 + c)] = row[c];
-        }
-        self.r0 = self.r0.clone().insert_row(m, r);
-        true
-    }
-
-    /// The prior with no information left along the tangent direction `u` (all blocks side by
-    /// side, at `x0`): as if a parameter `a` moved every block by `u a` and were marginalized, the
-    /// residual becomes `P (r0 + J dx)` with `P` the projector off `J u`. A heading re-opened
-    /// (`heading_check`): the prior keeps what it knew of everything else. False (unchanged) when
-    /// the prior holds nothing along `u`.
-    pub fn release_direction(&mut self, u: &DVector<f64>) -> bool {
-        if u.len() != self.j.ncols() {
-            return false;
-        }
-        let a = &self.j * u;
-        let aa = a.norm_squared();
-        if !(aa.is_finite() && aa > 0.0) {
-            return false;
-        }
-        let at_j = a.transpose() * &self.j;
-        self.j -= &a * at_j / aa;
-        let at_r = a.dot(&self.r0);
-        self.r0 -= &a * (at_r / aa);
-        true
-    }
-}
-
 /// What a prior's block is to a move of the world frame.
 #[derive(Clone, Copy, Debug)]
 pub enum WorldBlock {
@@ -299,32 +253,5 @@ mod tests {
         }
         let after = eval(&f, &xp2, &xs2);
         assert!((after - before).amax() < 1e-9);
-    }
-
-    /// Released along `u`, the prior holds nothing there (`J' u = 0`, and the cost at the best
-    /// `a` of `x0 + u a` is what is left), and everything orthogonal to `J u` is kept.
-    #[test]
-    fn a_released_direction_leaves_the_information_and_nothing_else() {
-        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
-        let kinds = vec![BlockKind::Pose, BlockKind::Vector(9)];
-        let x0 = vec![pose(&rvec(&mut rng, 5.0), &quat(&mut rng)).to_vec(), (0..9).map(|_| rng.gen_range(-1.0..1.0)).collect()];
-        let j = DMatrix::from_fn(15, 15, |_, _| rng.gen_range(-1.0..1.0));
-        let r0 = DVector::from_fn(15, |_, _| rng.gen_range(-1.0..1.0));
-        let u = DVector::from_fn(15, |_, _| rng.gen_range(-1.0..1.0));
-        let before = LinearPrior::new(kinds, x0, r0, j);
-        let mut after = before.clone();
-        assert!(after.release_direction(&u));
-        assert!((&after.j * &u).amax() < 1e-12, "no information along u");
-        let a = &before.j * &u;
-        // The best a: least squares of r0 + a alpha.
-        let alpha = -a.dot(&before.r0) / a.norm_squared();
-        assert!((&before.r0 + &a * alpha - &after.r0).amax() < 1e-12, "the cost at the best a");
-        // A direction whose image is orthogonal to J u keeps its image.
-        let w = DVector::from_fn(15, |_, _| rng.gen_range(-1.0..1.0));
-        let jw = &before.j * &w;
-        let v = &w - &u * (a.dot(&jw) / a.norm_squared());
-        assert!((&before.j * &v).dot(&a).abs() < 1e-9);
-        assert!((&after.j * &v - &before.j * &v).amax() < 1e-12, "orthogonal information kept");
-        assert!(!after.clone().release_direction(&DVector::zeros(15)), "nothing along a zero direction");
     }
 }
