@@ -567,13 +567,35 @@ impl SlidingWindow {
         (var.is_finite() && var >= 0.0).then(|| var.sqrt())
     }
 
+    /// A copy without the kept history, which a question about the window alone does not need
+    /// and which grows with the run (a gvins node's visual constraint is up to 7 KB): copying it
+    /// for each solve's marginal made `output_covariance` quadratic in the run's length.
+    fn without_history(&self) -> SlidingWindow {
+        SlidingWindow {
+            cfg: self.cfg.clone(),
+            nodes: self.nodes.clone(),
+            preints: self.preints.clone(),
+            prior: self.prior.clone(),
+            next_id: self.next_id,
+            visual: self.visual.clone(),
+            last_keyframe_node: self.last_keyframe_node,
+            retired: BTreeSet::new(),
+            retired_points: Vec::new(),
+            bad_imu: self.bad_imu.clone(),
+            new_bad_imu: Vec::new(),
+            history: None,
+            gauge_when_unobserved: self.gauge_when_unobserved,
+            frame_gw: self.frame_gw,
+            frame_prior: self.frame_prior.clone(),
+        }
+    }
+
     /// The newest node's marginal covariance given everything in the window: every older node and
     /// landmark is marginalized out of a copy (at the current estimates, the linearization the
     /// solve ended at), and the information left on the newest node is inverted. Costs about what
     /// the marginalization of the whole window does; the consistency output (`covariance.txt`).
     pub fn newest_marginal(&self) -> Option<NewestMarginal> {
-        let mut w = self.clone();
-        w.history = None;
+        let mut w = self.without_history();
         while w.nodes.len() > 1 {
             w.marginalize_oldest()?;
         }
