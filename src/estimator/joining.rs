@@ -34,10 +34,15 @@ pub enum FramePlace {
 
 /// `after_node`: the frame's time minus the newest node's (s).
 pub fn place_frame(after_node: f64, anchor: Anchor, keyframe: bool) -> FramePlace {
-    let near = (-SAME_TIME_S..=FRAME_JOIN_S).contains(&after_node) && !anchor.visual;
+    // Also a frame just before the node: a node inserted while the frame was on its way (a timeout
+    // node at an IMU sample the image's time offset puts after it) cannot be rewound past, so the
+    // frame joins it or is lost.
+    let near = (-FRAME_JOIN_S..=FRAME_JOIN_S).contains(&after_node) && !anchor.visual;
+    // Rounding may put the frame a hair before the node: no shift for that.
+    let shift_s = if after_node < -SAME_TIME_S { after_node } else { after_node.max(0.0) };
     // An observation frame joins only a fix's node (which stays when the frame leaves it).
     if near && (keyframe || anchor.gnss) {
-        FramePlace::JoinNewest { shift_s: after_node.max(0.0) }
+        FramePlace::JoinNewest { shift_s }
     } else if near && after_node <= SAME_TIME_S {
         FramePlace::Skip
     } else {
@@ -88,6 +93,7 @@ mod tests {
     fn a_frame_further_away_or_after_another_frame_gets_its_own_node() {
         assert_eq!(place_frame(0.002, FIX_NODE, true), FramePlace::NewNode);
         assert_eq!(place_frame(-0.002, FIX_NODE, true), FramePlace::NewNode);
+        assert_eq!(place_frame(-0.002, TIMEOUT_NODE, true), FramePlace::NewNode);
         // A node that has a frame already takes no second one.
         assert_eq!(place_frame(0.0004, KEYFRAME_NODE, true), FramePlace::NewNode);
     }
@@ -97,6 +103,17 @@ mod tests {
         assert_eq!(place_frame(0.0, TIMEOUT_NODE, false), FramePlace::Skip);
         assert_eq!(place_frame(0.0005, TIMEOUT_NODE, false), FramePlace::NewNode);
         assert_eq!(place_frame(0.0005, TIMEOUT_NODE, true), FramePlace::JoinNewest { shift_s: 0.0005 });
+    }
+
+    /// A keyframe 0.5 ms before a timeout node the IMU inserted while the image was on its way (the
+    /// image's time offset puts its time before that sample's): it joins the node, its features
+    /// moved forward to the node's time, instead of being dropped as late.
+    #[test]
+    fn a_keyframe_just_before_a_node_without_a_frame_joins_it() {
+        assert_eq!(place_frame(-0.0005, TIMEOUT_NODE, true), FramePlace::JoinNewest { shift_s: -0.0005 });
+        assert_eq!(place_frame(-0.0005, FIX_NODE, false), FramePlace::JoinNewest { shift_s: -0.0005 });
+        assert_eq!(place_frame(-0.0005, TIMEOUT_NODE, false), FramePlace::Skip);
+        assert_eq!(place_frame(-0.0005, KEYFRAME_NODE, true), FramePlace::NewNode);
     }
 
     #[test]
