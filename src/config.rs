@@ -534,6 +534,18 @@ impl Config {
                 return Err(field(name, format!("must be finite and not negative, got {v}")));
             }
         }
+        // OpenCV asserts on a window under 3 px; a pyramid past ~6 levels is a few pixels wide at the
+        // top for any camera; the backward check searches at most the forward's levels.
+        let f = &self.frontend;
+        if !(3..=101).contains(&f.lk_window) {
+            return Err(field("frontend.lk_window", format!("must be 3..101 px, got {}", f.lk_window)));
+        }
+        if !(0..=6).contains(&f.lk_levels) {
+            return Err(field("frontend.lk_levels", format!("must be 0..6, got {}", f.lk_levels)));
+        }
+        if let Some(b) = f.fb_levels.filter(|b| !(0..=f.lk_levels).contains(b)) {
+            return Err(field("frontend.fb_levels", format!("must be 0..frontend.lk_levels ({}), got {b}", f.lk_levels)));
+        }
         if self.optimize_windows_size < 2 {
             return Err(field("optimize_windows_size", format!("must be at least 2, got {}", self.optimize_windows_size)));
         }
@@ -841,6 +853,9 @@ mod tests {
             ("origin: [91, 8, 400]\n", "origin"),
             ("origin: [.nan, 8, 400]\n", "origin"),
             ("calibration_std: {extrinsic_m: 0}\n", "calibration_std.extrinsic_m"),
+            ("frontend: {lk_window: 1}\n", "frontend.lk_window"),
+            ("frontend: {lk_levels: -1}\n", "frontend.lk_levels"),
+            ("frontend: {lk_levels: 2, fb_levels: 3}\n", "frontend.fb_levels"),
             ("cam1: {intrinsic: [0, 1, 1, 1], distortion: [0, 0, 0, 0], resolution: [752, 480], q_b_c: [0, 0, 0, 1], t_b_c: [0, 0, 0]}\n", "cam1.intrinsic"),
             ("cam1: {intrinsic: [1, 1, 1, 1], distortion: [.nan, 0, 0, 0], resolution: [752, 480], q_b_c: [0, 0, 0, 1], t_b_c: [0, 0, 0]}\n", "cam1.distortion"),
             ("cam1: {intrinsic: [1, 1, 1, 1], distortion: [0, 0, 0, 0], resolution: [752, 480], q_b_c: [0, 0, 0, 1], t_b_c: [0, 0, 0], tdd: 0}\n", "tdd"),

@@ -416,8 +416,10 @@ fn bench_cmd(a: BenchArgs) -> Result<(), Box<dyn std::error::Error>> {
         .ok_or_else(|| format!("unknown scenario `{scenario}` (built in: {})", Scenario::BUILTINS.join(", ")))?;
     let n = features.unwrap_or(if scenario == "urban" { 200 } else { 120 });
     let variants = [
-        frontend_sim::Variant { name: "ins-aided".into(), ins_aided: true, max_features: n },
-        frontend_sim::Variant { name: "no-aiding".into(), ins_aided: false, max_features: n },
+        frontend_sim::Variant { name: "ins-aided".into(), ins_aided: true, max_features: n, fb_levels: None },
+        frontend_sim::Variant { name: "no-aiding".into(), ins_aided: false, max_features: n, fb_levels: None },
+        // The backward check on the image alone (`frontend.fb_levels: 0`), beside the default.
+        frontend_sim::Variant { name: "fb-base".into(), ins_aided: true, max_features: n, fb_levels: Some(0) },
     ];
     let (reports, base) = frontend_sim::run(&s, seed, from, to, measure_from, &variants, Some(n))?;
     let res = s.camera.as_ref().map(|c| format!("{}x{}", c.resolution[0], c.resolution[1])).unwrap_or_default();

@@ -20,8 +20,8 @@ fn robot_over_speed_bumps_keeps_landmarks_with_ins_aiding() {
     }
     let s = Scenario::builtin("robot").unwrap();
     let variants = [
-        Variant { name: "ins-aided".into(), ins_aided: true, max_features: 120 },
-        Variant { name: "no-aiding".into(), ins_aided: false, max_features: 120 },
+        Variant { name: "ins-aided".into(), ins_aided: true, max_features: 120, fb_levels: None },
+        Variant { name: "no-aiding".into(), ins_aided: false, max_features: 120, fb_levels: None },
     ];
     // Camera time 12-52 s: moving from 13 s, the bumps at about 40-48 s.
     let (r, _) = run(&s, 1, 12.0, 52.0, 17.0, &variants, None).unwrap();
@@ -48,7 +48,8 @@ fn urban_depths_match_the_truth() {
         return;
     }
     let s = Scenario::builtin("urban").unwrap();
-    let (r, _) = run(&s, 1, 0.0, 40.0, 5.0, &[Variant { name: "urban".into(), ins_aided: true, max_features: 200 }], None).unwrap();
+    let (r, _) =
+        run(&s, 1, 0.0, 40.0, 5.0, &[Variant { name: "urban".into(), ins_aided: true, max_features: 200, fb_levels: None }], None).unwrap();
     print(&r[0]);
     // Measured: 2726 landmarks, depth error median 1.24 %; bounds 10 % and 0.25 points off.
     assert!(r[0].landmarks > 2450, "{} landmarks", r[0].landmarks);

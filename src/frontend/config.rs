@@ -37,12 +37,24 @@ pub struct FrontendConfig {
     /// LK window (px) and pyramid levels.
     pub lk_window: i32,
     pub lk_levels: i32,
+    /// Pyramid levels of the forward-backward check (none: `lk_levels`, IC-GVINS's; 0: the image
+    /// alone). It starts where the feature came from, where a right forward track ends within
+    /// `fb_threshold`: the coarse levels only widen the reach of a wrong one, and each costs what a
+    /// level of the forward pass does (`docs/experiments.md`, session 25).
+    pub fb_levels: Option<i32>,
     /// A mean intensity jump larger than this between frames (grey levels) restarts the tracks
     /// (IC-GVINS's abrupt illumination check, `track_check_histogram`).
     pub illumination_jump: f64,
     /// Frames further apart than this (s: a blackout, a stalled camera) are not tracked across; the
     /// tracks restart (optical flow over seconds finds look-alikes, not the same corners).
     pub max_track_gap: f64,
+}
+
+impl FrontendConfig {
+    /// The levels the backward check searches.
+    pub fn back_levels(&self) -> i32 {
+        self.fb_levels.unwrap_or(self.lk_levels)
+    }
 }
 
 impl Default for FrontendConfig {
@@ -64,6 +76,7 @@ impl Default for FrontendConfig {
             clahe: false,
             lk_window: 21,
             lk_levels: 3,
+            fb_levels: None,
             illumination_jump: 60.0,
             max_track_gap: 1.0,
         }

@@ -221,7 +221,7 @@ impl<O: ImageOps> Frontend<O> {
         let cand: Vec<usize> = (0..from.len()).filter(|&i| fwd[i].map(|p| self.camera.contains(&p, border)).unwrap_or(false)).collect();
         let fwd_pts: Vec<Vec2> = cand.iter().filter_map(|&i| fwd[i]).collect();
         let back_from: Vec<Vec2> = cand.iter().map(|&i| from[i]).collect();
-        let bwd = self.ops.track(cur, &prev.image, &fwd_pts, &back_from);
+        let bwd = self.ops.track_back(cur, &prev.image, &fwd_pts, &back_from);
         let mut kept: Vec<(usize, Vec2, Vec2)> = Vec::new();
         for (k, &i) in cand.iter().enumerate() {
             let ok = bwd.get(k).copied().flatten().map(|b| (b - from[i]).norm() < self.params.cfg.fb_threshold).unwrap_or(false);

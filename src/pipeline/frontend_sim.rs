@@ -15,6 +15,8 @@ pub struct Variant {
     pub name: String,
     pub ins_aided: bool,
     pub max_features: usize,
+    /// `frontend.fb_levels` (none: the default).
+    pub fb_levels: Option<i32>,
 }
 
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -98,9 +100,10 @@ pub fn run(
                 cfg: Default::default(),
             };
             params.cfg.ins_aided = v.ins_aided;
+            params.cfg.fb_levels = v.fb_levels.or(params.cfg.fb_levels);
             Run {
                 variant: v.clone(),
-                fe: Frontend::new(OpenCvOps::default(), cam.camera.clone(), ex, params),
+                fe: Frontend::new(super::visual::image_ops(&params.cfg), cam.camera.clone(), ex, params),
                 stats: Vec::new(),
                 keyframe_t: BTreeMap::new(),
                 kf_obs: BTreeMap::new(),

@@ -36,8 +36,8 @@ use std::thread::JoinHandle;
 const CAMERA_GAP_S: f64 = 1.0;
 
 /// The OpenCV operations with the config's LK, corner and CLAHE settings.
-fn image_ops(c: &FrontendConfig) -> OpenCvOps {
-    OpenCvOps { window: c.lk_window, levels: c.lk_levels, quality: c.corner_quality, clahe: c.clahe }
+pub(crate) fn image_ops(c: &FrontendConfig) -> OpenCvOps {
+    OpenCvOps { window: c.lk_window, levels: c.lk_levels, back_levels: c.back_levels(), quality: c.corner_quality, clahe: c.clahe }
 }
 
 struct Job {

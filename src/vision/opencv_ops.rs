@@ -14,6 +14,8 @@ pub struct OpenCvOps {
     /// LK window (px) and pyramid levels above the base (IC-GVINS: 3 levels).
     pub window: i32,
     pub levels: i32,
+    /// Pyramid levels above the base of `track_back`.
+    pub back_levels: i32,
     /// Shi-Tomasi quality level relative to the cell's best corner.
     pub quality: f64,
     /// CLAHE before tracking (dark or low-contrast cameras).
@@ -23,7 +25,7 @@ pub struct OpenCvOps {
 impl Default for OpenCvOps {
     /// IC-GVINS's: a 21 px window, 3 levels (`frontend::FrontendConfig` has the same defaults).
     fn default() -> Self {
-        Self { window: 21, levels: 3, quality: 0.05, clahe: false }
+        Self { window: 21, levels: 3, back_levels: 3, quality: 0.05, clahe: false }
     }
 }
 
@@ -108,7 +110,7 @@ impl OpenCvOps {
         Ok(mask)
     }
 
-    fn track_cv(&self, prev: &Prepared, cur: &Prepared, from: &[Vec2], guess: &[Vec2]) -> opencv::Result<Vec<Option<Vec2>>> {
+    fn track_cv(&self, prev: &Prepared, cur: &Prepared, from: &[Vec2], guess: &[Vec2], levels: i32) -> opencv::Result<Vec<Option<Vec2>>> {
         let prev_pts = points(from);
         let mut next = points(guess);
         let mut status = Vector::<u8>::new();
@@ -122,7 +124,7 @@ impl OpenCvOps {
             &mut status,
             &mut err,
             Size::new(self.window, self.window),
-            self.levels,
+            levels,
             criteria,
             video::OPTFLOW_USE_INITIAL_FLOW,
             1e-4,
@@ -187,7 +189,14 @@ impl ImageOps for OpenCvOps {
         if from.is_empty() {
             return Vec::new();
         }
-        self.track_cv(prev, cur, from, guess).unwrap_or_else(|_| vec![None; from.len()])
+        self.track_cv(prev, cur, from, guess, self.levels).unwrap_or_else(|_| vec![None; from.len()])
+    }
+
+    fn track_back(&self, prev: &Prepared, cur: &Prepared, from: &[Vec2], guess: &[Vec2]) -> Vec<Option<Vec2>> {
+        if from.is_empty() {
+            return Vec::new();
+        }
+        self.track_cv(prev, cur, from, guess, self.back_levels.clamp(0, self.levels)).unwrap_or_else(|_| vec![None; from.len()])
     }
 
     fn fundamental_inliers(&self, a: &[Vec2], b: &[Vec2], threshold: f64) -> Option<Vec<bool>> {
@@ -287,5 +296,69 @@ mod tests {
         let b = bare_opencv_frame(&frame(0), &frame(2), 50, 10.0).expect("OpenCV runs");
         assert_eq!(b.corners, 50, "{b:?}");
         assert!(b.detect_ms > 0.0 && b.lk_ms > 0.0, "{b:?}");
+    }
+}
+
+#[cfg(test)]
+mod back_check_tests {
+    use super::*;
+
+    /// A smooth, aperiodic texture (a sum of blobs at hashed places) shifted by (dx, dy).
+    fn texture(w: usize, h: usize, dx: f64, dy: f64) -> GrayImage {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = move || {
+            // xorshift64: a fixed, evenly spread sequence.
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let blobs: Vec<(f64, f64, f64, f64)> =
+            (0..600).map(|_| (uniform() * w as f64, uniform() * h as f64, 2.0 + 4.0 * uniform(), 2.0 * uniform() - 1.0)).collect();
+        let mut px = vec![0u8; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let (xf, yf) = (x as f64 - dx, y as f64 - dy);
+                let v: f64 = blobs
+                    .iter()
+                    .filter(|b| (b.0 - xf).abs() < 4.0 * b.2 && (b.1 - yf).abs() < 4.0 * b.2)
+                    .map(|b| b.3 * (-((b.0 - xf).powi(2) + (b.1 - yf).powi(2)) / (2.0 * b.2 * b.2)).exp())
+                    .sum();
+                px[y * w + x] = (128.0 + 90.0 * v).clamp(0.0, 255.0) as u8;
+            }
+        }
+        GrayImage::new(w, h, px).expect("a valid image")
+    }
+
+    /// The backward check on the image alone (`back_levels: 0`) brings a right track back to its
+    /// start and sends a wrong one away: the coarse levels are not what rejects it.
+    #[test]
+    fn the_backward_check_at_the_base_level_tells_right_from_wrong_tracks() {
+        let (w, h) = (320usize, 240usize);
+        let (sx, sy) = (3.3, -2.1);
+        let ops = OpenCvOps { back_levels: 0, ..OpenCvOps::default() };
+        let (a, b) = (ops.prepare(&texture(w, h, 0.0, 0.0)).expect("prepared"), ops.prepare(&texture(w, h, sx, sy)).expect("prepared"));
+        let starts: Vec<Vec2> = (0..20).map(|i| Vec2::new(60.0 + 10.0 * (i % 5) as f64 * 4.0, 60.0 + 30.0 * (i / 5) as f64)).collect();
+        let fwd = ops.track(&a, &b, &starts, &starts);
+        for (s, f) in starts.iter().zip(&fwd) {
+            let Some(f) = *f else { panic!("{s} not tracked: {fwd:?}") };
+            assert!((f - s - Vec2::new(sx, sy)).norm() < 0.1, "{s} -> {f}");
+        }
+        let right: Vec<Vec2> = fwd.iter().flatten().copied().collect();
+        let back = ops.track_back(&b, &a, &right, &starts);
+        for (s, r) in starts.iter().zip(&back) {
+            assert!(r.map(|r| (r - s).norm() < 0.1).unwrap_or(false), "{s} came back at {r:?}");
+        }
+        let mut rejected = 0;
+        let mut n = 0;
+        for off in [Vec2::new(6.0, 0.0), Vec2::new(0.0, -9.0), Vec2::new(15.0, 12.0), Vec2::new(-30.0, 20.0)] {
+            let wrong: Vec<Vec2> = right.iter().map(|p| p + off).collect();
+            let back = ops.track_back(&b, &a, &wrong, &starts);
+            for (s, r) in starts.iter().zip(&back) {
+                n += 1;
+                rejected += usize::from(r.map(|r| (r - s).norm() >= 0.5).unwrap_or(true));
+            }
+        }
+        assert_eq!(rejected, n, "wrong tracks accepted: {} of {n}", n - rejected);
     }
 }

@@ -22,6 +22,11 @@ pub trait ImageOps {
     fn detect(&self, img: &Self::Prepared, cells: &[CellRequest], occupied: &[Vec2], min_distance: f64) -> Vec<Vec<Vec2>>;
     /// Tracks `from` (in `prev`) into `cur`, starting at `guess`; None where tracking failed.
     fn track(&self, prev: &Self::Prepared, cur: &Self::Prepared, from: &[Vec2], guess: &[Vec2]) -> Vec<Option<Vec2>>;
+    /// `track` for a check of a track back to where it came from (`guess`: that point), where a
+    /// right track ends near its start: the adapter may search a narrower neighbourhood.
+    fn track_back(&self, prev: &Self::Prepared, cur: &Self::Prepared, from: &[Vec2], guess: &[Vec2]) -> Vec<Option<Vec2>> {
+        self.track(prev, cur, from, guess)
+    }
     /// Inliers of a fundamental matrix fitted by RANSAC (`threshold` in pixels); None with too few
     /// points to fit one.
     fn fundamental_inliers(&self, a: &[Vec2], b: &[Vec2], threshold: f64) -> Option<Vec<bool>>;
