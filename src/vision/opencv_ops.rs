@@ -303,7 +303,7 @@ mod tests {
 mod back_check_tests {
     use super::*;
 
-    /// A smooth, aperiodic texture (a sum of blobs at hashed places) shifted by (dx, dy).
+    /// A smooth, aperiodic texture (a sum of blobs at pseudo-random places) shifted by (dx, dy).
     fn texture(w: usize, h: usize, dx: f64, dy: f64) -> GrayImage {
         let mut state = 0x9e37_79b9_7f4a_7c15u64;
         let mut uniform = move || {
@@ -338,7 +338,7 @@ mod back_check_tests {
         let (sx, sy) = (3.3, -2.1);
         let ops = OpenCvOps { back_levels: 0, ..OpenCvOps::default() };
         let (a, b) = (ops.prepare(&texture(w, h, 0.0, 0.0)).expect("prepared"), ops.prepare(&texture(w, h, sx, sy)).expect("prepared"));
-        let starts: Vec<Vec2> = (0..20).map(|i| Vec2::new(60.0 + 10.0 * (i % 5) as f64 * 4.0, 60.0 + 30.0 * (i / 5) as f64)).collect();
+        let starts: Vec<Vec2> = (0..20).map(|i| Vec2::new(60.0 + 40.0 * (i % 5) as f64, 60.0 + 30.0 * (i / 5) as f64)).collect();
         let fwd = ops.track(&a, &b, &starts, &starts);
         for (s, f) in starts.iter().zip(&fwd) {
             let Some(f) = *f else { panic!("{s} not tracked: {fwd:?}") };
