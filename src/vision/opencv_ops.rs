@@ -196,7 +196,7 @@ impl ImageOps for OpenCvOps {
         if from.is_empty() {
             return Vec::new();
         }
-        self.track_cv(prev, cur, from, guess, self.back_levels.clamp(0, self.levels)).unwrap_or_else(|_| vec![None; from.len()])
+        self.track_cv(prev, cur, from, guess, self.back_levels.min(self.levels).max(0)).unwrap_or_else(|_| vec![None; from.len()])
     }
 
     fn fundamental_inliers(&self, a: &[Vec2], b: &[Vec2], threshold: f64) -> Option<Vec<bool>> {
@@ -360,5 +360,14 @@ mod back_check_tests {
             }
         }
         assert_eq!(rejected, n, "wrong tracks accepted: {} of {n}", n - rejected);
+        // The levels are the check's own: started 25 px from a right track's start, the forward
+        // pass's four levels bring every one home, the base level alone 7 of 20 (measured).
+        let far: Vec<Vec2> = starts.iter().map(|p| p + Vec2::new(25.0, 0.0)).collect();
+        let home = |ops: &OpenCvOps| {
+            let back = ops.track_back(&b, &a, &right, &far);
+            starts.iter().zip(&back).filter(|(s, r)| r.map(|r| (r - *s).norm() < 0.5).unwrap_or(false)).count()
+        };
+        let (deep, base) = (home(&OpenCvOps { back_levels: 3, ..OpenCvOps::default() }), home(&ops));
+        assert!(deep == starts.len() && base <= starts.len() / 2, "four levels {deep}, the base level {base} of {}", starts.len());
     }
 }
