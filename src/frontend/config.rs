@@ -37,10 +37,11 @@ pub struct FrontendConfig {
     /// LK window (px) and pyramid levels.
     pub lk_window: i32,
     pub lk_levels: i32,
-    /// Pyramid levels of the forward-backward check (none: `lk_levels`, IC-GVINS's; 0: the image
-    /// alone). It starts where the feature came from, where a right forward track ends within
-    /// `fb_threshold`: the coarse levels only widen the reach of a wrong one, and each costs what a
-    /// level of the forward pass does (`docs/experiments.md`, session 25).
+    /// Pyramid levels of the forward-backward checks, between frames and (stereo) from cam1 back
+    /// to cam0 (none: `lk_levels`, IC-GVINS's; 0: the image alone). It starts where the feature
+    /// came from, where a right forward track ends within `fb_threshold`: the coarse levels only
+    /// widen the reach of a wrong one, and each costs what a level of the forward pass does
+    /// (`docs/experiments.md`, session 25).
     pub fb_levels: Option<i32>,
     /// A mean intensity jump larger than this between frames (grey levels) restarts the tracks
     /// (IC-GVINS's abrupt illumination check, `track_check_histogram`).

@@ -125,7 +125,8 @@ pub fn match_pair_guided<O: ImageOps>(
     let fwd = ops.track(img0, img1, pts0, &guess);
     let (idx, found): (Vec<usize>, Vec<Vec2>) = fwd.iter().enumerate().filter_map(|(i, p)| p.map(|p| (i, p))).unzip();
     let starts: Vec<Vec2> = idx.iter().map(|&i| pts0[i]).collect();
-    let back = ops.track(img1, img0, &found, &starts);
+    // Back on the check's own levels (`frontend.fb_levels`), as the tracks between frames are.
+    let back = ops.track_back(img1, img0, &found, &starts);
     let mut counts = StereoCounts { points: pts0.len(), not_tracked: pts0.len() - found.len(), ..Default::default() };
     let mut out = Vec::new();
     for ((&i, px1), b) in idx.iter().zip(&found).zip(&back) {
@@ -148,6 +149,53 @@ pub fn match_pair_guided<O: ImageOps>(
 mod tests {
     use super::*;
     use crate::geometry::Quat;
+    use crate::vision::ops::CellRequest;
+    use std::cell::Cell;
+
+    /// Tracks every point to its guess, and counts the passes that come through `track_back`.
+    #[derive(Default)]
+    struct ToGuess {
+        back_calls: Cell<usize>,
+        plain_calls: Cell<usize>,
+    }
+
+    impl ImageOps for ToGuess {
+        type Prepared = ();
+        fn prepare(&self, _: &crate::vision::GrayImage) -> Result<(), crate::vision::ImageError> {
+            Ok(())
+        }
+        fn detect(&self, _: &(), cells: &[CellRequest], _: &[Vec2], _: f64) -> Vec<Vec<Vec2>> {
+            vec![Vec::new(); cells.len()]
+        }
+        fn track(&self, _: &(), _: &(), _: &[Vec2], guess: &[Vec2]) -> Vec<Option<Vec2>> {
+            self.plain_calls.set(self.plain_calls.get() + 1);
+            guess.iter().map(|g| Some(*g)).collect()
+        }
+        fn track_back(&self, _: &(), _: &(), _: &[Vec2], guess: &[Vec2]) -> Vec<Option<Vec2>> {
+            self.back_calls.set(self.back_calls.get() + 1);
+            guess.iter().map(|g| Some(*g)).collect()
+        }
+        fn fundamental_inliers(&self, _: &[Vec2], _: &[Vec2], _: f64) -> Option<Vec<bool>> {
+            None
+        }
+    }
+
+    /// The left-to-right match checks back with `track_back` (the check's levels), forward with
+    /// `track`; points whose cam1 guess is their true match all pass both checks.
+    #[test]
+    fn the_stereo_backward_check_is_a_track_back() {
+        let r = rig();
+        let pts: Vec<Vec3> = vec![Vec3::new(0.3, -0.2, 2.0), Vec3::new(-1.0, 0.5, 6.0), Vec3::new(0.1, 0.1, 15.0)];
+        let px0: Vec<Vec2> = pts.iter().map(|p| r.cam0.project(p).unwrap()).collect();
+        let depths: Vec<f64> = pts.iter().map(|p| p.z).collect();
+        let ops = ToGuess::default();
+        let (matches, counts) = match_pair_guided(&ops, &(), &(), &px0, &depths, &r, &StereoOptions::default());
+        assert_eq!((ops.plain_calls.get(), ops.back_calls.get()), (1, 1));
+        assert_eq!((counts.matched, counts.backward_failed, counts.off_epipolar), (3, 0, 0), "{counts:?}");
+        for (m, p) in matches.iter().zip(&pts) {
+            assert!((m.depth0.unwrap() - p.z).abs() < 1e-3 * p.z, "{:?} vs {}", m.depth0, p.z);
+        }
+    }
 
     fn rig() -> StereoRig {
         let cam = |cx: f64| Camera::pinhole_radtan([752, 480], &[458.0, 457.0, cx, 250.0], &[-0.28, 0.07, 0.0002, 0.00002]).unwrap();
