@@ -205,8 +205,13 @@ fn subscriber_counts(script: &std::path::Path, env: &[(String, String)], bag: &s
     // `ready` comes once its subscriptions are registered with the master; rosbag's `--delay` then
     // waits after advertising each topic for the subscriber to connect (no fixed sleep).
     assert_eq!(lines.next().and_then(|l| l.ok()).as_deref(), Some("ready"));
-    let play =
-        Command::new("rosbag").args(["play", "-q", "--delay=1"]).arg(bag).envs(env.iter().cloned()).stdin(Stdio::null()).output().unwrap();
+    let play = Command::new("rosbag")
+        .args(["play", "-q", "--delay=1", "--queue=10000"])
+        .arg(bag)
+        .envs(env.iter().cloned())
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
     assert!(play.status.success(), "{}", String::from_utf8_lossy(&play.stderr));
     let last = lines.map_while(Result::ok).last();
     let _ = sub.wait();

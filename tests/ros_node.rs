@@ -133,7 +133,17 @@ fn play_live(cfg: &Path, bag: &Path, mode: &str, live: &Path, port: u16, echo: b
     assert!(registered, "the node and its {subscribers} subscribers did not register within 30 s");
     // `--delay`: after advertising each topic rosbag waits for its subscribers to connect; without
     // it the first IMU message can go out before the node's connection is up (8000 of 8001 seen).
-    let play = Command::new("rosbag").args(["play", "-q", "--delay=1"]).arg(bag).envs(env.clone()).stdin(Stdio::null()).output().unwrap();
+    // `--queue`: the player's outgoing queue per subscriber (100 messages, 0.5 s of IMU, by
+    // default) drops its oldest when the link falls behind. One CI run on a VM with up to 50 %
+    // steal time counted 23 IMU messages missing in 7 gaps (not reproduced beside three busy
+    // loops): this queue is the candidate, the node's own holds 10 s.
+    let play = Command::new("rosbag")
+        .args(["play", "-q", "--delay=1", "--queue=10000"])
+        .arg(bag)
+        .envs(env.clone())
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
     assert!(play.status.success(), "{}", String::from_utf8_lossy(&play.stderr));
     let reached = wait_for(&mut last_pose, 60).map(|s| s.success()).unwrap_or(false);
     sigint(&node);
