@@ -5,6 +5,8 @@
 //! returning fixes must be able to pull it back (a robust loss would cap their pull, the test would then
 //! find them far from the state and inflate them, and the estimate would never come back); an outlier
 //! against a well-known state moves it little, fails the test and loses its weight for the second step.
+//! Every solve starts a fix that entered at full weight from that weight again (`GnssObservation::entry`),
+//! so the test always judges it at an estimate it could pull.
 
 #[derive(Clone, Copy, Debug)]
 pub struct GnssTest {

@@ -396,7 +396,7 @@ mod tests {
             let mut node = Node::from_nav(i, &s);
             if i % 2 == 0 {
                 let fix = GnssFix { t, p_w: truth(t).p_wb, std: Vec3::repeat(0.02) };
-                node.gnss = Some(super::super::state::GnssObservation { fix, inflation: 1.0 });
+                node.gnss = Some(super::super::state::GnssObservation::new(fix));
             }
             let imu_to_next = (i + 1 < n).then(|| {
                 let mut pre = Preintegration::new(t, Vec3::zeros(), Vec3::zeros(), g_w, Vec3::zeros(), noise, None);

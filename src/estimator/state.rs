@@ -58,6 +58,16 @@ pub struct GnssFix {
 pub struct GnssObservation {
     pub fix: GnssFix,
     pub inflation: f64,
+    /// The inflation it entered with (1, or the jump test's). A fix that entered at 1 starts every
+    /// solve from it, so the test judges it at an estimate it could pull; a flagged jump keeps what
+    /// the last solve made of it (`SlidingWindow::optimize_with`).
+    pub entry: f64,
+}
+
+impl GnssObservation {
+    pub fn new(fix: GnssFix) -> Self {
+        Self { fix, inflation: 1.0, entry: 1.0 }
+    }
 }
 
 /// The features a keyframe (or an observation frame, used by one optimization only) saw, by id, and

@@ -153,7 +153,7 @@ impl SlidingWindow {
         let id = self.next_id;
         self.next_id += 1;
         let mut node = Node::from_nav(id, state);
-        node.gnss = gnss.map(|fix| GnssObservation { fix, inflation: 1.0 });
+        node.gnss = gnss.map(GnssObservation::new);
         if let (Some(p), false) = (pre, self.nodes.is_empty()) {
             self.preints.push_back(Arc::new(p));
         }
@@ -165,6 +165,7 @@ impl SlidingWindow {
     pub fn inflate_newest_gnss(&mut self, inflation: f64) {
         if let Some(g) = self.nodes.back_mut().and_then(|n| n.gnss.as_mut()) {
             g.inflation = inflation;
+            g.entry = inflation;
         }
     }
 
@@ -172,7 +173,7 @@ impl SlidingWindow {
     pub fn attach_gnss(&mut self, fix: GnssFix) -> bool {
         match self.nodes.back_mut() {
             Some(n) if n.gnss.is_none() => {
-                n.gnss = Some(GnssObservation { fix, inflation: 1.0 });
+                n.gnss = Some(GnssObservation::new(fix));
                 true
             }
             _ => false,
@@ -427,6 +428,18 @@ impl SlidingWindow {
         let mut report = OptimizeReport::default();
         if self.nodes.is_empty() {
             return report;
+        }
+        // Each solve judges the fixes that entered at full weight afresh, from that weight: carried
+        // over, an inflation the test set at an estimate already discounting the fix can only grow
+        // from solve to solve, so a window that a confident prior holds off its fixes never comes
+        // back to them (`urban` seed 3: 5-7 m off the returning RTK fixes for 15 s). A fix the jump
+        // test flagged on entry (against the INS prediction, before any solve) keeps what the solves
+        // made of it: re-judged from its entry weight, two such multipath fixes in a row pulled a
+        // weakly held window 4 m (`urban` seed 1).
+        for obs in self.nodes.iter_mut().filter_map(|n| n.gnss.as_mut()) {
+            if obs.entry <= 1.0 {
+                obs.inflation = obs.entry;
+            }
         }
         let half = (iterations / 2).max(1);
         let built = self.solve_step(half, &mut report);
@@ -845,6 +858,56 @@ mod tests {
         w.optimize();
         w.optimize();
         assert_eq!(w.new_bad_imu, vec![(b - 1, b)], "reported once over two solves");
+    }
+
+    /// A prior confidently 1 m off (5 cm) against 2 cm fixes at the truth: each solve's chi-square
+    /// test judges the fixes from the weight they entered with, so solving the same window again
+    /// does not walk it further from its fixes. (Carried over from the last solve, an inflation
+    /// judged at an estimate that already discounted the fix only grows: in `urban` seed 3 that
+    /// ratchet held the window 5-7 m off the returning RTK fixes for 15 s.)
+    #[test]
+    fn re_solving_an_unchanged_window_does_not_walk_away_from_its_fixes() {
+        let mut w = SlidingWindow::new(WindowConfig { iterations: 30, ..small_cfg() });
+        let noise = ImuErrorModel { arw: 1e-4, vrw: 1e-3, gb_rw: 1e-5, ab_rw: 1e-4, gb_std: 1e-3, ab_std: 0.01 };
+        let g_w = Vec3::new(0.0, 0.0, 9.8);
+        let at_rest = |t: f64| NavState {
+            t,
+            p_wb: Vec3::zeros(),
+            q_wb: crate::geometry::Quat::identity(),
+            v_wb: Vec3::zeros(),
+            bg: Vec3::zeros(),
+            ba: Vec3::zeros(),
+        };
+        let fix = |t: f64| GnssFix { t, p_w: Vec3::zeros(), std: Vec3::repeat(0.02) };
+        let first = w.push(&at_rest(0.0), None, None);
+        for k in 1..=3 {
+            let t0 = (k - 1) as f64;
+            let mut pre = Preintegration::new(t0, Vec3::zeros(), Vec3::zeros(), g_w, Vec3::zeros(), noise, None);
+            for i in 1..=100 {
+                let dt = 0.01;
+                pre.add(&crate::imu::ImuSample { t: t0 + i as f64 * dt, dt, dtheta: Vec3::zeros(), dvel: -g_w * dt, gap: 0.0 });
+            }
+            w.push(&at_rest(k as f64), Some(pre), Some(fix(k as f64)));
+        }
+        let mut x0 = w.nodes().next().unwrap().pose.to_vec();
+        x0[0] = 1.0;
+        // Pose, speed and biases held, so that the IMU carries the prior's position to the fixes.
+        let std = [0.05, 0.05, 0.05, 1e-3, 1e-3, 1e-3, 0.01, 0.01, 0.01, 1e-5, 1e-5, 1e-5, 1e-3, 1e-3, 1e-3];
+        let j = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(15, std.iter().map(|s| 1.0 / s)));
+        let prior = LinearPrior::new(vec![BlockKind::Pose, BlockKind::Vector(9)], vec![x0, vec![0.0; 9]], nalgebra::DVector::zeros(15), j);
+        w.add_prior(prior, vec![Key::Pose(first), Key::SpeedBias(first)]);
+        let north = |w: &SlidingWindow| w.nodes().map(|n| n.pose[0]).collect::<Vec<f64>>();
+        w.optimize();
+        let once = north(&w);
+        let reweighted = w.nodes().filter_map(|n| n.gnss).filter(|g| g.inflation > 1.0).count();
+        assert!(reweighted > 0, "the fixes disagree with the prior and are reweighted: {once:?}");
+        for _ in 0..3 {
+            w.optimize();
+        }
+        let again = north(&w);
+        for (a, b) in once.iter().zip(&again) {
+            assert!((a - b).abs() < 1e-3, "re-solving moved the window: {once:?} -> {again:?}");
+        }
     }
 
     /// The newest node's marginal blocks are the inverse information of a prior on its pose and
