@@ -837,20 +837,33 @@ mod tests {
         }
     }
 
-    #[test]
-    fn an_imu_factor_without_a_usable_covariance_is_reported_once() {
-        let cfg = small_cfg();
-        let mut w = SlidingWindow::new(cfg);
-        let noise = ImuErrorModel { arw: 1e-4, vrw: 1e-3, gb_rw: 1e-5, ab_rw: 1e-4, gb_std: 1e-3, ab_std: 0.01 };
-        let state = |t: f64| NavState {
+    /// An IMU model for the tests' short windows.
+    fn test_noise() -> ImuErrorModel {
+        ImuErrorModel { arw: 1e-4, vrw: 1e-3, gb_rw: 1e-5, ab_rw: 1e-4, gb_std: 1e-3, ab_std: 0.01 }
+    }
+
+    /// At rest at the world origin, level, at time `t`.
+    fn at_rest(t: f64) -> NavState {
+        NavState {
             t,
             p_wb: Vec3::zeros(),
             q_wb: crate::geometry::Quat::identity(),
             v_wb: Vec3::zeros(),
             bg: Vec3::zeros(),
             ba: Vec3::zeros(),
-        };
-        let fix = |t: f64| GnssFix { t, p_w: Vec3::zeros(), std: Vec3::repeat(0.02) };
+        }
+    }
+
+    /// A 2 cm fix at the world origin.
+    fn fix_at_origin(t: f64) -> GnssFix {
+        GnssFix { t, p_w: Vec3::zeros(), std: Vec3::repeat(0.02) }
+    }
+
+    #[test]
+    fn an_imu_factor_without_a_usable_covariance_is_reported_once() {
+        let cfg = small_cfg();
+        let mut w = SlidingWindow::new(cfg);
+        let (noise, state, fix) = (test_noise(), at_rest, fix_at_origin);
         w.push(&state(0.0), None, Some(fix(0.0)));
         // Nothing integrated: a zero covariance, which no Cholesky takes.
         let empty = Preintegration::new(0.0, Vec3::zeros(), Vec3::zeros(), Vec3::new(0.0, 0.0, 9.8), Vec3::zeros(), noise, None);
@@ -868,17 +881,8 @@ mod tests {
     #[test]
     fn re_solving_an_unchanged_window_does_not_walk_away_from_its_fixes() {
         let mut w = SlidingWindow::new(WindowConfig { iterations: 30, ..small_cfg() });
-        let noise = ImuErrorModel { arw: 1e-4, vrw: 1e-3, gb_rw: 1e-5, ab_rw: 1e-4, gb_std: 1e-3, ab_std: 0.01 };
+        let (noise, fix) = (test_noise(), fix_at_origin);
         let g_w = Vec3::new(0.0, 0.0, 9.8);
-        let at_rest = |t: f64| NavState {
-            t,
-            p_wb: Vec3::zeros(),
-            q_wb: crate::geometry::Quat::identity(),
-            v_wb: Vec3::zeros(),
-            bg: Vec3::zeros(),
-            ba: Vec3::zeros(),
-        };
-        let fix = |t: f64| GnssFix { t, p_w: Vec3::zeros(), std: Vec3::repeat(0.02) };
         let first = w.push(&at_rest(0.0), None, None);
         for k in 1..=3 {
             let t0 = (k - 1) as f64;
