@@ -914,6 +914,38 @@ mod tests {
         }
     }
 
+    /// One node held at the origin (1 m) and a fix 5 m north (10 cm) with a stale inflation of 50 left
+    /// by an earlier solve: entered at full weight, the fix is judged from its own weight again and
+    /// the solve ends where a fresh one does (4.95 m north, no reweighting); flagged on entry
+    /// (inflation 5, 4.4 m north when fresh), it starts from the weight it was left with, and the
+    /// reweighting after the first step keeps it held off (1.3 m).
+    #[test]
+    fn a_flagged_jump_keeps_its_inflation_and_a_full_weight_fix_starts_afresh() {
+        let solve = |entry: f64, stale: Option<f64>| -> f64 {
+            let mut w = SlidingWindow::new(WindowConfig { iterations: 30, ..small_cfg() });
+            let fix = GnssFix { t: 0.0, p_w: Vec3::new(5.0, 0.0, 0.0), std: Vec3::repeat(0.1) };
+            let id = w.push(&at_rest(0.0), None, Some(fix));
+            w.inflate_newest_gnss(entry);
+            let x0 = w.nodes().next().unwrap().pose.to_vec();
+            let std = [1.0, 1.0, 1.0, 1e-3, 1e-3, 1e-3, 0.01, 0.01, 0.01, 1e-5, 1e-5, 1e-5, 1e-3, 1e-3, 1e-3];
+            let j = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(15, std.iter().map(|s| 1.0 / s)));
+            let prior =
+                LinearPrior::new(vec![BlockKind::Pose, BlockKind::Vector(9)], vec![x0, vec![0.0; 9]], nalgebra::DVector::zeros(15), j);
+            w.add_prior(prior, vec![Key::Pose(id), Key::SpeedBias(id)]);
+            if let (Some(k), Some(g)) = (stale, w.nodes.back_mut().and_then(|n| n.gnss.as_mut())) {
+                g.inflation = k;
+            }
+            w.optimize();
+            w.nodes[0].pose[0]
+        };
+        let fresh = solve(1.0, None);
+        assert!((fresh - 4.95).abs() < 0.01, "a fresh solve: {fresh}");
+        let full_weight = solve(1.0, Some(50.0));
+        assert!((full_weight - fresh).abs() < 1e-6, "a full-weight fix starts afresh: {full_weight} against {fresh}");
+        let flagged = solve(5.0, Some(50.0));
+        assert!((flagged - 1.3).abs() < 0.1, "a flagged jump keeps the weight it was left with: {flagged}");
+    }
+
     /// The newest node's marginal blocks are the inverse information of a prior on its pose and
     /// speed, the attitude turned into the world frame (`R C R^T`); with no speed held there is no
     /// velocity block.
