@@ -38,6 +38,9 @@ kinds! {
     ImuTimeJump = "imu_time_jump",
     /// A gap bridged at the nominal rate.
     ImuGap = "imu_gap",
+    /// Live: an IMU message its publisher numbered (`header.seq`) that never reached the node, one
+    /// count per message (rosrust drops messages when the machine is too busy: `ros::seq_gaps`).
+    ImuLost = "imu_lost",
     ImuErrMalformedLine = "imu_err_malformed_line",
     CovarianceMalformedLine = "covariance_malformed_line",
     /// The configured `imudatarate` is not the data's: the data's is used.
@@ -51,6 +54,8 @@ kinds! {
     GnssTimeJump = "gnss_time_jump",
     GnssTimeBackwards = "gnss_time_backwards",
     GnssLate = "gnss_late",
+    /// Live: a fix its publisher numbered that never reached the node, as `imu_lost`.
+    GnssLost = "gnss_lost",
     /// Down-weighted to the chi-square threshold.
     GnssJump = "gnss_jump",
     GnssJumpAfterGap = "gnss_jump_after_gap",
@@ -105,10 +110,20 @@ impl Anomalies {
     }
 
     pub fn record(&mut self, kind: AnomalyKind, detail: impl FnOnce() -> String) {
-        let n = self.counts.entry(kind).or_insert(0);
-        *n += 1;
-        if !self.quiet && *n <= LOG_FIRST {
-            let more = if *n == LOG_FIRST { " (further ones are only counted)" } else { "" };
+        self.record_n(kind, 1, detail);
+    }
+
+    /// `n` anomalies of one event (messages lost together): counted `n` times, logged once, when
+    /// fewer than the first few of the kind were logged before it.
+    pub fn record_n(&mut self, kind: AnomalyKind, n: u64, detail: impl FnOnce() -> String) {
+        if n == 0 {
+            return;
+        }
+        let count = self.counts.entry(kind).or_insert(0);
+        let before = *count;
+        *count += n;
+        if !self.quiet && before < LOG_FIRST {
+            let more = if *count >= LOG_FIRST { " (further ones are only counted)" } else { "" };
             log::warn!("{}: {}{more}", kind.name(), detail());
         }
     }
@@ -148,8 +163,12 @@ mod tests {
         a.record(AnomalyKind::GnssJump, String::new);
         a.record(AnomalyKind::GnssJump, String::new);
         a.record(AnomalyKind::ImuGap, String::new);
+        a.record_n(AnomalyKind::ImuLost, 0, String::new);
         assert_eq!(a.count(AnomalyKind::GnssJump), 2);
         assert_eq!(a.total(), 3);
+        // A kind recorded zero times is not listed.
         assert_eq!(a.by_name().into_iter().collect::<Vec<_>>(), vec![("gnss_jump".to_string(), 2), ("imu_gap".to_string(), 1)]);
+        a.record_n(AnomalyKind::ImuLost, 7, String::new);
+        assert_eq!((a.count(AnomalyKind::ImuLost), a.total()), (7, 10));
     }
 }

@@ -134,9 +134,8 @@ fn play_live(cfg: &Path, bag: &Path, mode: &str, live: &Path, port: u16, echo: b
     // `--delay`: after advertising each topic rosbag waits for its subscribers to connect; without
     // it the first IMU message can go out before the node's connection is up (8000 of 8001 seen).
     // `--queue`: the player's outgoing queue per subscriber (100 messages, 0.5 s of IMU, by
-    // default) drops its oldest when the link falls behind. One CI run on a VM with up to 50 %
-    // steal time counted 23 IMU messages missing in 7 gaps (not reproduced beside three busy
-    // loops): this queue is the candidate, the node's own holds 10 s.
+    // default) drops its oldest when the link falls behind; the node's reader waits rather than
+    // drops (`ros::tcpros_in`), so a slow node must not lose what this queue can hold.
     let play = Command::new("rosbag")
         .args(["play", "-q", "--delay=1", "--queue=10000"])
         .arg(bag)
@@ -177,10 +176,12 @@ fn live_node_follows_rosbag_play_and_shuts_down_cleanly() {
     let live = dir.join("live");
     let odom_n = play_live(&cfg, &bag, "gins", &live, 11500 + (std::process::id() % 400) as u16, true);
 
-    // Every output file is complete: the summary counts every message of the bag.
+    // Every output file is complete: the summary counts every message of the bag, and none was
+    // lost on the way (rosrust's subscriber lost 3 to 23 IMU messages in a run like this).
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(live.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["imu_samples"].as_u64(), Some(40 * 200 + 1), "{s}");
     assert_eq!(s["gnss_fixes"].as_u64(), Some(41), "{s}");
+    assert!(s["anomalies"].get("imu_lost").is_none() && s["anomalies"].get("imu_gap").is_none(), "{s}");
     let traj = std::fs::read_to_string(live.join("trajectory.tum")).unwrap();
     assert!(traj.ends_with('\n'));
     let poses = traj.lines().filter(|l| !l.starts_with('#')).count();

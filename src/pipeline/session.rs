@@ -122,6 +122,14 @@ impl Session {
         self.dropped_outside += n;
     }
 
+    /// Counts `n` messages lost before the one stamped `t` reached the node (live: a skip in the
+    /// publisher's numbering), one anomaly of `kind` each.
+    pub fn count_lost(&mut self, kind: AnomalyKind, n: u32, t: f64) {
+        self.nav.anomalies_mut().record_n(kind, n.into(), || {
+            format!("{n} message(s) just before the one at t={t:.3} never reached the node (rosrust drops messages on a busy machine)")
+        });
+    }
+
     /// Counts messages (rows) received, whether or not they became readings.
     pub fn count_received(&mut self, imu: usize, gnss: usize) {
         self.received.0 += imu;

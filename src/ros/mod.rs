@@ -2,3 +2,5 @@
 //! nothing in the estimator sees a ROS type.
 pub mod msgs;
 pub mod node;
+pub mod seq_gaps;
+pub mod tcpros_in;

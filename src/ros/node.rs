@@ -5,7 +5,9 @@
 //! path, the landmarks and the world -> body transform, and writes the replay's output files, flushed
 //! completely when the node is stopped (SIGINT).
 use super::msgs::{geometry_msgs, nav_msgs, sensor_msgs, std_msgs, tf2_msgs};
-use crate::anomaly::Anomalies;
+use super::seq_gaps::SeqGaps;
+use super::tcpros_in;
+use crate::anomaly::{Anomalies, AnomalyKind};
 use crate::config::{Config, Mode};
 use crate::estimator::state::Node;
 use crate::imu::NavState;
@@ -17,7 +19,7 @@ use crate::pipeline::summary::Summary;
 use crossbeam_channel::{bounded, Receiver};
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// Readings buffered between the subscribers and the estimator (about 10 s of 200 Hz IMU).
@@ -27,9 +29,10 @@ const CAMERA_QUEUE: usize = 4;
 const PATH_LENGTH: usize = 5000;
 
 enum Input {
-    /// With when the callback got it: the pose's lateness counts from then.
-    Imu(RawImu, Instant),
-    Gnss(crate::io::ros_msgs::NavSatFix),
+    /// With when the callback got it (the pose's lateness counts from then) and how many of its
+    /// publisher's messages were lost before it (`seq_gaps`).
+    Imu(RawImu, Instant, u32),
+    Gnss(crate::io::ros_msgs::NavSatFix, u32),
     /// (cam1?, the image).
     Image(bool, CameraMsg),
 }
@@ -164,19 +167,30 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
         let topic = topic.to_string();
         move |e: rosrust::error::Error| RunError::Ros(format!("cannot subscribe to {topic}: {e}"))
     };
+    let own_sub_err = |topic: &str| {
+        let topic = topic.to_string();
+        move |e: String| RunError::Ros(format!("cannot subscribe to {topic}: {e}"))
+    };
     let imu_tx = tx.clone();
-    let _imu = rosrust::subscribe(&cfg.imu_topic, QUEUE, move |m: sensor_msgs::Imu| {
+    // One callback thread per topic: the lock is never contended.
+    let imu_gaps = Mutex::new(SeqGaps::default());
+    // IMU and GNSS through the node's own TCPROS reader (`tcpros_in`), which waits where rosrust's
+    // subscriber would drop; the images through rosrust, dropped when the estimator is behind anyway.
+    let _imu = tcpros_in::subscribe(&cfg.imu_topic, move |m: sensor_msgs::Imu, publisher: &str| {
+        let lost = imu_gaps.lock().map(|mut g| g.arrived(publisher, m.header.seq)).unwrap_or(0);
         let (w, a) = (m.angular_velocity, m.linear_acceleration);
         let raw = RawImu::Rate {
             t: stamp(&m.header.stamp),
             gyro: crate::geometry::Vec3::new(w.x, w.y, w.z),
             accel: crate::geometry::Vec3::new(a.x, a.y, a.z),
         };
-        let _ = imu_tx.send(Input::Imu(raw, Instant::now()));
+        let _ = imu_tx.send(Input::Imu(raw, Instant::now(), lost));
     })
-    .map_err(sub_err(&cfg.imu_topic))?;
+    .map_err(own_sub_err(&cfg.imu_topic))?;
     let gnss_tx = tx.clone();
-    let _gnss = rosrust::subscribe(&cfg.gnss_topic, 100, move |m: sensor_msgs::NavSatFix| {
+    let gnss_gaps = Mutex::new(SeqGaps::default());
+    let _gnss = tcpros_in::subscribe(&cfg.gnss_topic, move |m: sensor_msgs::NavSatFix, publisher: &str| {
+        let lost = gnss_gaps.lock().map(|mut g| g.arrived(publisher, m.header.seq)).unwrap_or(0);
         // Into the bag reader's message type, so that one conversion (ros_convert::gnss) serves both.
         let fix = crate::io::ros_msgs::NavSatFix {
             header: crate::io::ros_msgs::Header { seq: m.header.seq, stamp: stamp(&m.header.stamp), frame_id: m.header.frame_id },
@@ -188,9 +202,9 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
             position_covariance: m.position_covariance,
             position_covariance_type: m.position_covariance_type,
         };
-        let _ = gnss_tx.send(Input::Gnss(fix));
+        let _ = gnss_tx.send(Input::Gnss(fix, lost));
     })
-    .map_err(sub_err(&cfg.gnss_topic))?;
+    .map_err(own_sub_err(&cfg.gnss_topic))?;
     drop(tx);
     let visual = mode != Mode::Gins;
     // Images the estimator was too far behind to take: dropped here, counted into summary.json.
@@ -276,12 +290,14 @@ fn estimate(
             default(Duration::from_millis(100)) => continue,
         };
         match input {
-            Input::Gnss(m) => {
+            Input::Gnss(m, lost) => {
                 session.count_received(0, 1);
+                session.count_lost(AnomalyKind::GnssLost, lost, m.header.stamp);
                 session.push_fix_with(|an| crate::io::ros_convert::gnss(&m, an));
             }
-            Input::Imu(raw, at) => {
+            Input::Imu(raw, at, lost) => {
                 session.count_received(1, 0);
+                session.count_lost(AnomalyKind::ImuLost, lost, raw.t());
                 session.push_imu_arrived(&raw, at);
             }
             Input::Image(second, img) => match pairing.as_mut() {
