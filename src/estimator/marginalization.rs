@@ -33,6 +33,22 @@ fn pseudo_inverse_sym(h: &DMatrix<f64>) -> DMatrix<f64> {
     &dm * (&eig.eigenvectors * DMatrix::from_diagonal(&inv) * eig.eigenvectors.transpose()) * &dm
 }
 
+/// The inverse of an information matrix, Jacobi-scaled; None when a direction of it is unobserved
+/// (an eigenvalue below `EIG_REL_EPS` of the largest after scaling, the marginalization's own
+/// cut): a Cholesky factorization of such a matrix can succeed on rounding and return garbage.
+pub(super) fn covariance(h: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let d = jacobi_scale(h);
+    let dm = DMatrix::from_diagonal(&d);
+    let scaled = &dm * h * &dm;
+    let eig = SymmetricEigen::new(0.5 * (&scaled + scaled.transpose()));
+    let max = eig.eigenvalues.amax();
+    if !(max > 0.0 && max.is_finite()) || eig.eigenvalues.iter().any(|&l| !(l > max * EIG_REL_EPS)) {
+        return None;
+    }
+    let inv = eig.eigenvalues.map(|l| 1.0 / l);
+    Some(&dm * (&eig.eigenvectors * DMatrix::from_diagonal(&inv) * eig.eigenvectors.transpose()) * &dm)
+}
+
 /// The prior left by a marginalization, on the remaining keys (sorted).
 pub struct Marginal {
     pub prior: LinearPrior,
@@ -142,5 +158,39 @@ mod tests {
         // At b = 0 (the mean) the prior's gradient vanishes.
         let g = prior.j.transpose() * DVector::from_vec(r);
         assert!(g.amax() < 1e-9, "{g}");
+    }
+
+    /// A block's covariance with a second block that has a direction nothing observes: inverted
+    /// whole the information is singular (`covariance` says so rather than return what a
+    /// factorization makes of rounding); the second block marginalized first, the first block's
+    /// covariance is the one its own factors give.
+    #[test]
+    fn a_node_beside_an_unobserved_calibration_direction_has_its_own_covariance() {
+        let (node, calib) = (Key::SpeedBias(0), Key::Extrinsic);
+        // The node measured directly (std 0.5 per axis) and tied to the calibration's first three
+        // axes (std 0.1); the calibration's other three axes appear in no factor but with zero
+        // Jacobians (their rows were cut by an earlier marginalization).
+        let mut jn = DMatrix::zeros(12, 9);
+        let mut jc = DMatrix::zeros(12, 6);
+        for i in 0..9 {
+            jn[(i, i)] = 2.0;
+        }
+        for i in 0..3 {
+            jn[(9 + i, i)] = 10.0;
+            jc[(9 + i, i)] = -10.0;
+        }
+        let lin = Linearization { residuals: DVector::zeros(12), jacobians: vec![jn, jc] };
+        let facs = vec![LinearizedFactor { keys: vec![node, calib], lin }];
+        let whole = facs[0].lin.jacobians.iter().fold(DMatrix::zeros(12, 0), |acc: DMatrix<f64>, j| {
+            let mut m = DMatrix::zeros(12, acc.ncols() + j.ncols());
+            m.columns_mut(0, acc.ncols()).copy_from(&acc);
+            m.columns_mut(acc.ncols(), j.ncols()).copy_from(j);
+            m
+        });
+        assert!(covariance(&(whole.transpose() * &whole)).is_none(), "singular: no covariance");
+        let m = marginalize(&facs, &[calib], |k| vec![0.0; if k == node { 9 } else { 7 }]).unwrap();
+        let cov = covariance(&(m.prior.j.transpose() * &m.prior.j)).unwrap();
+        // The calibration free on its observed axes too: the tie carries nothing; 0.25 per axis.
+        assert!((0..9).all(|i| (cov[(i, i)] - 0.25).abs() < 1e-9), "{cov}");
     }
 }

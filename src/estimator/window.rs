@@ -4,7 +4,7 @@
 use super::factors::{GnssFactor, GnssFrameFactor, ImuFactor, LinearPrior};
 use super::gnss_outliers::{inflation_for, GnssTest};
 use super::history::{relative_constraint, Departed, History};
-use super::marginalization::{jacobi_scale, marginalize, LinearizedFactor};
+use super::marginalization::{covariance, jacobi_scale, marginalize, LinearizedFactor};
 use super::state::{GnssFix, GnssObservation, Key, Node, NodeId, VisualFrame};
 use super::visual_map::VisualMap;
 use super::world_move::{world_block, WorldChange};
@@ -612,10 +612,30 @@ impl SlidingWindow {
         while w.nodes.len() > 1 {
             w.marginalize_oldest()?;
         }
-        let newest = w.nodes.front()?;
+        let newest = w.nodes.front()?.clone();
         let (prior, keys) = w.prior.as_ref()?;
+        // The prior holds the calibration blocks too (extrinsic, time offset). A direction of them
+        // nothing observes leaves it rank-deficient (21 rows on 22 columns), and the Cholesky
+        // inverse of the whole gave position stds of 1e5-1e7 m on 13 of 1630 solves (`urban` seed
+        // 1). When the whole is singular the calibration is marginalized first, its unobserved
+        // directions cut; the node's block is then inverted, or has no covariance if it is
+        // singular itself (12 of the 13). (Always marginalized, a weak but observed calibration
+        // direction is cut too, and the node's std came out up to 31 % below the whole inverse's.)
+        let node_keys = [Key::Pose(newest.id), Key::SpeedBias(newest.id)];
+        let node_prior = match covariance(&(prior.j.transpose() * &prior.j)) {
+            Some(cov) => (cov, keys.clone()),
+            None => {
+                let others: Vec<Key> = keys.iter().copied().filter(|k| !node_keys.contains(k)).collect();
+                if others.is_empty() {
+                    return None;
+                }
+                let m = marginalize(&[w.linearized(prior, keys.clone(), Loss::None)?], &others, |k| w.value(k))?;
+                (covariance(&(m.prior.j.transpose() * &m.prior.j))?, m.keys)
+            }
+        };
+        let (cov, keys) = node_prior;
         let (mut offset, mut pose_at, mut speed_at) = (0, None, None);
-        for k in keys {
+        for k in &keys {
             if *k == Key::Pose(newest.id) {
                 pose_at = Some(offset);
             } else if *k == Key::SpeedBias(newest.id) {
@@ -624,8 +644,6 @@ impl SlidingWindow {
             offset += k.kind().tangent();
         }
         let pose_at = pose_at?;
-        let h = prior.j.transpose() * &prior.j;
-        let cov = h.cholesky()?.inverse();
         let block = |at: usize| -> Mat3 { cov.fixed_view::<3, 3>(at, at).into_owned() };
         // The attitude tangent is body-frame (q Exp(d)): its world-frame error is R d.
         let nav = newest.nav();
