@@ -39,7 +39,7 @@ kinds! {
     /// A gap bridged at the nominal rate.
     ImuGap = "imu_gap",
     /// Live: an IMU message its publisher numbered (`header.seq`) that never reached the node, one
-    /// count per message (rosrust drops messages when the machine is too busy: `ros::seq_gaps`).
+    /// count per message (`ros::seq_gaps`).
     ImuLost = "imu_lost",
     ImuErrMalformedLine = "imu_err_malformed_line",
     CovarianceMalformedLine = "covariance_malformed_line",

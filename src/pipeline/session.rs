@@ -126,7 +126,7 @@ impl Session {
     /// publisher's numbering), one anomaly of `kind` each.
     pub fn count_lost(&mut self, kind: AnomalyKind, n: u32, t: f64) {
         self.nav.anomalies_mut().record_n(kind, n.into(), || {
-            format!("{n} message(s) just before the one at t={t:.3} never reached the node (rosrust drops messages on a busy machine)")
+            format!("{n} message(s) just before the one at t={t:.3} never reached the node (the publisher's queue overflowed, or its source has a gap)")
         });
     }
 

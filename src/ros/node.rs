@@ -172,7 +172,7 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
         move |e: String| RunError::Ros(format!("cannot subscribe to {topic}: {e}"))
     };
     let imu_tx = tx.clone();
-    // One callback thread per topic: the lock is never contended.
+    // Called from one reader thread per publisher: the lock is held only for the count.
     let imu_gaps = Mutex::new(SeqGaps::default());
     // IMU and GNSS through the node's own TCPROS reader (`tcpros_in`), which waits where rosrust's
     // subscriber would drop; the images through rosrust, dropped when the estimator is behind anyway.
