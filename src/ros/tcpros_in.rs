@@ -141,15 +141,17 @@ fn connect<T: Message>(
     }
     let (t, u, c, stop) = (topic.to_string(), uri.to_string(), connections.clone(), stop.clone());
     let spawned = std::thread::Builder::new().name(format!("tcpros {topic} in")).spawn(move || {
-        while !stop.load(Ordering::Relaxed) {
-            match read_message::<T>(&mut stream) {
-                Ok(m) => on_message(m, &publisher),
-                Err(e) => {
-                    log::debug!("{t}: the connection to {publisher} ended: {e}");
-                    break;
+        let (skipped, e) = read_messages::<T>(
+            &mut stream,
+            &stop,
+            |m| on_message(m, &publisher),
+            |e, n| {
+                if n <= 5 {
+                    log::warn!("{t}: a message from {publisher} that does not decode ({e}); skipped");
                 }
-            }
-        }
+            },
+        );
+        log::debug!("{t}: the connection to {publisher} ended ({skipped} undecodable messages skipped): {e}");
         if let Ok(mut m) = c.lock() {
             m.remove(&u);
         }
@@ -249,6 +251,32 @@ fn read_frame(r: &mut impl Read) -> std::io::Result<Vec<u8>> {
     Ok(buf)
 }
 
+/// Messages off a stream until it ends (its error returned) or `stop` is set: each to `on_message`.
+/// Frames are length-prefixed, so one that does not decode is skipped (`on_skip` with the count so
+/// far) and the stream goes on; its number then shows as lost (`seq_gaps`).
+fn read_messages<T: Message>(
+    r: &mut impl Read,
+    stop: &AtomicBool,
+    mut on_message: impl FnMut(T),
+    mut on_skip: impl FnMut(std::io::Error, u64),
+) -> (u64, std::io::Error) {
+    let mut skipped = 0;
+    while !stop.load(Ordering::Relaxed) {
+        match read_frame(r) {
+            Ok(frame) => match T::decode(&mut std::io::Cursor::new(frame)) {
+                Ok(m) => on_message(m),
+                Err(e) => {
+                    skipped += 1;
+                    on_skip(e, skipped);
+                }
+            },
+            Err(e) => return (skipped, e),
+        }
+    }
+    (skipped, std::io::Error::other("stopped"))
+}
+
+#[cfg(test)]
 fn read_message<T: Message>(r: &mut impl Read) -> std::io::Result<T> {
     let frame = read_frame(r)?;
     T::decode(&mut std::io::Cursor::new(frame))
@@ -302,5 +330,30 @@ mod tests {
         let huge = (MAX_MESSAGE + 1).to_le_bytes();
         let e = read_message::<sensor_msgs::Imu>(&mut huge.as_slice()).unwrap_err();
         assert_eq!(e.kind(), std::io::ErrorKind::InvalidData);
+    }
+
+    #[test]
+    fn a_message_that_does_not_decode_is_skipped_and_the_stream_goes_on() {
+        let frame = |seq: u32| {
+            let mut m = sensor_msgs::Imu::default();
+            m.header.seq = seq;
+            let mut payload = Vec::new();
+            m.encode(&mut payload).unwrap();
+            payload
+        };
+        let mut stream = Vec::new();
+        for payload in [frame(1), frame(2)[..10].to_vec(), frame(3)] {
+            stream.extend_from_slice(&(payload.len() as u32).to_le_bytes());
+            stream.extend(payload);
+        }
+        let (mut got, mut skips) = (Vec::new(), Vec::new());
+        let (skipped, end) = read_messages::<sensor_msgs::Imu>(
+            &mut stream.as_slice(),
+            &AtomicBool::new(false),
+            |m| got.push(m.header.seq),
+            |_, n| skips.push(n),
+        );
+        assert_eq!((got, skips, skipped), (vec![1, 3], vec![1], 1));
+        assert_eq!(end.kind(), std::io::ErrorKind::UnexpectedEof);
     }
 }
