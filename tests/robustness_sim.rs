@@ -246,18 +246,47 @@ fn a_stalled_optimizer_does_not_stop_the_real_time_output() {
     let o = run_live_with(&dir, true, &[("ICGVINS_INJECT_OPTIMIZER_STALL", "100:3")]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
-    assert!(err.contains("stalls for 3.0 s"), "the stall was not injected: {err}");
+    // Every job after the node named here waits out the stall.
+    let t_stall: f64 = err
+        .split("stalls for 3.0 s at job 100, after the node at t=")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("the stall was not injected: {err}"));
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("run/summary.json")).unwrap()).unwrap();
     let lat = &s["output_latency_ms"];
     let (max, over) = (lat["max"].as_f64().unwrap_or(f64::INFINITY), lat["over_one_period"].as_u64().unwrap_or(u64::MAX));
-    let dropped = s["dropped_frames"].as_u64().unwrap_or(0);
+    let (frames, dropped) = (s["frames"].as_u64().unwrap_or(0), s["dropped_frames"].as_u64().unwrap_or(0));
+    // The frames tracked in the stall (its first 2.5 s in data time: the rest may come as it ends;
+    // after the node's own frame, which is a few ms of time offset before it).
+    let csv = std::fs::read_to_string(dir.join("run/frontend.csv")).unwrap();
+    let stall = (t_stall + 0.02)..(t_stall + 2.5);
+    let tracked: Vec<(f64, String)> = csv
+        .lines()
+        .skip(1)
+        .filter_map(|l| {
+            let mut f = l.split(',');
+            Some((f.next()?.parse().ok()?, f.next()?.to_string()))
+        })
+        .filter(|(t, _)| stall.contains(t))
+        .collect();
+    let jobs = tracked.iter().filter(|(_, kind)| kind != "tracking").count();
+    // 500 frames at 20 Hz from the first at 999.9 s.
+    let came = (0..500).map(|k| 999.9 + 0.05 * k as f64).filter(|t| stall.contains(t)).count() as u64;
     let errs = errors(&dir);
     let after = errs.iter().filter(|e| e.0 > 22.0).map(|e| e.1).fold(0.0, f64::max);
-    println!("optimizer stalled 3 s: output latency max {max:.1} ms, {over} poses over one IMU period, {dropped} frames dropped; error in the last 3 s {after:.3} m");
+    println!("optimizer stalled 3 s after t={t_stall:.3}: output latency max {max:.1} ms, {over} poses over one IMU period; {} of {came} frames in its first 2.5 s tracked ({jobs} for the window), {dropped} dropped in all; error in the last 3 s {after:.3} m", tracked.len());
     // Waiting on the optimizer, the output would have paused for the whole stall.
     assert!(max < 300.0, "a pose was written {max} ms late: the output waited for the optimizer");
-    // 60 frames came during the stall; a few go on to the front end before the queue is full.
-    assert!(dropped >= 50, "{dropped} frames dropped: {s}");
+    // Every frame is tracked or counted as dropped.
+    assert_eq!(frames + dropped, 500, "{s}");
+    // Frames go to the front end until FRAME_BACKLOG jobs wait on the optimizer (the one stalled
+    // and those queued behind it); the frame at the front end and the one waiting for it then
+    // still come in: at most FRAME_BACKLOG + 1 frames for the window (keyframes and observation
+    // frames; a fix's job takes a place too), the rest of the stall's frames dropped.
+    let bound = icgvins::estimator::navigator::FRAME_BACKLOG + 1;
+    assert!(jobs <= bound, "{jobs} frames for the window tracked in the stall (bound {bound}): {tracked:?}");
+    assert!(dropped >= came - tracked.len() as u64, "{dropped} frames dropped, {came} came in the stall, {} tracked", tracked.len());
     assert!(s["anomalies"].get("optimizer_behind").is_none(), "{s}");
     // 0.054 m in a run beside a simulation (live: it varies with the timing).
     assert!(after < 0.08, "the estimate did not come back after the stall: {after} m");

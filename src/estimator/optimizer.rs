@@ -480,13 +480,20 @@ impl OptimizerThread {
             .name("optimizer".into())
             .spawn(move || {
                 crate::thread_priority::step_back(crate::thread_priority::Worker::Pipeline, live);
+                // The newest node before the job: the tests of a stall know from it which frames'
+                // jobs came during the stall (every later one).
+                let mut newest_t = f64::NAN;
                 for (k, job) in job_rx.into_iter().enumerate() {
                     if let Some((at, d)) = stall.filter(|s| s.0 == k + 1) {
-                        log::warn!("{STALL_ENV}: the optimizer stalls for {:.1} s at job {at}", d.as_secs_f64());
+                        log::warn!(
+                            "{STALL_ENV}: the optimizer stalls for {:.1} s at job {at}, after the node at t={newest_t:.3}",
+                            d.as_secs_f64()
+                        );
                         std::thread::sleep(d);
                     }
                     let answers = job.answers();
                     let out = opt.handle(job);
+                    newest_t = out.anchor.map_or(newest_t, |a| a.t);
                     if answers && out_tx.send(out).is_err() {
                         return;
                     }
