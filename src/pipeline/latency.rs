@@ -65,7 +65,11 @@ impl LatencyRecorder {
         if ms > self.max_ms {
             (self.max_ms, self.max_t) = (ms, t);
         }
-        self.over_period += usize::from(ms > self.period_ms);
+        if ms > self.period_ms {
+            // The output paused: when, and by how much (with `-v`, beside what else happened then).
+            self.over_period += 1;
+            log::debug!("the pose at t={t:.3} was written {ms:.1} ms after its sample");
+        }
         match ((ms / BIN_MS) as usize).min(BINS) {
             // Past `MAX_LATE` such poses only `count` and `max_ms` hear of one.
             BINS if self.late_ms.len() < MAX_LATE => self.late_ms.push(ms),
