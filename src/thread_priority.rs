@@ -42,9 +42,9 @@ pub fn step_back(worker: Worker, live: bool) {
     }
     // A batch thread does not preempt the thread that wakes it: handing the front end a frame
     // or the window a node used to give the woken worker the INS thread's CPU on the spot
-    // (measured: the hand-over 0.2-0.6 ms on average, up to 13 ms; 1 ms or more on 10 % of the
-    // samples with a frame). The INS thread still preempts a batch thread when a sample wakes
-    // it. SCHED_BATCH keeps the nice value and needs no privilege.
+    // (measured: the hand-over 0.2-0.6 ms on average, up to 13 ms; 1 ms or more for 8-20 % of
+    // the frames). The INS thread still preempts a batch thread when a sample wakes it.
+    // SCHED_BATCH keeps the nice value and needs no privilege.
     // SAFETY: a pointer to a live sched_param; pid 0 is the calling thread.
     let rc = unsafe {
         let param = libc::sched_param { sched_priority: 0 };

@@ -286,7 +286,11 @@ fn a_stalled_optimizer_does_not_stop_the_real_time_output() {
     // frames; a fix's job takes a place too), the rest of the stall's frames dropped.
     let bound = icgvins::estimator::navigator::FRAME_BACKLOG + 1;
     assert!(jobs <= bound, "{jobs} frames for the window tracked in the stall (bound {bound}): {tracked:?}");
-    assert!(dropped >= came - tracked.len() as u64, "{dropped} frames dropped, {came} came in the stall, {} tracked", tracked.len());
+    assert!(
+        dropped >= came.saturating_sub(tracked.len() as u64),
+        "{dropped} frames dropped, {came} came in the stall, {} tracked",
+        tracked.len()
+    );
     assert!(s["anomalies"].get("optimizer_behind").is_none(), "{s}");
     // 0.054 m in a run beside a simulation (live: it varies with the timing).
     assert!(after < 0.08, "the estimate did not come back after the stall: {after} m");
