@@ -60,6 +60,9 @@ kinds! {
     GnssJump = "gnss_jump",
     GnssJumpAfterGap = "gnss_jump_after_gap",
     GnssAfterImuEnd = "gnss_after_imu_end",
+    /// Live: an image its publisher numbered that never reached the node, as `imu_lost` (rosrust's
+    /// subscriber drops images when the process is too starved of CPU to take them in).
+    ImageLost = "image_lost",
     ImageBadStamp = "image_bad_stamp",
     ImageUndecodable = "image_undecodable",
     /// With `cam1`: an image without its pair's partner at the same stamp (used mono, or dropped

@@ -142,6 +142,27 @@ fn compressed_of(m: &sensor_msgs::CompressedImage) -> CameraMsg {
     CameraMsg::mono(stamp(&m.header.stamp), crate::vision::decode_compressed(&m.data).map_err(|e| e.to_string()))
 }
 
+/// One image topic's subscriber: what it hands the estimator loop, and what it counts.
+struct ImageIn {
+    second: bool,
+    tx: crossbeam_channel::Sender<(bool, CameraMsg)>,
+    dropped: Arc<AtomicUsize>,
+    lost: Arc<AtomicUsize>,
+    gaps: Mutex<SeqGaps>,
+}
+
+impl ImageIn {
+    /// The image numbered `seq` from `publisher`: the numbers skipped before it are counted lost,
+    /// and it is queued (converted only then), or dropped when the queue is full (real time).
+    fn take(&self, publisher: &str, seq: u32, convert: impl FnOnce() -> CameraMsg) {
+        let skipped = self.gaps.lock().map(|mut g| g.arrived(publisher, seq)).unwrap_or(0);
+        self.lost.fetch_add(skipped as usize, Ordering::Relaxed);
+        if self.tx.is_full() || self.tx.try_send((self.second, convert())).is_err() {
+            self.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
 fn ros_log(level: log::Level, text: &str, file: &str, line: u32) {
     use rosrust::msg::rosgraph_msgs::Log;
     let level = match level {
@@ -208,22 +229,26 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
     drop(tx);
     let visual = mode != Mode::Gins;
     // Images the estimator was too far behind to take: dropped here, counted into summary.json.
-    let dropped = Arc::new(AtomicUsize::new(0));
+    // Images rosrust's subscriber dropped before the callback (its connection queue full while
+    // the process was starved of CPU): found from each topic's numbering, counted as `image_lost`.
+    let (dropped, lost) = (Arc::new(AtomicUsize::new(0)), Arc::new(AtomicUsize::new(0)));
+    let image_in = |second: bool| ImageIn {
+        second,
+        tx: cam_tx.clone(),
+        dropped: dropped.clone(),
+        lost: lost.clone(),
+        gaps: Mutex::new(SeqGaps::default()),
+    };
     let (_img, _cimg) = if visual {
-        let (t1, d1) = (cam_tx.clone(), dropped.clone());
-        // A full queue means the estimator is behind: the image is dropped here (real time).
-        let img = rosrust::subscribe(&cfg.image_topic, 2, move |m: sensor_msgs::Image| {
-            if t1.try_send((false, image_of(&m))).is_err() {
-                d1.fetch_add(1, Ordering::Relaxed);
-            }
+        let cam0 = image_in(false);
+        let img = rosrust::subscribe_with_ids(&cfg.image_topic, 2, move |m: sensor_msgs::Image, publisher: &str| {
+            cam0.take(publisher, m.header.seq, || image_of(&m))
         })
         .map_err(sub_err(&cfg.image_topic))?;
         let compressed_topic = format!("{}/compressed", cfg.image_topic);
-        let (t2, d2) = (cam_tx.clone(), dropped.clone());
-        let cimg = rosrust::subscribe(&compressed_topic, 2, move |m: sensor_msgs::CompressedImage| {
-            if t2.try_send((false, compressed_of(&m))).is_err() {
-                d2.fetch_add(1, Ordering::Relaxed);
-            }
+        let cam0c = image_in(false);
+        let cimg = rosrust::subscribe_with_ids(&compressed_topic, 2, move |m: sensor_msgs::CompressedImage, publisher: &str| {
+            cam0c.take(publisher, m.header.seq, || compressed_of(&m))
         })
         .map_err(sub_err(&compressed_topic))?;
         (Some(img), Some(cimg))
@@ -232,11 +257,9 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
     };
     let _img1 = match (visual, cfg.cam1.is_some()) {
         (true, true) => {
-            let (t3, d3) = (cam_tx.clone(), dropped.clone());
-            let sub = rosrust::subscribe(&cfg.image1_topic, 2, move |m: sensor_msgs::Image| {
-                if t3.try_send((true, image_of(&m))).is_err() {
-                    d3.fetch_add(1, Ordering::Relaxed);
-                }
+            let cam1 = image_in(true);
+            let sub = rosrust::subscribe_with_ids(&cfg.image1_topic, 2, move |m: sensor_msgs::Image, publisher: &str| {
+                cam1.take(publisher, m.header.seq, || image_of(&m))
             })
             .map_err(sub_err(&cfg.image1_topic))?;
             Some(sub)
@@ -256,9 +279,11 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
     let opts = SessionOptions { mode, live: true, out: out.to_path_buf() };
     let mut session = Session::new(cfg, opts, visual.then(CameraFeed::pushed), Anomalies::default(), wall)?;
     let pairing = (visual && cfg.cam1.is_some()).then(Pairing::default);
-    estimate(&mut session, &rx, &cam_rx, pairing, &mut pubs)?;
+    estimate(&mut session, &rx, &cam_rx, pairing, &lost, &mut pubs)?;
     log::info!("shutting down; writing the outputs");
     session.count_dropped_frames(dropped.load(Ordering::Relaxed));
+    let t = session.time();
+    session.count_lost(AnomalyKind::ImageLost, lost.swap(0, Ordering::Relaxed) as u32, t);
     session.finish()
 }
 
@@ -269,6 +294,7 @@ fn estimate(
     rx: &Receiver<Input>,
     cam_rx: &Receiver<(bool, CameraMsg)>,
     mut pairing: Option<Pairing>,
+    lost_images: &AtomicUsize,
     pubs: &mut Publishers,
 ) -> Result<(), RunError> {
     let mut cam_rx = cam_rx.clone();
@@ -300,10 +326,14 @@ fn estimate(
                 session.count_lost(AnomalyKind::ImuLost, lost, raw.t());
                 session.push_imu_arrived(&raw, at);
             }
-            Input::Image(second, img) => match pairing.as_mut() {
-                Some(p) => p.push(second, img.t, img.image).into_iter().for_each(|m| session.push_image(m)),
-                None => session.push_image(img),
-            },
+            Input::Image(second, img) => {
+                let lost = lost_images.swap(0, Ordering::Relaxed);
+                session.count_lost(AnomalyKind::ImageLost, lost as u32, img.t);
+                match pairing.as_mut() {
+                    Some(p) => p.push(second, img.t, img.image).into_iter().for_each(|m| session.push_image(m)),
+                    None => session.push_image(img),
+                }
+            }
         }
         let d = session.drain()?;
         for s in &d.states {
@@ -313,4 +343,45 @@ fn estimate(
         pubs.landmarks(&d.map_points, session.time());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn image_in(queue: usize) -> (ImageIn, Receiver<(bool, CameraMsg)>) {
+        let (tx, rx) = bounded(queue);
+        let counts = (Arc::new(AtomicUsize::new(0)), Arc::new(AtomicUsize::new(0)));
+        (ImageIn { second: true, tx, dropped: counts.0, lost: counts.1, gaps: Mutex::new(SeqGaps::default()) }, rx)
+    }
+
+    fn msg(t: f64) -> CameraMsg {
+        CameraMsg::mono(t, Err("not decoded in this test".into()))
+    }
+
+    #[test]
+    fn images_missing_from_the_numbering_are_counted_lost_and_a_full_queue_drops() {
+        let (cam, rx) = image_in(2);
+        // 3 and 4 never came (rosrust dropped them); then the queue holds two and drops the rest.
+        for seq in [1, 2, 5] {
+            cam.take("/rosbag", seq, || msg(seq as f64));
+            if seq < 5 {
+                assert!(rx.try_recv().is_ok());
+            }
+        }
+        assert_eq!((cam.lost.load(Ordering::Relaxed), cam.dropped.load(Ordering::Relaxed)), (2, 0));
+        let mut converted = 0;
+        cam.take("/rosbag", 6, || {
+            converted += 1;
+            msg(6.0)
+        });
+        cam.take("/rosbag", 7, || {
+            converted += 1;
+            msg(7.0)
+        });
+        // The queue (5, 6) was full for 7: dropped, and not converted.
+        assert_eq!((cam.lost.load(Ordering::Relaxed), cam.dropped.load(Ordering::Relaxed), converted), (2, 1, 1));
+        let queued: Vec<(bool, f64)> = rx.try_iter().map(|(second, m)| (second, m.t)).collect();
+        assert_eq!(queued, vec![(true, 5.0), (true, 6.0)]);
+    }
 }
