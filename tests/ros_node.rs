@@ -77,9 +77,15 @@ fn sim_and_replay_with(
 /// Starts a master and `icgvins ros`, plays the bag into it, stops the node with SIGINT once it has
 /// published the pose of the last IMU sample and checks it stopped cleanly; returns the number of
 /// odometry messages `rostopic echo` recorded (when `echo`).
-fn play_live(cfg: &Path, bag: &Path, mode: &str, live: &Path, port: u16, echo: bool) -> usize {
+///
+/// `deaf`: (topic, type) of publishers registered with the master before the node starts whose
+/// slave API accepts connections and never answers (a hung driver); the data then starts after
+/// the node's time limit on a publisher's handshake has passed.
+fn play_live(cfg: &Path, bag: &Path, mode: &str, live: &Path, port: u16, echo: bool, deaf: &[(&str, &str)]) -> usize {
     let master = RosMaster::start(port);
     let env = master.env.clone();
+    let master_uri = &env.iter().find(|(k, _)| k == "ROS_MASTER_URI").unwrap().1;
+    deaf.iter().for_each(|(topic, msg_type)| register_deaf_publisher(master_uri, topic, msg_type));
     // A process on the master, its output to `stdout` (and its stderr kept when `stderr`).
     let spawn = |program: &Path, args: &[&std::ffi::OsStr], stdout: Stdio, stderr: bool| {
         Command::new(program)
@@ -136,8 +142,10 @@ fn play_live(cfg: &Path, bag: &Path, mode: &str, live: &Path, port: u16, echo: b
     // `--queue`: the player's outgoing queue per subscriber (100 messages, 0.5 s of IMU, by
     // default) drops its oldest when the link falls behind; the node's reader waits rather than
     // drops (`ros::tcpros_in`), so a slow node must not lose what this queue can hold.
+    // The node's `HANDSHAKE` (5 s) on a deaf publisher, before it tries the bag's.
+    let delay = if deaf.is_empty() { "--delay=1" } else { "--delay=8" };
     let play = Command::new("rosbag")
-        .args(["play", "-q", "--delay=1", "--queue=10000"])
+        .args(["play", "-q", delay, "--queue=10000"])
         .arg(bag)
         .envs(env.clone())
         .stdin(Stdio::null())
@@ -164,6 +172,22 @@ fn play_live(cfg: &Path, bag: &Path, mode: &str, live: &Path, port: u16, echo: b
     }
 }
 
+/// Registers a publisher of `topic` whose slave API accepts connections and never answers them.
+fn register_deaf_publisher(master_uri: &str, topic: &str, msg_type: &str) {
+    use icgvins::ros::xmlrpc_call::{call, Value};
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let api = format!("http://127.0.0.1:{}/", listener.local_addr().unwrap().port());
+    std::thread::spawn(move || {
+        // Held open, never read: the caller waits for an answer that does not come.
+        let held: Vec<_> = listener.incoming().collect();
+        drop(held);
+    });
+    let caller = format!("/deaf_driver{}", topic.replace('/', "_"));
+    let params = [Value::Str(caller), Value::Str(topic.into()), Value::Str(msg_type.into()), Value::Str(api)];
+    let reply = call(master_uri, "registerPublisher", &params, Duration::from_secs(5)).unwrap();
+    assert!(matches!(&reply, Value::Array(r) if r.first() == Some(&Value::Int(1))), "{reply:?}");
+}
+
 #[test]
 fn live_node_follows_rosbag_play_and_shuts_down_cleanly() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -174,7 +198,10 @@ fn live_node_follows_rosbag_play_and_shuts_down_cleanly() {
     let (cfg, bag, replay_ate) = sim_and_replay(&dir, &["--scenario", "robot", "--duration", "40", "--no-camera"], "gins");
 
     let live = dir.join("live");
-    let odom_n = play_live(&cfg, &bag, "gins", &live, 11500 + (std::process::id() % 400) as u16, true);
+    // Beside the bag's IMU and GNSS publishers, one of each that never answers (a hung driver): the
+    // node gives up on it after its time limit and takes the bag's.
+    let deaf = [("/imu0", "sensor_msgs/Imu"), ("/gnss0", "sensor_msgs/NavSatFix")];
+    let odom_n = play_live(&cfg, &bag, "gins", &live, 11500 + (std::process::id() % 400) as u16, true, &deaf);
 
     // Every output file is complete: the summary counts every message of the bag, and none was
     // lost on the way (rosrust's subscriber lost 3 to 23 IMU messages in a run like this).
@@ -208,7 +235,7 @@ fn live_gvins_node_tracks_the_camera_through_ros() {
     };
     let (cfg, bag, replay_ate) = sim_and_replay_with(&dir, &["--scenario", "urban", "--duration", "30"], "gvins", dropout);
     let live = dir.join("live");
-    play_live(&cfg, &bag, "gvins", &live, 11900 + (std::process::id() % 40) as u16, false);
+    play_live(&cfg, &bag, "gvins", &live, 11900 + (std::process::id() % 40) as u16, false, &[]);
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(live.join("summary.json")).unwrap()).unwrap();
     let live_ate = ate(&dir.join("groundtruth.tum"), &live.join("trajectory.tum"));
     println!("urban 30 s gvins: replay ATE {replay_ate:.4} m, live ATE {live_ate:.4} m; live summary {s}");
@@ -243,7 +270,7 @@ fn live_stereo_node_pairs_the_two_cameras() {
     common::simulate(&["--scenario", "robot-stereo", "--duration", "15", "--seed", "2"], &dir);
     let (cfg, bag) = (dir.join("config.yaml"), dir.join("sequence.bag"));
     let live = dir.join("live");
-    play_live(&cfg, &bag, "vins", &live, 11940 + (std::process::id() % 40) as u16, false);
+    play_live(&cfg, &bag, "vins", &live, 11940 + (std::process::id() % 40) as u16, false, &[]);
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(live.join("summary.json")).unwrap()).unwrap();
     let csv = std::fs::read_to_string(live.join("frontend.csv")).unwrap();
     let keyframes: Vec<Vec<String>> =

@@ -4,3 +4,4 @@ pub mod msgs;
 pub mod node;
 pub mod seq_gaps;
 pub mod tcpros_in;
+pub mod xmlrpc_call;

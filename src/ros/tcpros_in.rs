@@ -22,6 +22,9 @@ use std::time::Duration;
 
 /// How often the master is asked for new publishers of the topic.
 const DISCOVERY: Duration = Duration::from_millis(100);
+/// Each step of connecting to a publisher (its `requestTopic`, the TCP connection, the header
+/// exchange) has this long: one that does not answer must not hold the topic's discovery.
+const HANDSHAKE: Duration = Duration::from_secs(5);
 /// A header or message longer than this is not TCPROS from a sane publisher: the connection is
 /// dropped rather than the memory allocated. (An IMU message is about 330 bytes, a fix 120.)
 const MAX_MESSAGE: u32 = 1 << 24;
@@ -63,6 +66,9 @@ pub fn subscribe<T: Message>(topic: &str, on_message: impl Fn(T, &str) + Send + 
             // A publisher that cannot be reached is tried every round and reported once.
             let mut reported = std::collections::HashSet::new();
             while !s.load(Ordering::Relaxed) && rosrust::is_ok() {
+                // Publishers not yet tried before those that failed: one that does not answer
+                // costs its `HANDSHAKE` each round, and must not delay a new one behind it.
+                uris.sort_by_key(|u| reported.contains(u));
                 for uri in uris {
                     if c.lock().map(|m| m.contains_key(&uri)).unwrap_or(true) {
                         continue;
@@ -83,8 +89,8 @@ pub fn subscribe<T: Message>(topic: &str, on_message: impl Fn(T, &str) + Send + 
 
 impl Drop for Subscription {
     fn drop(&mut self) {
-        // The discovery thread is not joined: a publisher that does not answer its `requestTopic`
-        // could hold it, and it ends by itself once it sees `stop`.
+        // The discovery thread is not joined: it may be within a publisher's `HANDSHAKE`, and it
+        // ends by itself once it sees `stop`.
         self.stop.store(true, Ordering::Relaxed);
         if let Ok(m) = self.connections.lock() {
             m.values().for_each(|s| {
@@ -164,34 +170,33 @@ fn connect<T: Message>(
     })
 }
 
-/// The publisher's `requestTopic`: the host and port of its TCPROS server for the topic.
+/// The publisher's `requestTopic`: the host and port of its TCPROS server for the topic, within
+/// `HANDSHAKE` (a publisher that does not answer is tried again at the next discovery round).
 fn request_topic(name: &str, topic: &str, uri: &str) -> Result<(String, u16), String> {
-    use xml_rpc::Value;
-    let url = xml_rpc::Url::parse(uri).map_err(|e| format!("bad URI: {e}"))?;
-    let params = vec![
-        Value::String(name.to_string()),
-        Value::String(topic.to_string()),
-        Value::Array(vec![Value::Array(vec![Value::String("TCPROS".into())])]),
-    ];
-    let response = xml_rpc::call_value(&url, "requestTopic", params).map_err(|e| e.to_string())?;
-    let params = response.map_err(|f| format!("fault {}: {}", f.code, f.message))?;
+    use super::xmlrpc_call::{call, Value};
+    let params =
+        [Value::Str(name.to_string()), Value::Str(topic.to_string()), Value::Array(vec![Value::Array(vec![Value::Str("TCPROS".into())])])];
+    let reply = call(uri, "requestTopic", &params, HANDSHAKE)?;
     // [code, status message, ["TCPROS", host, port]]
-    if let Some(Value::Array(reply)) = params.first() {
+    if let Value::Array(reply) = &reply {
         if let [Value::Int(1), _, Value::Array(protocol)] = reply.as_slice() {
-            if let [Value::String(p), Value::String(host), Value::Int(port)] = protocol.as_slice() {
+            if let [Value::Str(p), Value::Str(host), Value::Int(port)] = protocol.as_slice() {
                 if p == "TCPROS" {
                     return u16::try_from(*port).map(|port| (host.clone(), port)).map_err(|_| format!("bad port {port}"));
                 }
             }
         }
-        return Err(format!("requestTopic answered {reply:?}"));
     }
-    Err("requestTopic gave no answer".into())
+    Err(format!("requestTopic answered {reply:?}"))
 }
 
 /// Opens the TCPROS connection: our header out, the publisher's back (its caller id returned).
 fn open<T: Message>(name: &str, topic: &str, host: &str, port: u16) -> Result<(TcpStream, String), String> {
-    let mut stream = TcpStream::connect((host, port)).map_err(|e| format!("{host}:{port}: {e}"))?;
+    let addr = std::net::ToSocketAddrs::to_socket_addrs(&(host, port))
+        .map_err(|e| format!("{host}:{port}: {e}"))?
+        .next()
+        .ok_or_else(|| format!("{host}:{port}: no address"))?;
+    let mut stream = TcpStream::connect_timeout(&addr, HANDSHAKE).map_err(|e| format!("{host}:{port}: {e}"))?;
     let fields = [
         ("callerid", name.to_string()),
         ("topic", topic.to_string()),
@@ -200,11 +205,13 @@ fn open<T: Message>(name: &str, topic: &str, host: &str, port: u16) -> Result<(T
         ("message_definition", T::msg_definition()),
         ("tcp_nodelay", "1".to_string()),
     ];
-    stream.write_all(&encode_header(&fields)).map_err(|e| e.to_string())?;
     // The handshake has a time limit; the messages that follow may be far apart.
-    stream.set_read_timeout(Some(Duration::from_secs(5))).map_err(|e| e.to_string())?;
+    stream.set_write_timeout(Some(HANDSHAKE)).map_err(|e| e.to_string())?;
+    stream.write_all(&encode_header(&fields)).map_err(|e| e.to_string())?;
+    stream.set_read_timeout(Some(HANDSHAKE)).map_err(|e| e.to_string())?;
     let header = decode_header(&read_frame(&mut stream).map_err(|e| format!("no header: {e}"))?)?;
     stream.set_read_timeout(None).map_err(|e| e.to_string())?;
+    stream.set_write_timeout(None).map_err(|e| e.to_string())?;
     if let Some(e) = header.get("error") {
         return Err(format!("the publisher refused: {e}"));
     }
