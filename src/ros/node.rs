@@ -18,7 +18,7 @@ use crate::pipeline::session::{Session, SessionOptions};
 use crate::pipeline::summary::Summary;
 use crossbeam_channel::{bounded, Receiver};
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -142,9 +142,20 @@ fn compressed_of(m: &sensor_msgs::CompressedImage) -> CameraMsg {
     CameraMsg::mono(stamp(&m.header.stamp), crate::vision::decode_compressed(&m.data).map_err(|e| e.to_string()))
 }
 
+/// Where an image topic's images stand beside the camera's other topic.
+enum Source {
+    /// The only topic of its camera.
+    Only,
+    /// The raw topic: sets the flag once an image came.
+    Raw(Arc<AtomicBool>),
+    /// `<topic>/compressed`: its images are taken while the flag is not set.
+    CompressedUnlessRaw(Arc<AtomicBool>),
+}
+
 /// One image topic's subscriber: what it hands the estimator loop, and what it counts.
 struct ImageIn {
     second: bool,
+    source: Source,
     tx: crossbeam_channel::Sender<(bool, CameraMsg)>,
     dropped: Arc<AtomicUsize>,
     lost: Arc<AtomicUsize>,
@@ -155,6 +166,12 @@ impl ImageIn {
     /// The image numbered `seq` from `publisher`: the numbers skipped before it are counted lost,
     /// and it is queued (converted only then), or dropped when the queue is full (real time).
     fn take(&self, publisher: &str, seq: u32, convert: impl FnOnce() -> CameraMsg) {
+        match &self.source {
+            Source::Only => {}
+            Source::Raw(seen) => seen.store(true, Ordering::Relaxed),
+            Source::CompressedUnlessRaw(seen) if seen.load(Ordering::Relaxed) => return,
+            Source::CompressedUnlessRaw(_) => {}
+        }
         let skipped = self.gaps.lock().map(|mut g| g.arrived(publisher, seq)).unwrap_or(0);
         self.lost.fetch_add(skipped as usize, Ordering::Relaxed);
         if self.tx.is_full() || self.tx.try_send((self.second, convert())).is_err() {
@@ -232,21 +249,26 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
     // Images rosrust's subscriber dropped before the callback (its connection queue full while
     // the process was starved of CPU): found from each topic's numbering, counted as `image_lost`.
     let (dropped, lost) = (Arc::new(AtomicUsize::new(0)), Arc::new(AtomicUsize::new(0)));
-    let image_in = |second: bool| ImageIn {
+    let image_in = |second: bool, source: Source| ImageIn {
         second,
+        source,
         tx: cam_tx.clone(),
         dropped: dropped.clone(),
         lost: lost.clone(),
         gaps: Mutex::new(SeqGaps::default()),
     };
+    // A camera driver through image_transport publishes `<topic>/compressed` beside the raw topic
+    // (when the plugin is installed, as it usually is): the compressed images are taken only
+    // while no raw one has come, else every frame would come twice and be decoded for nothing.
+    let raw_seen = Arc::new(AtomicBool::new(false));
     let (_img, _cimg) = if visual {
-        let cam0 = image_in(false);
+        let cam0 = image_in(false, Source::Raw(raw_seen.clone()));
         let img = rosrust::subscribe_with_ids(&cfg.image_topic, 2, move |m: sensor_msgs::Image, publisher: &str| {
             cam0.take(publisher, m.header.seq, || image_of(&m))
         })
         .map_err(sub_err(&cfg.image_topic))?;
         let compressed_topic = format!("{}/compressed", cfg.image_topic);
-        let cam0c = image_in(false);
+        let cam0c = image_in(false, Source::CompressedUnlessRaw(raw_seen.clone()));
         let cimg = rosrust::subscribe_with_ids(&compressed_topic, 2, move |m: sensor_msgs::CompressedImage, publisher: &str| {
             cam0c.take(publisher, m.header.seq, || compressed_of(&m))
         })
@@ -257,7 +279,7 @@ pub fn run(cfg: &Config, out: &Path, mode: Mode) -> Result<Summary, RunError> {
     };
     let _img1 = match (visual, cfg.cam1.is_some()) {
         (true, true) => {
-            let cam1 = image_in(true);
+            let cam1 = image_in(true, Source::Only);
             let sub = rosrust::subscribe_with_ids(&cfg.image1_topic, 2, move |m: sensor_msgs::Image, publisher: &str| {
                 cam1.take(publisher, m.header.seq, || image_of(&m))
             })
@@ -351,8 +373,38 @@ mod tests {
 
     fn image_in(queue: usize) -> (ImageIn, Receiver<(bool, CameraMsg)>) {
         let (tx, rx) = bounded(queue);
+        (source_in(Source::Only, tx), rx)
+    }
+
+    fn source_in(source: Source, tx: crossbeam_channel::Sender<(bool, CameraMsg)>) -> ImageIn {
         let counts = (Arc::new(AtomicUsize::new(0)), Arc::new(AtomicUsize::new(0)));
-        (ImageIn { second: true, tx, dropped: counts.0, lost: counts.1, gaps: Mutex::new(SeqGaps::default()) }, rx)
+        ImageIn { second: true, source, tx, dropped: counts.0, lost: counts.1, gaps: Mutex::new(SeqGaps::default()) }
+    }
+
+    #[test]
+    fn compressed_images_are_taken_only_until_raw_ones_come() {
+        let (tx, rx) = bounded(8);
+        let seen = Arc::new(AtomicBool::new(false));
+        let raw = source_in(Source::Raw(seen.clone()), tx.clone());
+        let compressed = source_in(Source::CompressedUnlessRaw(seen), tx);
+        let mut decoded = 0;
+        compressed.take("/driver", 1, || {
+            decoded += 1;
+            msg(1.0)
+        });
+        raw.take("/driver", 1, || msg(1.0));
+        raw.take("/driver", 2, || msg(2.0));
+        // From here the compressed copies are not decoded, queued or counted (their numbering
+        // skips, unseen, are not losses either).
+        for seq in [2, 5] {
+            compressed.take("/driver", seq, || {
+                decoded += 1;
+                msg(seq as f64)
+            });
+        }
+        let queued: Vec<f64> = rx.try_iter().map(|(_, m)| m.t).collect();
+        assert_eq!((queued, decoded), (vec![1.0, 1.0, 2.0], 1));
+        assert_eq!((compressed.lost.load(Ordering::Relaxed), compressed.dropped.load(Ordering::Relaxed)), (0, 0));
     }
 
     fn msg(t: f64) -> CameraMsg {
