@@ -219,26 +219,22 @@ impl Parser {
         }
     }
 
-    fn open(&mut self, name: &str) -> Result<(), String> {
+    fn expect(&mut self, want: Token) -> Result<(), String> {
         self.skip_space();
-        match self.tokens.get(self.at) {
-            Some(Token::Open(n)) if n == name => {
-                self.at += 1;
-                Ok(())
-            }
-            t => Err(format!("expected <{name}>, found {t:?}")),
+        if self.tokens.get(self.at) == Some(&want) {
+            self.at += 1;
+            Ok(())
+        } else {
+            Err(format!("expected {want:?}, found {:?}", self.tokens.get(self.at)))
         }
     }
 
+    fn open(&mut self, name: &str) -> Result<(), String> {
+        self.expect(Token::Open(name.into()))
+    }
+
     fn close(&mut self, name: &str) -> Result<(), String> {
-        self.skip_space();
-        match self.tokens.get(self.at) {
-            Some(Token::Close(n)) if n == name => {
-                self.at += 1;
-                Ok(())
-            }
-            t => Err(format!("expected </{name}>, found {t:?}")),
-        }
+        self.expect(Token::Close(name.into()))
     }
 
     fn peek_open(&mut self, name: &str) -> bool {
