@@ -192,11 +192,7 @@ fn request_topic(name: &str, topic: &str, uri: &str) -> Result<(String, u16), St
 
 /// Opens the TCPROS connection: our header out, the publisher's back (its caller id returned).
 fn open<T: Message>(name: &str, topic: &str, host: &str, port: u16) -> Result<(TcpStream, String), String> {
-    let addr = std::net::ToSocketAddrs::to_socket_addrs(&(host, port))
-        .map_err(|e| format!("{host}:{port}: {e}"))?
-        .next()
-        .ok_or_else(|| format!("{host}:{port}: no address"))?;
-    let mut stream = TcpStream::connect_timeout(&addr, HANDSHAKE).map_err(|e| format!("{host}:{port}: {e}"))?;
+    let mut stream = super::xmlrpc_call::connect(host, port, std::time::Instant::now() + HANDSHAKE)?;
     let fields = [
         ("callerid", name.to_string()),
         ("topic", topic.to_string()),

@@ -51,7 +51,9 @@ fn remaining(deadline: Instant) -> Result<Duration, String> {
     }
 }
 
-fn connect(host: &str, port: u16, deadline: Instant) -> Result<TcpStream, String> {
+/// A TCP connection to `host:port` made before `deadline`, each address the name resolves to
+/// tried in turn (a name may resolve to an IPv6 address first that the server does not listen on).
+pub(crate) fn connect(host: &str, port: u16, deadline: Instant) -> Result<TcpStream, String> {
     let addrs = (host, port).to_socket_addrs().map_err(|e| format!("{host}:{port}: {e}"))?;
     let mut last = format!("{host}:{port}: no address");
     for addr in addrs {
