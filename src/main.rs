@@ -475,8 +475,14 @@ fn eval_cmd(a: EvalArgs) -> Result<(), Box<dyn std::error::Error>> {
     // A truth that never moves has no distance to quote the error against.
     let share = m.ate_percent.map(|p| format!("; {p:.2} % of {:.0} m travelled", m.distance_m)).unwrap_or_default();
     println!(
-        "ATE {:.4} m  ARE {:.4} deg  ({} pairs, alignment {}, max {:.4} m{share})",
-        m.ate_m, m.are_deg, m.pairs, m.alignment, m.ate_max_m
+        "ATE {:.4} m  ARE {:.4} deg  ({} pairs, alignment {}, max {:.4} m{share}; largest step error {:.4} m at {:.2} s)",
+        m.ate_m,
+        m.are_deg,
+        m.pairs,
+        m.alignment,
+        m.ate_max_m,
+        m.step_max_m,
+        m.step_max_t - reference.first().map_or(0.0, |p| p.0)
     );
     if let Some(w) = &m.warning {
         log::warn!("{w}");

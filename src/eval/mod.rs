@@ -31,6 +31,11 @@ pub struct Metrics {
     pub pairs: usize,
     pub ate_m: f64,
     pub ate_max_m: f64,
+    /// The largest error of one step of the estimate (consecutive matched poses) against the truth's
+    /// step over the same stamps (m), and the truth's time of it: a jump of the output, which an
+    /// RMS over minutes hides and a controller following the output feels.
+    pub step_max_m: f64,
+    pub step_max_t: f64,
     pub are_deg: f64,
     pub alignment: String,
     /// Length of the truth's path over the matched span (m) and the ATE as a share of it (%): the
@@ -115,14 +120,29 @@ fn aligned_pairs(reference: &[Pose], estimate: &[Pose], alignment: Alignment) ->
 
 /// The pose errors over time after association and alignment: (t, position error m, angle deg).
 pub fn errors(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<Vec<(f64, f64, f64)>, EvalError> {
-    Ok(aligned_pairs(reference, estimate, alignment)?
-        .iter()
-        .map(|((tr, pr, qr), (_, p, q))| (*tr, (pr - p).norm(), qr.angle_to(q).to_degrees()))
-        .collect())
+    Ok(pose_errors(&aligned_pairs(reference, estimate, alignment)?))
+}
+
+fn pose_errors(pairs: &[(Pose, Pose)]) -> Vec<(f64, f64, f64)> {
+    pairs.iter().map(|((tr, pr, qr), (_, p, q))| (*tr, (pr - p).norm(), qr.angle_to(q).to_degrees())).collect()
+}
+
+/// The largest step error (m) of consecutive aligned pairs and the truth's time of it.
+fn largest_step_error(pairs: &[(Pose, Pose)]) -> (f64, f64) {
+    pairs
+        .windows(2)
+        .map(|w| {
+            let ((_, g0, _), (_, e0, _)) = w[0];
+            let ((t1, g1, _), (_, e1, _)) = w[1];
+            (((e1 - e0) - (g1 - g0)).norm(), t1)
+        })
+        .fold((0.0, f64::NAN), |best, x| if x.0 > best.0 { x } else { best })
 }
 
 pub fn evaluate(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> Result<Metrics, EvalError> {
-    let e = errors(reference, estimate, alignment)?;
+    let pairs = aligned_pairs(reference, estimate, alignment)?;
+    let (step_max_m, step_max_t) = largest_step_error(&pairs);
+    let e = pose_errors(&pairs);
     let n = e.len() as f64;
     let ate_m = (e.iter().map(|x| x.1 * x.1).sum::<f64>() / n).sqrt();
     let truth_path: Vec<(f64, Vec3)> =
@@ -143,6 +163,8 @@ pub fn evaluate(reference: &[Pose], estimate: &[Pose], alignment: Alignment) -> 
         ate_percent: (distance_m > 0.0).then(|| 100.0 * ate_m / distance_m),
         warning,
         ate_max_m: e.iter().map(|x| x.1).fold(0.0, f64::max),
+        step_max_m,
+        step_max_t,
         are_deg: (e.iter().map(|x| x.2 * x.2).sum::<f64>() / n).sqrt(),
         alignment: match alignment {
             Alignment::Se3 => "se3".into(),
@@ -180,6 +202,21 @@ mod tests {
         assert!(m.ate_m < 1e-9 && m.are_deg < 1e-6, "{m:?}");
         let m = evaluate(&truth, &est, Alignment::None).unwrap();
         assert!(m.ate_m > 5.0 && (m.are_deg - 0.5f64.to_degrees()).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_largest_step_error_finds_a_jump_and_ignores_a_constant_offset() {
+        // 10 s at 2 m/s, 100 Hz; the estimate 0.5 m off throughout (no step error), and from 6 s on
+        // a further 0.3 m north: one step of 0.3 m at t = 6.
+        let truth: Vec<Pose> = (0..=1000).map(|k| (k as f64 / 100.0, Vec3::new(0.02 * k as f64, 0.0, 0.0), Quat::identity())).collect();
+        let est: Vec<Pose> = truth
+            .iter()
+            .map(|(t, p, q)| (*t, p + Vec3::new(0.0, 0.5, 0.0) + if *t >= 6.0 { Vec3::new(0.3, 0.0, 0.0) } else { Vec3::zeros() }, *q))
+            .collect();
+        let m = evaluate(&truth, &est, Alignment::None).unwrap();
+        assert!((m.step_max_m - 0.3).abs() < 1e-9 && (m.step_max_t - 6.0).abs() < 1e-9, "{} at {}", m.step_max_m, m.step_max_t);
+        let m = evaluate(&truth, &truth, Alignment::None).unwrap();
+        assert!(m.step_max_m < 1e-12, "{}", m.step_max_m);
     }
 
     #[test]
