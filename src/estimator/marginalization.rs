@@ -23,16 +23,6 @@ pub(super) fn jacobi_scale(h: &DMatrix<f64>) -> DVector<f64> {
     h.diagonal().map(|d| if d > 0.0 { 1.0 / d.sqrt() } else { 1.0 })
 }
 
-fn pseudo_inverse_sym(h: &DMatrix<f64>) -> DMatrix<f64> {
-    let d = jacobi_scale(h);
-    let scaled = DMatrix::from_diagonal(&d) * h * DMatrix::from_diagonal(&d);
-    let eig = SymmetricEigen::new(0.5 * (&scaled + scaled.transpose()));
-    let max = eig.eigenvalues.amax().max(1e-300);
-    let inv = eig.eigenvalues.map(|l| if l > max * EIG_REL_EPS { 1.0 / l } else { 0.0 });
-    let dm = DMatrix::from_diagonal(&d);
-    &dm * (&eig.eigenvectors * DMatrix::from_diagonal(&inv) * eig.eigenvectors.transpose()) * &dm
-}
-
 /// The inverse of an information matrix, Jacobi-scaled; None when a direction of it is unobserved
 /// (an eigenvalue below `EIG_REL_EPS` of the largest after scaling, the marginalization's own
 /// cut): a Cholesky factorization of such a matrix can succeed on rounding and return garbage.
@@ -55,15 +45,78 @@ pub struct Marginal {
     pub keys: Vec<Key>,
 }
 
+/// A column whose part left in the unused rows is below this fraction of its whole norm is not
+/// eliminated: the direction is unobserved (the square root of `EIG_REL_EPS`, the same cut on the
+/// Jacobi-scaled information).
+const COL_REL_EPS: f64 = 1e-5;
+
+/// The whitened rows of the factors, stacked densely with the residual as the last column.
+struct Rows {
+    rows: Vec<Vec<f64>>,
+    used: Vec<bool>,
+}
+
+impl Rows {
+    /// Householder-eliminates column `c` from the unused rows: one of them (returned) takes the
+    /// column's whole norm and leaves the pool, the others get zero in it. Only the rows with an
+    /// entry in the column are touched (a reflection on them alone is orthogonal too), so a
+    /// landmark's elimination costs its own few rows. None (nothing done) when the column's part in
+    /// the pool is below `tol`.
+    fn eliminate(&mut self, c: usize, tol: f64) -> Option<usize> {
+        let s: Vec<usize> = (0..self.rows.len()).filter(|&i| !self.used[i] && self.rows[i][c] != 0.0).collect();
+        let norm = s.iter().map(|&i| self.rows[i][c].powi(2)).sum::<f64>().sqrt();
+        if s.is_empty() || !(norm > tol) {
+            return None;
+        }
+        // The pivot: the row with the largest entry, so the reflection vector is well scaled.
+        let p = *s.iter().max_by(|&&a, &&b| self.rows[a][c].abs().total_cmp(&self.rows[b][c].abs()))?;
+        let alpha = -self.rows[p][c].signum() * norm;
+        let v: Vec<f64> = s.iter().map(|&i| if i == p { self.rows[i][c] - alpha } else { self.rows[i][c] }).collect();
+        let beta = v.iter().map(|x| x * x).sum::<f64>();
+        let width = self.rows[p].len();
+        for k in c + 1..width {
+            let dot: f64 = s.iter().zip(&v).map(|(&i, vi)| vi * self.rows[i][k]).sum();
+            if dot != 0.0 {
+                let f = 2.0 * dot / beta;
+                for (&i, vi) in s.iter().zip(&v) {
+                    self.rows[i][k] -= f * vi;
+                }
+            }
+        }
+        for &i in &s {
+            self.rows[i][c] = 0.0;
+        }
+        self.rows[p][c] = alpha;
+        self.used[p] = true;
+        Some(p)
+    }
+}
+
 /// Eliminates `marg`; None when nothing is left to constrain.
+///
+/// In square-root form (Householder QR of the stacked whitened Jacobians, marginalized columns
+/// first), never forming `J^T J`: the Schur complement of the information squares its condition
+/// number, and an IMU factor over 1.4 ms (a frame's node just after a fix's: `urban`, every fix)
+/// carries 1e14 times the information of a float fix, so `H_rr - H_rm H_mm^-1 H_mr` cancelled the
+/// prior's weak directions to rounding. One such marginalization moved the window's solution 0.91 m
+/// (`urban` seed 1 at 195.5 s: the same window solved before and after it).
 pub fn marginalize(factors: &[LinearizedFactor], marg: &[Key], value: impl Fn(Key) -> Vec<f64>) -> Option<Marginal> {
     let marg_set: BTreeSet<Key> = marg.iter().copied().collect();
     let all: BTreeSet<Key> = factors.iter().flat_map(|f| f.keys.iter().copied()).collect();
     let kept: Vec<Key> = all.iter().copied().filter(|k| !marg_set.contains(k)).collect();
-    let marg_present: Vec<Key> = all.iter().copied().filter(|k| marg_set.contains(k)).collect();
     if kept.is_empty() {
         return None;
     }
+    // The marginalized blocks in the fewest rows go first (the landmarks), so that their
+    // reflections stay within their own rows and fill nothing in.
+    let mut rows_of: std::collections::BTreeMap<Key, usize> = std::collections::BTreeMap::new();
+    for f in factors {
+        for k in &f.keys {
+            *rows_of.entry(*k).or_default() += f.lin.residuals.len();
+        }
+    }
+    let mut marg_present: Vec<Key> = all.iter().copied().filter(|k| marg_set.contains(k)).collect();
+    marg_present.sort_by_key(|k| rows_of[k]);
     let order: Vec<Key> = marg_present.iter().chain(kept.iter()).copied().collect();
     let mut offset = std::collections::BTreeMap::new();
     let mut n = 0;
@@ -72,52 +125,37 @@ pub fn marginalize(factors: &[LinearizedFactor], marg: &[Key], value: impl Fn(Ke
         n += k.kind().tangent();
     }
     let m: usize = marg_present.iter().map(|k| k.kind().tangent()).sum();
-    let mut h = DMatrix::<f64>::zeros(n, n);
-    let mut b = DVector::<f64>::zeros(n);
+    let mut rows = Vec::new();
     for f in factors {
-        for (i, ki) in f.keys.iter().enumerate() {
-            let (oi, ti) = (offset[ki], ki.kind().tangent());
-            let ji = &f.lin.jacobians[i];
-            let g = ji.transpose() * &f.lin.residuals;
-            let mut bv = b.rows_mut(oi, ti);
-            bv += g;
-            for (j, kj) in f.keys.iter().enumerate() {
-                let (oj, tj) = (offset[kj], kj.kind().tangent());
-                let mut hv = h.view_mut((oi, oj), (ti, tj));
-                hv += ji.transpose() * &f.lin.jacobians[j];
+        for i in 0..f.lin.residuals.len() {
+            let mut row = vec![0.0; n + 1];
+            for (kj, key) in f.keys.iter().enumerate() {
+                let (o, t) = (offset[key], key.kind().tangent());
+                for c in 0..t {
+                    row[o + c] += f.lin.jacobians[kj][(i, c)];
+                }
             }
+            row[n] = f.lin.residuals[i];
+            rows.push(row);
         }
     }
-    let r = n - m;
-    let hmm = h.view((0, 0), (m, m)).into_owned();
-    let hmr = h.view((0, m), (m, r)).into_owned();
-    let hrr = h.view((m, m), (r, r)).into_owned();
-    let bm = b.rows(0, m).into_owned();
-    let br = b.rows(m, r).into_owned();
-    let hmm_inv = pseudo_inverse_sym(&(0.5 * (&hmm + hmm.transpose())));
-    let hs = &hrr - hmr.transpose() * &hmm_inv * &hmr;
-    let bs = &br - hmr.transpose() * &hmm_inv * &bm;
-    // H* = D^-1 S D^-1 with S scaled to a unit diagonal; S = V L V^T gives J = L^1/2 V^T D^-1 and
-    // r0 = L^-1/2 V^T D b*, so that J^T J = H* and J^T r0 = b*.
-    let d = jacobi_scale(&hs);
-    let dm = DMatrix::from_diagonal(&d);
-    let scaled = &dm * &hs * &dm;
-    let eig = SymmetricEigen::new(0.5 * (&scaled + scaled.transpose()));
-    let max = eig.eigenvalues.amax();
-    if !(max > 0.0) || !max.is_finite() {
+    let col_norm: Vec<f64> = (0..m).map(|c| rows.iter().map(|r| r[c] * r[c]).sum::<f64>().sqrt()).collect();
+    let mut a = Rows { used: vec![false; rows.len()], rows };
+    for (c, norm) in col_norm.iter().enumerate() {
+        a.eliminate(c, COL_REL_EPS * norm);
+    }
+    // The rows left hold the marginal; their QR over the kept columns gives it as square as its
+    // rank (J^T J = H*, J^T r0 = b*, as the Schur complement has it). A kept column's cut is
+    // against what is left of it: its whole norm may be the 1.4 ms link's, gone with the node.
+    let pool: Vec<&Vec<f64>> = a.rows.iter().zip(&a.used).filter(|(_, &u)| !u).map(|(r, _)| r).collect();
+    let left_norm: Vec<f64> = (m..n).map(|c| pool.iter().map(|r| r[c] * r[c]).sum::<f64>().sqrt()).collect();
+    let prior_rows: Vec<usize> = (m..n).filter_map(|c| a.eliminate(c, COL_REL_EPS * left_norm[c - m])).collect();
+    if prior_rows.is_empty() {
         return None;
     }
-    let keep: Vec<usize> = (0..r).filter(|&i| eig.eigenvalues[i] > max * EIG_REL_EPS).collect();
-    let d_inv = DMatrix::from_diagonal(&d.map(|x| 1.0 / x));
-    let bs_scaled = &dm * &bs;
-    let mut j = DMatrix::<f64>::zeros(keep.len(), r);
-    let mut r0 = DVector::<f64>::zeros(keep.len());
-    for (row, &i) in keep.iter().enumerate() {
-        let l = eig.eigenvalues[i];
-        let v = eig.eigenvectors.column(i);
-        j.row_mut(row).copy_from(&(v.transpose() * &d_inv * l.sqrt()));
-        r0[row] = v.dot(&bs_scaled) / l.sqrt();
-    }
+    let r = n - m;
+    let j = DMatrix::from_fn(prior_rows.len(), r, |i, c| a.rows[prior_rows[i]][m + c]);
+    let r0 = DVector::from_iterator(prior_rows.len(), prior_rows.iter().map(|&i| a.rows[i][n]));
     let kinds = kept.iter().map(|k| k.kind()).collect();
     let x0 = kept.iter().map(|k| value(*k)).collect();
     Some(Marginal { prior: LinearPrior::new(kinds, x0, r0, j), keys: kept })
@@ -158,6 +196,29 @@ mod tests {
         // At b = 0 (the mean) the prior's gradient vanishes.
         let g = prior.j.transpose() * DVector::from_vec(r);
         assert!(g.amax() < 1e-9, "{g}");
+    }
+
+    /// A node tied to its neighbour 1e16 times more strongly than anything else measures it (an
+    /// IMU factor over a millisecond): marginalized, its own weak measurement reaches the
+    /// neighbour whole. The Schur complement of the information (`1e16 - 1e32 / (1e16 + 1)`)
+    /// rounds it to nothing; the square-root elimination keeps it.
+    #[test]
+    fn a_weak_measurement_survives_a_stiff_link_to_the_kept_block() {
+        let (a, b) = (Key::SpeedBias(0), Key::SpeedBias(1));
+        let (xa, xb) = (vec![0.0; 9], vec![0.0; 9]);
+        // a measured at 1 with std 1; a - b = 0 with std 1e-8.
+        let weak = Linearization { residuals: DVector::from_element(9, -1.0), jacobians: vec![DMatrix::identity(9, 9)] };
+        let tie =
+            Linearization { residuals: DVector::zeros(9), jacobians: vec![DMatrix::identity(9, 9) * 1e8, DMatrix::identity(9, 9) * -1e8] };
+        let facs = vec![LinearizedFactor { keys: vec![a], lin: weak }, LinearizedFactor { keys: vec![a, b], lin: tie }];
+        let m = marginalize(&facs, &[a], |k| if k == a { xa.clone() } else { xb.clone() }).unwrap();
+        let h = m.prior.j.transpose() * &m.prior.j;
+        let g = m.prior.j.transpose() * &m.prior.r0;
+        for i in 0..9 {
+            // Information 1 / (1 + 1e-16) on b, and its mean at 1: gradient -1 at b = 0.
+            assert!((h[(i, i)] - 1.0).abs() < 1e-9, "information {}", h[(i, i)]);
+            assert!((g[i] + 1.0).abs() < 1e-9, "gradient {}", g[i]);
+        }
     }
 
     /// A block's covariance with a second block that has a direction nothing observes: inverted
