@@ -100,9 +100,9 @@ fn robot_gvins_and_vins_track_the_truth_deterministically() {
         ins.ate_m
     );
     // Measured on this seed: 0.77 (1.13 against 1.47 m) since the marginalization is in square-root
-    // form, 0.54 with the Schur complement before it. Over seeds 1-5 vins is 0.46-1.52 m with either
-    // (mean 1.05 against 0.87 m), and above the INS alone on seeds 1, 2 and 5 with both: the bound
-    // holds for this seed's long straight after the cut, not for every motion.
+    // form, 0.54 with the Schur complement before it. Over seeds 1-5 vins is 0.46-1.52 m now and
+    // 0.58-1.13 m before (mean 1.05 against 0.87 m), and above the INS alone on seeds 1, 2 and 5
+    // with both: the bound holds for this seed's motion, not for every one.
     assert!(m.ate_m < 0.85 * ins.ate_m, "vins ATE {} m is not below the INS alone ({} m)", m.ate_m, ins.ate_m);
 }
 
