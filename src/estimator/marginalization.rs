@@ -45,9 +45,10 @@ pub struct Marginal {
     pub keys: Vec<Key>,
 }
 
-/// A column whose part left in the unused rows is below this fraction of its whole norm is not
+/// A column whose part left in the unused rows is below this fraction of its norm is not
 /// eliminated: the direction is unobserved (the square root of `EIG_REL_EPS`, the same cut on the
-/// Jacobi-scaled information).
+/// Jacobi-scaled information). The norm is the whole column's for a marginalized block, and what
+/// the marginalized blocks left of it for a kept one.
 const COL_REL_EPS: f64 = 1e-5;
 
 /// The whitened rows of the factors, stacked densely with the residual as the last column.
@@ -156,6 +157,12 @@ pub fn marginalize(factors: &[LinearizedFactor], marg: &[Key], value: impl Fn(Ke
     let r = n - m;
     let j = DMatrix::from_fn(prior_rows.len(), r, |i, c| a.rows[prior_rows[i]][m + c]);
     let r0 = DVector::from_iterator(prior_rows.len(), prior_rows.iter().map(|&i| a.rows[i][n]));
+    // A factor that linearized to NaN or Inf would carry into every later solve: no prior instead
+    // (what the eigen-decomposition of a non-finite Schur complement gave before).
+    if !(j.iter().all(|x| x.is_finite()) && r0.iter().all(|x| x.is_finite())) {
+        log::warn!("marginalization: a factor linearized to a non-finite value; the prior is dropped");
+        return None;
+    }
     let kinds = kept.iter().map(|k| k.kind()).collect();
     let x0 = kept.iter().map(|k| value(*k)).collect();
     Some(Marginal { prior: LinearPrior::new(kinds, x0, r0, j), keys: kept })
@@ -219,6 +226,17 @@ mod tests {
             assert!((h[(i, i)] - 1.0).abs() < 1e-9, "information {}", h[(i, i)]);
             assert!((g[i] + 1.0).abs() < 1e-9, "gradient {}", g[i]);
         }
+    }
+
+    /// A non-finite factor leaves no prior rather than a NaN one.
+    #[test]
+    fn a_non_finite_factor_gives_no_prior() {
+        let (a, b) = (Key::SpeedBias(0), Key::SpeedBias(1));
+        let mut r = DVector::from_element(9, -1.0);
+        r[4] = f64::NAN;
+        let tie = Linearization { residuals: r, jacobians: vec![DMatrix::identity(9, 9), DMatrix::identity(9, 9) * -1.0] };
+        let facs = vec![LinearizedFactor { keys: vec![a, b], lin: tie }];
+        assert!(marginalize(&facs, &[a], |_| vec![0.0; 9]).is_none());
     }
 
     /// A block's covariance with a second block that has a direction nothing observes: inverted
